@@ -1,0 +1,335 @@
+"""All real direct-kinematic solutions of joint vectors, and continuation of one solution along a joint path.
+
+`solve_dkm(kinematics, q)` returns every real pose X with F(q, X) = 0:
+
+>>> kin = compile_robot(load_robot("rpr3"))
+>>> res = solve_dkm(kin, [14.98, 15.38, 12.0])
+>>> len(res)                       # Table 1 of the paper
+6
+
+Why it is complete. The solutions are the real endpoints of a parameter homotopy
+(`analyser.homotopy`): every complex solution of the target system is the endpoint of a
+path from the robot's start solutions, which are all the solutions over a random complex
+parameter (found once per robot by monodromy, whose group acts transitively because the
+solution variety is irreducible). A random complex start makes the straight parameter path
+miss the discriminant with probability one. Random multi-start Newton has no such argument.
+What the argument does not cover is numerical: a path that jumps to another; colliding
+endpoints reveal it, and such joint vectors are tracked again with smaller steps, then
+flagged (``flags`` holds "path-failure") if they still collide.
+
+Outside the joint limits the equations are solved all the same (they know nothing of the
+limits) and the result is flagged "outside-limits". A joint vector outside Q = g(W) has no
+real solution: an empty result. Near the image of the singular surface two real solutions
+merge; the solutions are then flagged "near-singular" (condition number of A above 1e8),
+and so is a joint vector where a nearly real candidate failed to polish into a solution.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+from .homotopy import CONSERVATIVE_TRACKER, DEFAULT_TRACKER
+from .kinematics import Kinematics, as_points, wrap_pose
+
+__all__ = ["solve_dkm", "DKMResult", "DKMBatch", "track", "Track"]
+
+NEAR_SINGULAR_COND = 1e8
+REAL_TOL = 1e-6
+RESIDUAL_TOL = 1e-10
+
+
+@dataclass(frozen=True)
+class DKMResult:
+    """The real direct-kinematic solutions of one joint vector q.
+
+    Attributes
+    ----------
+    q : (n,) joint vector.
+    poses : (k, n) solutions, periodic coordinates wrapped, ordered by the periodic
+        coordinates then the others (Table 1's order for the 3-RPR).
+    det_A : (k,) det A at each solution; its sign names the aspect.
+    residual : (k,) max |F(q, X)| after the Newton polish.
+    cond_A : (k,) condition number of A.
+    status : (k,) "regular" or "near-singular".
+    flags : joint-vector level flags: "outside-limits", "near-singular", "path-failure".
+    """
+    q: np.ndarray
+    poses: np.ndarray
+    det_A: np.ndarray
+    residual: np.ndarray
+    cond_A: np.ndarray
+    status: tuple[str, ...]
+    flags: tuple[str, ...] = ()
+
+    def __len__(self) -> int:
+        return len(self.poses)
+
+    def __repr__(self) -> str:
+        lines = [f"DKMResult with {len(self)} real solutions at q = {np.round(self.q, 6).tolist()}"
+                 + (f" [{', '.join(self.flags)}]" if self.flags else "")]
+        for i, (X, d, r, s) in enumerate(zip(self.poses, self.det_A, self.residual, self.status)):
+            lines.append(f"  {i + 1}: X = {np.round(X, 6).tolist()}, det A {'+' if d > 0 else '-'}, "
+                         f"residual {r:.1e}{'' if s == 'regular' else ', ' + s}")
+        return "\n".join(lines)
+
+    def to_json(self) -> dict:
+        return {"q": self.q.tolist(), "flags": list(self.flags),
+                "solutions": [{"pose": X.tolist(), "det_A": float(d), "residual": float(r), "status": s}
+                              for X, d, r, s in zip(self.poses, self.det_A, self.residual, self.status)]}
+
+
+@dataclass(frozen=True)
+class DKMBatch:
+    """The solutions of N joint vectors, as flat arrays; ``batch[i]`` is the `DKMResult` of q[i].
+
+    Attributes
+    ----------
+    q : (N, n) joint vectors.
+    owner : (M,) index into q of each solution; solutions of one q are contiguous.
+    poses, det_A, residual, cond_A : (M, n), (M,), (M,), (M,).
+    counts : (N,) number of real solutions per joint vector.
+    flags : N tuples of flags.
+    """
+    q: np.ndarray
+    owner: np.ndarray
+    poses: np.ndarray
+    det_A: np.ndarray
+    residual: np.ndarray
+    cond_A: np.ndarray
+    flags: tuple[tuple[str, ...], ...] = field(repr=False)
+
+    @property
+    def counts(self) -> np.ndarray:
+        return np.bincount(self.owner, minlength=len(self.q))
+
+    def __len__(self) -> int:
+        return len(self.q)
+
+    def __getitem__(self, i: int) -> DKMResult:
+        if not -len(self) <= i < len(self):
+            raise IndexError(i)
+        i %= len(self)
+        sel = self.owner == i
+        cond = self.cond_A[sel]
+        return DKMResult(q=self.q[i], poses=self.poses[sel], det_A=self.det_A[sel],
+                         residual=self.residual[sel], cond_A=cond,
+                         status=tuple("near-singular" if c > NEAR_SINGULAR_COND else "regular" for c in cond),
+                         flags=self.flags[i])
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+
+def _paths(kin: Kinematics, q: np.ndarray, options) -> tuple[np.ndarray, np.ndarray]:
+    """Endpoints (N, k, m) and statuses (N, k) of the start solutions tracked to each q."""
+    hom = kin.dkm
+    N, k = len(q), len(hom.start)
+    z0 = np.tile(hom.start, (N, 1))
+    target_q = np.repeat(q, k, axis=0).astype(complex)
+    z, status = hom.track(z0, (hom.q_start, hom.e_start), (target_q, np.zeros_like(target_q)), options)
+    return z.reshape(N, k, -1), status.reshape(N, k)
+
+
+def _collisions(z: np.ndarray, status: np.ndarray) -> np.ndarray:
+    """(N,) bool: two finished paths of one joint vector end at the same point, or a path failed."""
+    scale = 1 + np.abs(z).max(axis=2)
+    d = np.abs(z[:, :, None, :] - z[:, None, :, :]).max(axis=3) / scale[:, :, None]
+    done = status == 0
+    both = done[:, :, None] & done[:, None, :]
+    k = z.shape[1]
+    same = (d < 1e-7) & both & ~np.eye(k, dtype=bool)[None]
+    return same.any(axis=(1, 2)) | (status == 2).any(axis=1)
+
+
+def _poses_of(kin: Kinematics, z: np.ndarray) -> np.ndarray:
+    hom = kin.dkm
+    robot = kin.robot
+    X = np.zeros((len(z), robot.n))
+    for i, s in enumerate(robot.pose):
+        if robot.periods[i] is None:
+            X[:, i] = z[:, hom.unknowns.index(s)].real
+    for i, ci, si, period in hom.angles:
+        X[:, i] = np.arctan2(z[:, si].real, z[:, ci].real) * period / (2 * np.pi)
+    return X
+
+
+def solve_dkm(kinematics: Kinematics, q) -> DKMResult | DKMBatch:
+    """All real direct-kinematic solutions of one joint vector (n,) or of many (N, n).
+
+    Parameters
+    ----------
+    kinematics : from `compile_robot`.
+    q : a joint vector (n,) or an (N, n) array of joint vectors.
+
+    Returns
+    -------
+    DKMResult for one joint vector, DKMBatch for an (N, n) array.
+
+    Raises
+    ------
+    InputError
+        For a q of the wrong shape or with NaN or infinite values.
+    """
+    robot = kinematics.robot
+    qa, single = as_points(q, robot.n, "q")
+    z, status = _paths(kinematics, qa, DEFAULT_TRACKER)
+    retry = np.flatnonzero(_collisions(z, status))
+    if retry.size:
+        z[retry], status[retry] = _paths(kinematics, qa[retry], CONSERVATIVE_TRACKER)
+    failed = _collisions(z, status)
+    N, k, m = z.shape
+    flat = z.reshape(N * k, m)
+    owner = np.repeat(np.arange(N), k)
+    ok = status.reshape(-1) == 0
+    realish = ok & (np.abs(flat.imag).max(axis=1) <= REAL_TOL * (1 + np.abs(flat).max(axis=1)))
+    cand, owner = flat[realish], owner[realish]
+    X = _poses_of(kinematics, cand)
+    qc = qa[owner]
+    for _ in range(6):
+        X, F = kinematics.newton_X(qc, X)
+    F = kinematics.F(qc, X)
+    residual = np.abs(F).reshape(len(X), -1).max(axis=1)
+    # F is in the robot's own units (squared lengths for leg equations): scale by |q|^2
+    good = residual <= RESIDUAL_TOL * (1 + (qc ** 2).max(axis=1))
+    X, qc, owner, residual = wrap_pose(robot, X[good]), qc[good], owner[good], residual[good]
+    lost = np.bincount(np.repeat(np.arange(N), k)[realish][~good], minlength=N) > 0
+    X, qc, owner, residual, merged = _unique(robot, X, qc, owner, residual, N)
+    A = kinematics.A(qc, X).reshape(len(X), robot.n, robot.n)
+    det_A = np.linalg.det(A) if len(X) else np.empty(0)
+    cond = np.linalg.cond(A) if len(X) else np.empty(0)
+    order = np.lexsort(_sort_keys(robot, X, owner))
+    X, owner, residual, det_A, cond = X[order], owner[order], residual[order], det_A[order], cond[order]
+    inside = kinematics.within_limits(qa)
+    near = np.bincount(owner, weights=cond > NEAR_SINGULAR_COND, minlength=N) > 0
+    flags = tuple(tuple(f for f, on in (("outside-limits", not inside[i]),
+                                          ("near-singular", near[i] or lost[i] or merged[i]),
+                                          ("path-failure", failed[i])) if on)
+                  for i in range(N))
+    batch = DKMBatch(q=qa, owner=owner, poses=X, det_A=det_A, residual=residual, cond_A=cond, flags=flags)
+    return batch[0] if single else batch
+
+
+def _sort_keys(robot, X, owner):
+    periodic = [i for i, p in enumerate(robot.periods) if p is not None]
+    others = [i for i, p in enumerate(robot.periods) if p is None]
+    # np.lexsort sorts by the last key first
+    return tuple(X[:, i] for i in reversed(periodic + others)) + (owner,)
+
+
+def _unique(robot, X, qc, owner, residual, N):
+    """Drop polished candidates that landed on the same pose as another of their joint vector
+    (a near-singular pair that Newton merged)."""
+    periods = np.array([p if p is not None else np.inf for p in robot.periods])
+    order = np.lexsort((X[:, 0], owner))
+    X, qc, owner, residual = X[order], qc[order], owner[order], residual[order]
+    k = int(np.bincount(owner, minlength=N).max(initial=0))
+    keep = np.ones(len(X), dtype=bool)
+    for lag in range(1, k):  # compare each candidate with the next ones of the same owner
+        a, b = np.arange(len(X) - lag), np.arange(lag, len(X))
+        d = np.abs(X[a] - X[b])
+        d = np.where(np.isfinite(periods), np.minimum(d, periods - d), d).max(axis=1)
+        dup = (owner[a] == owner[b]) & (d <= 1e-7 * (1 + np.abs(X[a]).max(axis=1))) & keep[a]
+        keep[b[dup]] = False
+    merged = np.bincount(owner[~keep], minlength=N) > 0
+    return X[keep], qc[keep], owner[keep], residual[keep], merged
+
+
+@dataclass(frozen=True)
+class Track:
+    """One solution followed along a joint path.
+
+    Attributes
+    ----------
+    q : (K, n) the joint path (with any points inserted where Newton needed smaller steps).
+    poses : (K, n) the followed solution (periodic coordinates unwrapped along the path).
+    det_A : (K,) det A along the path.
+    cond_A : (K,) condition number of A.
+    sign_changes : indices k where sign(det A) differs between points k - 1 and k.
+    ill_conditioned : indices k where cond A exceeds 1e8.
+    ok : False if Newton failed to follow the solution (it was lost at ``q[len(q) - 1]``).
+    """
+    q: np.ndarray
+    poses: np.ndarray
+    det_A: np.ndarray
+    cond_A: np.ndarray
+    sign_changes: tuple[int, ...]
+    ill_conditioned: tuple[int, ...]
+    ok: bool
+
+
+def track(kinematics: Kinematics, X0, q_path, max_halvings: int = 20) -> Track:
+    """Follow the solution X0 of q_path[0] along the joint path q_path by Newton continuation.
+
+    Each step starts from the previous pose, predicted linearly, and is corrected by Newton
+    to 1e-12; a step whose Newton iteration does not converge is halved (points are
+    inserted into the path), up to ``max_halvings`` times.
+
+    Raises
+    ------
+    InputError
+        For a malformed X0 or q_path, or an X0 that does not solve F(q_path[0], X0) = 0.
+    """
+    robot = kinematics.robot
+    X, _ = as_points(X0, robot.n, "X0")
+    qs, _ = as_points(q_path, robot.n, "q_path")
+    X = X[0]
+    r0 = np.abs(kinematics.F(qs[0], X)).max()
+    if r0 > 1e-6 * (1 + np.abs(qs[0]).max() ** 2):
+        raise InputError(f"X0 does not solve F(q_path[0], X0) = 0 (residual {r0:.3g})")
+    X, ok0 = _correct(kinematics, qs[0], X)
+    out_q, out_X = [qs[0]], [X]
+    prev_X = None
+    ok = ok0
+    for k in range(1, len(qs)):
+        q_from, q_to = out_q[-1], qs[k]
+        s, ds = 0.0, 1.0
+        halvings = 0
+        while s < 1.0 and ok:
+            s1 = min(1.0, s + ds)
+            qt = q_from + s1 * (q_to - q_from)
+            guess = X if prev_X is None else X + (X - prev_X) * min(1.0, ds / max(ds, 1e-300))
+            Xn, conv = _correct(kinematics, qt, guess)
+            if not conv or np.abs(Xn - X).max() > 0.1 * (1 + np.abs(X).max()):
+                Xn, conv = _correct(kinematics, qt, X)
+            if conv and np.abs(Xn - X).max() <= 0.1 * (1 + np.abs(X).max()):
+                prev_X, X, s = X, Xn, s1
+                if s < 1.0:
+                    out_q.append(qt)
+                    out_X.append(X)
+            else:
+                ds /= 2
+                halvings += 1
+                prev_X = None
+                if halvings > max_halvings:
+                    ok = False
+        if not ok:
+            break
+        out_q.append(q_to)
+        out_X.append(X)
+    q_arr, X_arr = np.array(out_q), np.array(out_X)
+    A = kinematics.A(q_arr, X_arr)
+    det = np.linalg.det(A)
+    cond = np.linalg.cond(A)
+    sign = np.sign(det)
+    return Track(q=q_arr, poses=X_arr, det_A=det, cond_A=cond,
+                 sign_changes=tuple(int(i) for i in np.flatnonzero(sign[1:] != sign[:-1]) + 1),
+                 ill_conditioned=tuple(int(i) for i in np.flatnonzero(cond > NEAR_SINGULAR_COND)),
+                 ok=ok)
+
+
+def _correct(kinematics: Kinematics, q: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, bool]:
+    X = X.copy()
+    scale = 1 + np.abs(q).max() ** 2
+    for _ in range(8):
+        Xn, F = kinematics.newton_X(q[None], X[None])
+        if not np.isfinite(Xn).all():
+            return X, False
+        step = np.abs(Xn[0] - X).max()
+        X = Xn[0]
+        if step <= 1e-12 * (1 + np.abs(X).max()):
+            break
+    res = np.abs(kinematics.F(q, X)).max()
+    return X, bool(res <= 1e-9 * scale)

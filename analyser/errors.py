@@ -1,0 +1,19 @@
+"""The errors analyser raises on bad input.
+
+Every message names the problem and the file or argument it comes from, so that
+the command line can print it as one line and exit with code 2.
+"""
+
+__all__ = ["AnalyserError", "RobotError", "InputError"]
+
+
+class AnalyserError(Exception):
+    """Base of the errors that the command line reports without a traceback."""
+
+
+class RobotError(AnalyserError, ValueError):
+    """A robot declaration (a file in robots/ or a `Robot(...)` call) is malformed."""
+
+
+class InputError(AnalyserError, ValueError):
+    """A numerical argument (a joint vector, a pose, an option) is malformed."""

@@ -1,0 +1,184 @@
+"""Compiled kinematics of a robot: g (IKM), F, A = dF/dX, B = dF/dq, det A, det B (paper, section 2.3).
+
+`compile_robot(robot)` builds each function once with casadi from the symbolic equations,
+generates C, compiles it (cached on disk, keyed by the robot and the code generator) and
+returns a `Kinematics` whose methods evaluate on whole numpy arrays:
+
+>>> from analyser import load_robot, compile_robot
+>>> kin = compile_robot(load_robot("rpr3"))
+>>> kin.det_A(X).shape           # X an (N, 3) array of poses      -> (N,)
+>>> kin.A(q, X).shape            # q, X (N, 3) arrays               -> (N, 3, 3)
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from .codegen import BatchFunction, build_library
+from .errors import InputError
+from .robot import Robot
+from .symbolic import to_casadi
+
+__all__ = ["Kinematics", "compile_robot", "as_points", "wrap_pose"]
+
+
+def as_points(value, n: int, what: str) -> tuple[np.ndarray, bool]:
+    """An (N, n) float array from one point (n,) or many (N, n); and whether one point was given.
+
+    Raises InputError naming ``what`` for a wrong shape or a value that is not finite.
+    """
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be numbers, got {value!r}") from None
+    single = a.ndim == 1
+    if single:
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[1] != n:
+        raise InputError(f"{what} must have {n} values per point (shape ({n},) or (N, {n})), "
+                         f"got shape {np.shape(value)}")
+    bad = ~np.isfinite(a).all(axis=1)
+    if bad.any():
+        raise InputError(f"{what} holds NaN or infinite values (row {int(np.argmax(bad))}: {a[bad][0].tolist()})")
+    return a, single
+
+
+def wrap_pose(robot: Robot, X: np.ndarray) -> np.ndarray:
+    """Poses with each periodic coordinate wrapped into [-T/2, T/2)."""
+    X = np.array(X, dtype=float, copy=True)
+    for i, period in enumerate(robot.periods):
+        if period is not None:
+            X[..., i] = (X[..., i] + period / 2) % period - period / 2
+    return X
+
+
+class Kinematics:
+    """The compiled functions of one robot, each evaluated on (N, n) arrays in one call.
+
+    Attributes
+    ----------
+    robot : the Robot it was built from.
+    compiled : True when the functions run as compiled C, False on casadi's virtual machine.
+    """
+
+    def __init__(self, robot: Robot):
+        self.robot = robot
+        n = robot.n
+        q = ca.SX.sym("q", n)
+        X = ca.SX.sym("X", n)
+        env = {**dict(zip(robot.joints, ca.vertsplit(q))), **dict(zip(robot.pose, ca.vertsplit(X)))}
+        F = ca.vertcat(*[to_casadi(e, env) for e in robot.equations])
+        A = ca.jacobian(F, X)
+        B = ca.jacobian(F, q)
+
+        def flat(M):  # row-major flattening of a dense matrix
+            return ca.reshape(ca.densify(M).T, -1, 1)
+
+        functions = [
+            ca.Function("F", [q, X], [ca.densify(F)], ["q", "X"], ["F"]),
+            ca.Function("A", [q, X], [flat(A)], ["q", "X"], ["A"]),
+            ca.Function("B", [q, X], [flat(B)], ["q", "X"], ["B"]),
+            ca.Function("det_A", [q, X], [ca.densify(ca.det(A))], ["q", "X"], ["det_A"]),
+            ca.Function("det_B", [q, X], [ca.densify(ca.det(B))], ["q", "X"], ["det_B"]),
+            # one Newton step on F(q, .) = 0 from X, and on F(., X) = 0 from q
+            ca.Function("newton_X", [q, X], [ca.densify(X - ca.solve(A, F)), ca.densify(F)],
+                        ["q", "X"], ["X_next", "F"]),
+            ca.Function("newton_q", [q, X], [ca.densify(q - ca.solve(B, F))], ["q", "X"], ["q_next"]),
+        ]
+        if robot.ikm is not None:
+            g = ca.vertcat(*[to_casadi(e, env) for e in robot.ikm])
+            functions.append(ca.Function("g", [X], [ca.densify(g)], ["X"], ["q"]))
+        lib = build_library(functions, f"kin_{robot.name.replace('-', '_')}")
+        self._f = {f.name(): BatchFunction(f, lib) for f in functions}
+        self.compiled = lib is not None
+
+    def __repr__(self) -> str:
+        return f"Kinematics({self.robot.name!r}, {'compiled C' if self.compiled else 'casadi VM'})"
+
+    # --- evaluation -------------------------------------------------------------------
+    def _call(self, name: str, *args, shape=None):
+        n = self.robot.n
+        pts = []
+        single = True
+        for arg, what in zip(args, ("q", "X") if len(args) == 2 else ("X",)):
+            a, s = as_points(arg, n, what)
+            pts.append(a)
+            single &= s
+        if len(pts) == 2 and len(pts[0]) != len(pts[1]) and 1 not in (len(pts[0]), len(pts[1])):
+            raise InputError(f"q has {len(pts[0])} points and X has {len(pts[1])}")
+        out = self._f[name](*pts)[0]
+        if shape is not None:
+            out = out.reshape(len(out), *shape)
+        return out[0] if single else out
+
+    def F(self, q, X) -> np.ndarray:
+        """F(q, X), (N, n): zero at every assembly."""
+        return self._call("F", q, X)
+
+    def A(self, q, X) -> np.ndarray:
+        """A = dF/dX, (N, n, n)."""
+        return self._call("A", q, X, shape=(self.robot.n, self.robot.n))
+
+    def B(self, q, X) -> np.ndarray:
+        """B = dF/dq, (N, n, n)."""
+        return self._call("B", q, X, shape=(self.robot.n, self.robot.n))
+
+    def det_A(self, q, X=None) -> np.ndarray:
+        """det A (N,); zero on the type-2 singular set. With one argument, q = g(X)."""
+        q, X = self._joints_for(q, X)
+        return self._call("det_A", q, X)[..., 0]
+
+    def det_B(self, q, X=None) -> np.ndarray:
+        """det B (N,); zero on the type-1 singular set. With one argument, q = g(X)."""
+        q, X = self._joints_for(q, X)
+        return self._call("det_B", q, X)[..., 0]
+
+    def _joints_for(self, q, X):
+        return (self.g(q), q) if X is None else (q, X)
+
+    def g(self, X) -> np.ndarray:
+        """The IKM q = g(X), (N, n): the robot's explicit ikm, else Newton on F(., X) = 0 in q
+        from the centre of the joint box (one IKM solution, the paper's hypothesis)."""
+        if "g" in self._f:
+            return self._call("g", X)
+        Xa, single = as_points(X, self.robot.n, "X")
+        q = np.tile([(lo + hi) / 2 for lo, hi in self.robot.joint_limits], (len(Xa), 1))
+        for _ in range(30):
+            q_next = self._f["newton_q"](q, Xa)[0]
+            done = np.abs(q_next - q).max() <= 1e-13 * (1 + np.abs(q).max())
+            q = q_next
+            if done:
+                break
+        return q[0] if single else q
+
+    def newton_X(self, q: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One Newton step on F(q, .) = 0 from X: (X_next, F(q, X)), arrays (N, n)."""
+        return tuple(self._f["newton_X"](q, X))
+
+    def within_limits(self, q, margin: float = 0.0) -> np.ndarray:
+        """(N,) bool: each joint vector lies in the joint box shrunk by ``margin``."""
+        qa, single = as_points(q, self.robot.n, "q")
+        lo = np.array([l for l, _ in self.robot.joint_limits]) + margin
+        hi = np.array([h for _, h in self.robot.joint_limits]) - margin
+        ok = ((qa >= lo) & (qa <= hi)).all(axis=1)
+        return ok[0] if single else ok
+
+    @cached_property
+    def dkm(self):
+        """The all-solutions direct-kinematics solver of this robot (built on first use)."""
+        from .homotopy import Homotopy
+        return Homotopy(self.robot)
+
+
+_COMPILED: dict[str, Kinematics] = {}
+
+
+def compile_robot(robot: Robot) -> Kinematics:
+    """The compiled kinematics of ``robot``; built once per robot and process, cached on disk."""
+    key = robot.fingerprint()
+    if key not in _COMPILED:
+        _COMPILED[key] = Kinematics(robot)
+    return _COMPILED[key]

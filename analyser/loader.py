@@ -1,0 +1,99 @@
+"""Robot files: `load_robot(name or path) -> Robot`, and the list of the robots shipped in robots/.
+
+A robot file is any Python file that defines ``make(**geometry) -> Robot``, with the
+geometry as keyword defaults and a docstring citing its source. The robots shipped with
+analyser live in the top-level ``robots/`` folder (installed as ``analyser.robots``).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import inspect
+import sys
+from pathlib import Path
+
+from .errors import AnalyserError, RobotError
+from .robot import Robot
+
+__all__ = ["load_robot", "list_robots", "robots_dir"]
+
+
+def robots_dir() -> Path:
+    """The folder of the robot files shipped with analyser."""
+    from . import robots
+    return Path(robots.__file__).parent
+
+
+def list_robots() -> dict[str, Path]:
+    """The shipped robots: name -> file, sorted by name."""
+    return {p.stem: p for p in sorted(robots_dir().glob("*.py")) if not p.stem.startswith("_")}
+
+
+def _resolve(name_or_path: str | Path) -> Path:
+    text = str(name_or_path)
+    if text.endswith(".py") or "/" in text or "\\" in text:
+        path = Path(text)
+        if not path.is_file():
+            raise RobotError(f"{path}: no such robot file")
+        return path
+    shipped = list_robots()
+    if text not in shipped:
+        raise RobotError(f"unknown robot {text!r}: the shipped robots are {sorted(shipped)}, "
+                         "or give the path of a .py file")
+    return shipped[text]
+
+
+def _module(path: Path):
+    spec = importlib.util.spec_from_file_location(f"analyser_robot_{path.stem}", path)
+    if spec is None or spec.loader is None:
+        raise RobotError(f"{path}: cannot be loaded as a Python file")
+    module = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(module)
+    except SyntaxError as exc:
+        raise RobotError(f"{path}: syntax error at line {exc.lineno}: {exc.msg}") from None
+    except Exception as exc:
+        raise RobotError(f"{path}: importing the file raised {type(exc).__name__}: {exc}") from None
+    return module
+
+
+def load_robot(name_or_path: str | Path, **geometry) -> Robot:
+    """Load a robot by the name of a file in robots/ or by the path of any .py file.
+
+    Parameters
+    ----------
+    name_or_path : a shipped robot's name ("rpr3") or a path ("my_robots/five_bar.py").
+    **geometry : keyword arguments passed to the file's ``make``.
+
+    Raises
+    ------
+    RobotError
+        Naming the file and the problem: missing file, syntax error, no ``make``,
+        ``make`` raising or returning something other than a `Robot`, or a `Robot`
+        that fails validation.
+    """
+    path = _resolve(name_or_path)
+    module = _module(path)
+    make = getattr(module, "make", None)
+    if make is None or not callable(make):
+        raise RobotError(f"{path}: defines no function make(**geometry) -> Robot")
+    try:
+        inspect.signature(make).bind(**geometry)
+    except TypeError as exc:
+        raise RobotError(f"{path}: make() does not accept {sorted(geometry)}: {exc}") from None
+    try:
+        robot = make(**geometry)
+    except AnalyserError as exc:
+        raise RobotError(f"{path}: {exc}") from None
+    except Exception as exc:
+        raise RobotError(f"{path}: make() raised {type(exc).__name__}: {exc}") from None
+    if not isinstance(robot, Robot):
+        raise RobotError(f"{path}: make() returned {type(robot).__name__}, not an analyser Robot")
+    return robot
+
+
+def robot_summary(path: Path) -> str:
+    """The first line of a robot file's docstring, without running it twice."""
+    module = sys.modules.get(f"analyser_robot_{path.stem}") or _module(path)
+    doc = inspect.getdoc(module) or ""
+    return doc.splitlines()[0] if doc else ""

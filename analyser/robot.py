@@ -1,0 +1,231 @@
+"""The symbolic declaration of a parallel manipulator: the value every analysis starts from.
+
+A `Robot` holds the paper's kinematic equations F(q, X) = 0 (equation 4) between the pose
+X (the platform's configuration, in the operational space) and the actuated joints q, with
+the joint limits that bound Q (equation 8), a box for the non-periodic pose axes and the
+period of the periodic ones (platform angles: the passive joints are unlimited). It holds no
+numerics; `analyser.kinematics.compile_robot` turns it into compiled functions.
+
+Examples
+--------
+>>> import sympy as sp
+>>> x, y, r1, r2 = sp.symbols("x y rho1 rho2")
+>>> robot = Robot(name="two-legs", pose=(x, y), joints=(r1, r2),
+...               equations=(x**2 + y**2 - r1**2, (x - 10)**2 + y**2 - r2**2),
+...               joint_limits=((2, 12), (2, 12)), pose_box={x: (-12, 22), y: (-12, 12)})
+>>> robot.n
+2
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping, Sequence
+
+import sympy as sp
+
+from .errors import RobotError
+
+__all__ = ["Robot"]
+
+
+def _symbols(value, what: str, name: str) -> tuple[sp.Symbol, ...]:
+    items = tuple(value) if isinstance(value, (list, tuple)) else None
+    if not items:
+        raise RobotError(f"robot {name!r}: {what} must be a non-empty sequence of sympy symbols")
+    for s in items:
+        if not isinstance(s, sp.Symbol):
+            raise RobotError(f"robot {name!r}: {what} must be sympy symbols, got {s!r}")
+    return items
+
+
+def _expressions(value, what: str, name: str) -> tuple[sp.Expr, ...]:
+    if not isinstance(value, (list, tuple)):
+        raise RobotError(f"robot {name!r}: {what} must be a sequence of sympy expressions")
+    out = []
+    for i, e in enumerate(value):
+        try:
+            e = sp.sympify(e)
+        except (sp.SympifyError, TypeError) as exc:
+            raise RobotError(f"robot {name!r}: {what}[{i}] is not an expression: {exc}") from None
+        if not isinstance(e, sp.Expr):
+            raise RobotError(f"robot {name!r}: {what}[{i}] is not an expression: {e!r}")
+        out.append(e)
+    return tuple(out)
+
+
+def _interval(pair, what: str, name: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in pair)
+    except (TypeError, ValueError):
+        raise RobotError(f"robot {name!r}: {what} must be a pair (low, high) of numbers, got {pair!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise RobotError(f"robot {name!r}: {what} = ({lo}, {hi}) is not finite")
+    if not lo < hi:
+        raise RobotError(f"robot {name!r}: {what} = ({lo}, {hi}) is out of order (low must be < high)")
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A parallel manipulator declared symbolically, validated on construction.
+
+    Parameters
+    ----------
+    name : str
+    pose : sequence of n sympy symbols, the pose X.
+    joints : sequence of n sympy symbols, the actuated joints q.
+    equations : sequence of n sympy expressions F_i(q, X), each zero at every assembly.
+    joint_limits : n pairs (low, high), the box bounding Q.
+    pose_box : mapping from each non-periodic pose symbol to (low, high).
+    periodic : mapping from each periodic pose symbol to its period (e.g. 2*pi).
+    ikm : optional n expressions q_i = g_i(X), the inverse kinematic model.
+    description : free text, shown by `analyser robots`.
+
+    Raises
+    ------
+    RobotError
+        With a message naming the robot and the problem.
+    """
+
+    name: str
+    pose: tuple[sp.Symbol, ...]
+    joints: tuple[sp.Symbol, ...]
+    equations: tuple[sp.Expr, ...]
+    joint_limits: tuple[tuple[float, float], ...]
+    pose_box: Mapping[sp.Symbol, tuple[float, float]]
+    periodic: Mapping[sp.Symbol, float] = field(default_factory=dict)
+    ikm: tuple[sp.Expr, ...] | None = None
+    description: str = ""
+
+    def __post_init__(self):
+        name = self.name
+        if not isinstance(name, str) or not name:
+            raise RobotError(f"robot name must be a non-empty string, got {name!r}")
+        pose = _symbols(self.pose, "pose", name)
+        joints = _symbols(self.joints, "joints", name)
+        n = len(pose)
+        if len(joints) != n:
+            raise RobotError(f"robot {name!r}: {len(joints)} joints for {n} pose symbols "
+                             "(only non-redundant manipulators, m = n)")
+        seen = {}
+        for s in pose + joints:
+            if s.name in seen:
+                raise RobotError(f"robot {name!r}: symbol {s.name!r} is declared twice")
+            seen[s.name] = s
+        equations = _expressions(self.equations, "equations", name)
+        if len(equations) != n:
+            raise RobotError(f"robot {name!r}: {len(equations)} equations for {n} pose symbols")
+        known = set(pose) | set(joints)
+        for i, e in enumerate(equations):
+            unknown = e.free_symbols - known
+            if unknown:
+                raise RobotError(f"robot {name!r}: equations[{i}] uses unknown symbols "
+                                 f"{sorted(s.name for s in unknown)}")
+            if not e.free_symbols & set(joints):
+                raise RobotError(f"robot {name!r}: equations[{i}] = {e} does not involve the joints")
+        if not isinstance(self.joint_limits, (list, tuple)) or len(self.joint_limits) != n:
+            raise RobotError(f"robot {name!r}: joint_limits must hold {n} pairs (low, high)")
+        limits = tuple(_interval(p, f"joint_limits[{i}] ({joints[i].name})", name)
+                       for i, p in enumerate(self.joint_limits))
+        periodic = self._periodic(pose, name)
+        box = self._box(pose, periodic, name)
+        ikm = None
+        if self.ikm is not None:
+            ikm = _expressions(self.ikm, "ikm", name)
+            if len(ikm) != n:
+                raise RobotError(f"robot {name!r}: ikm has {len(ikm)} expressions for {n} joints")
+            for i, e in enumerate(ikm):
+                if e.free_symbols - set(pose):
+                    raise RobotError(f"robot {name!r}: ikm[{i}] uses symbols that are not pose symbols: "
+                                     f"{sorted(s.name for s in e.free_symbols - set(pose))}")
+        for attr, value in [("pose", pose), ("joints", joints), ("equations", equations),
+                            ("joint_limits", limits), ("pose_box", MappingProxyType(box)),
+                            ("periodic", MappingProxyType(periodic)), ("ikm", ikm)]:
+            object.__setattr__(self, attr, value)
+
+    def _periodic(self, pose, name) -> dict:
+        if not isinstance(self.periodic, Mapping):
+            raise RobotError(f"robot {name!r}: periodic must be a mapping {{symbol: period}}")
+        out = {}
+        for s, period in self.periodic.items():
+            if s not in pose:
+                raise RobotError(f"robot {name!r}: periodic axis {s!r} is not a pose symbol")
+            try:
+                period = float(period)
+            except (TypeError, ValueError):
+                raise RobotError(f"robot {name!r}: the period of {s} must be a number, got {period!r}") from None
+            if not (math.isfinite(period) and period > 0):
+                raise RobotError(f"robot {name!r}: the period of {s} must be positive and finite, got {period}")
+            out[s] = period
+        return out
+
+    def _box(self, pose, periodic, name) -> dict:
+        if not isinstance(self.pose_box, Mapping):
+            raise RobotError(f"robot {name!r}: pose_box must be a mapping {{symbol: (low, high)}}")
+        for s in self.pose_box:
+            if s not in pose:
+                raise RobotError(f"robot {name!r}: pose_box names {s!r}, which is not a pose symbol")
+            if s in periodic:
+                raise RobotError(f"robot {name!r}: pose_box bounds {s}, which is periodic")
+        box = {}
+        for s in pose:
+            if s in periodic:
+                continue
+            if s not in self.pose_box:
+                raise RobotError(f"robot {name!r}: pose_box has no bounds for the non-periodic axis {s}")
+            box[s] = _interval(self.pose_box[s], f"pose_box[{s}]", name)
+        return box
+
+    @property
+    def n(self) -> int:
+        """The number of degrees of freedom (pose symbols = joints = equations)."""
+        return len(self.pose)
+
+    @property
+    def joint_box(self) -> tuple[tuple[float, float], ...]:
+        """The joint limits, one (low, high) per joint."""
+        return self.joint_limits
+
+    @property
+    def pose_bounds(self) -> tuple[tuple[float, float], ...]:
+        """One (low, high) per pose axis; a periodic axis spans one period centred on 0."""
+        return tuple((-self.periodic[s] / 2, self.periodic[s] / 2) if s in self.periodic
+                     else self.pose_box[s] for s in self.pose)
+
+    @property
+    def periods(self) -> tuple[float | None, ...]:
+        """The period of each pose axis, None for a non-periodic one."""
+        return tuple(self.periodic.get(s) for s in self.pose)
+
+    def fingerprint(self) -> str:
+        """A hash of everything that defines the robot, the key of its caches."""
+        parts = [self.name, sp.srepr(self.pose), sp.srepr(self.joints), sp.srepr(self.equations),
+                 repr(self.joint_limits), repr(sorted((s.name, v) for s, v in self.pose_box.items())),
+                 repr(sorted((s.name, v) for s, v in self.periodic.items())),
+                 sp.srepr(self.ikm) if self.ikm is not None else "no-ikm"]
+        return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:20]
+
+    def __repr__(self) -> str:
+        return (f"Robot({self.name!r}, pose={[s.name for s in self.pose]}, "
+                f"joints={[s.name for s in self.joints]})")
+
+    def pose_index(self, symbol: sp.Symbol | str) -> int:
+        """The column of a pose symbol (or its name) in an (N, n) array of poses."""
+        return _index(self.pose, symbol, "pose", self.name)
+
+    def joint_index(self, symbol: sp.Symbol | str) -> int:
+        """The column of a joint symbol (or its name) in an (N, n) array of joint vectors."""
+        return _index(self.joints, symbol, "joint", self.name)
+
+
+def _index(symbols: Sequence[sp.Symbol], symbol, what: str, name: str) -> int:
+    key = symbol.name if isinstance(symbol, sp.Symbol) else str(symbol)
+    for i, s in enumerate(symbols):
+        if s.name == key:
+            return i
+    raise RobotError(f"robot {name!r} has no {what} symbol {key!r} "
+                     f"(it has {[s.name for s in symbols]})")

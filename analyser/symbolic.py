@@ -1,0 +1,202 @@
+"""sympy expressions to casadi graphs, in real arithmetic and in split complex arithmetic.
+
+casadi has no complex numbers (DESIGN.md section 3), so the homotopy's complex system is
+built on pairs (real part, imaginary part) of casadi SX expressions. Both walks read the
+sympy tree once, node by node; converting F alone and letting casadi differentiate it gives
+the smallest graphs.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable, Mapping
+
+import casadi as ca
+import sympy as sp
+
+from .errors import RobotError
+
+__all__ = ["to_casadi", "to_casadi_complex", "Complex"]
+
+_REAL_FUNCS: dict[type, Callable] = {
+    sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
+    sp.asin: ca.asin, sp.acos: ca.acos, sp.atan: ca.atan, sp.sinh: ca.sinh, sp.cosh: ca.cosh,
+    sp.tanh: ca.tanh, sp.Abs: ca.fabs,
+}
+
+
+def _number(expr) -> float | None:
+    if expr.is_Number or isinstance(expr, sp.NumberSymbol):
+        return float(expr)
+    return None
+
+
+def to_casadi(expr: sp.Expr, env: Mapping[sp.Symbol, ca.SX]) -> ca.SX:
+    """The casadi SX graph of a real sympy expression, with symbols replaced through ``env``."""
+    cache: dict = {}
+
+    def walk(e):
+        if e in cache:
+            return cache[e]
+        value = _number(e)
+        if value is not None:
+            out = ca.SX(value)
+        elif e.is_Symbol:
+            if e not in env:
+                raise RobotError(f"symbol {e} has no value in this expression")
+            out = env[e]
+        elif e.is_Add:
+            out = sum((walk(a) for a in e.args[1:]), walk(e.args[0]))
+        elif e.is_Mul:
+            out = walk(e.args[0])
+            for a in e.args[1:]:
+                out = out * walk(a)
+        elif e.is_Pow:
+            base, p = e.args
+            if p == sp.Rational(1, 2):
+                out = ca.sqrt(walk(base))
+            elif p == 2:
+                b = walk(base)
+                out = b * b
+            else:
+                out = walk(base) ** walk(p)
+        elif isinstance(e, sp.atan2):
+            out = ca.atan2(walk(e.args[0]), walk(e.args[1]))
+        elif type(e) in _REAL_FUNCS:
+            out = _REAL_FUNCS[type(e)](walk(e.args[0]))
+        else:
+            raise RobotError(f"analyser cannot compile {type(e).__name__} in {e}")
+        cache[e] = out
+        return out
+
+    return walk(sp.sympify(expr))
+
+
+class Complex:
+    """A complex casadi expression as a pair (re, im) of SX, with the operations of analytic maps."""
+
+    __slots__ = ("re", "im")
+
+    def __init__(self, re, im=0.0):
+        self.re, self.im = ca.SX(re), ca.SX(im)
+
+    def __add__(self, o: "Complex") -> "Complex":
+        return Complex(self.re + o.re, self.im + o.im)
+
+    def __mul__(self, o: "Complex") -> "Complex":
+        return Complex(self.re * o.re - self.im * o.im, self.re * o.im + self.im * o.re)
+
+    def reciprocal(self) -> "Complex":
+        d = self.re * self.re + self.im * self.im
+        return Complex(self.re / d, -self.im / d)
+
+    def power(self, k: int) -> "Complex":
+        if k < 0:
+            return self.reciprocal().power(-k)
+        out, base = Complex(1.0), self
+        while k:
+            if k & 1:
+                out = out * base
+            k >>= 1
+            if k:
+                base = base * base
+        return out
+
+    def exp(self) -> "Complex":
+        r = ca.exp(self.re)
+        return Complex(r * ca.cos(self.im), r * ca.sin(self.im))
+
+    def sin(self) -> "Complex":
+        return Complex(ca.sin(self.re) * ca.cosh(self.im), ca.cos(self.re) * ca.sinh(self.im))
+
+    def cos(self) -> "Complex":
+        return Complex(ca.cos(self.re) * ca.cosh(self.im), -ca.sin(self.re) * ca.sinh(self.im))
+
+
+_COMPLEX_FUNCS = {sp.sin: Complex.sin, sp.cos: Complex.cos, sp.exp: Complex.exp}
+
+
+def to_casadi_complex(expr: sp.Expr, env: Mapping[sp.Symbol, Complex]) -> Complex:
+    """The split complex graph of an analytic sympy expression (polynomials, sin, cos, exp).
+
+    Raises
+    ------
+    RobotError
+        For a node that is not analytic everywhere (sqrt, abs, a non-integer power, ...).
+    """
+    cache: dict = {}
+
+    def walk(e):
+        if e in cache:
+            return cache[e]
+        value = _number(e) if not e.has(sp.I) else None
+        if value is not None:
+            out = Complex(value)
+        elif e == sp.I:
+            out = Complex(0.0, 1.0)
+        elif e.is_Symbol:
+            out = env[e]
+        elif e.is_Add:
+            out = walk(e.args[0])
+            for a in e.args[1:]:
+                out = out + walk(a)
+        elif e.is_Mul:
+            out = walk(e.args[0])
+            for a in e.args[1:]:
+                out = out * walk(a)
+        elif e.is_Pow and e.args[1].is_Integer:
+            out = walk(e.args[0]).power(int(e.args[1]))
+        elif type(e) in _COMPLEX_FUNCS:
+            out = _COMPLEX_FUNCS[type(e)](walk(e.args[0]))
+        else:
+            raise RobotError(f"the direct-kinematics solver needs equations analytic in the joints; "
+                             f"{e} is not (use polynomials, sin, cos, exp)")
+        cache[e] = out
+        return out
+
+    return walk(sp.sympify(expr))
+
+
+def polynomial_form(equations, pose, periods):
+    """Rewrite F(q, X) as a polynomial system in the non-periodic pose axes and (cos, sin) pairs.
+
+    Each periodic axis phi of period T becomes the pair (c, s) = (cos u, sin u), u = 2 pi phi / T,
+    tied by c^2 + s^2 = 1, so that F is polynomial in the unknowns z.
+
+    Returns
+    -------
+    unknowns : tuple of the m sympy symbols z (the non-periodic pose axes, then c and s per periodic axis)
+    system : tuple of m sympy expressions in z and the joints
+    angle_of : list of (pose index, c index, s index, period) for rebuilding X from z
+
+    Raises
+    ------
+    RobotError
+        When an equation is not polynomial in z after the rewrite.
+    """
+    unknowns, angle_of, subs = [], [], {}
+    circles = []
+    for i, (s, period) in enumerate(zip(pose, periods)):
+        if period is None:
+            unknowns.append(s)
+            continue
+        u = sp.Dummy(f"u_{s.name}")
+        c, si = sp.symbols(f"c_{s.name} s_{s.name}")
+        subs[s] = u * period / (2 * math.pi) if period != 2 * math.pi else u
+        angle_of.append((i, len(unknowns), len(unknowns) + 1, period))
+        unknowns += [c, si]
+        circles.append((u, c, si))
+    system = []
+    for k, e in enumerate(equations):
+        e = sp.expand(sp.expand_trig(sp.expand(e.subs(subs))))
+        for u, c, si in circles:
+            e = e.subs({sp.cos(u): c, sp.sin(u): si})
+        e = sp.expand(e)
+        bad = [u for u, _, _ in circles if e.has(u)]
+        non_poly = [s for s in unknowns if not e.is_polynomial(s)]
+        if bad or non_poly:
+            raise RobotError(f"equations[{k}] is not polynomial in the non-periodic pose axes and in "
+                             f"(cos, sin) of the periodic ones, as the direct-kinematics solver needs")
+        system.append(e)
+    system += [c**2 + si**2 - 1 for _, c, si in circles]
+    return tuple(unknowns), tuple(system), angle_of
