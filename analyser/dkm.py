@@ -20,8 +20,9 @@ flagged (``flags`` holds "path-failure") if they still collide.
 Outside the joint limits the equations are solved all the same (they know nothing of the
 limits) and the result is flagged "outside-limits". A joint vector outside Q = g(W) has no
 real solution: an empty result. Near the image of the singular surface two real solutions
-merge; the solutions are then flagged "near-singular" (condition number of A above 1e8),
-and so is a joint vector where a nearly real candidate failed to polish into a solution.
+merge; the solutions are then flagged "near-singular" (condition number of A above 1e6,
+or a path that stalled where they merge), and so is a joint vector with a complex pair of
+solutions almost real or a nearly real candidate that failed to polish into a solution.
 """
 
 from __future__ import annotations
@@ -36,8 +37,9 @@ from .kinematics import Kinematics, as_points, wrap_pose
 
 __all__ = ["solve_dkm", "DKMResult", "DKMBatch", "track", "Track"]
 
-NEAR_SINGULAR_COND = 1e8
+NEAR_SINGULAR_COND = 1e6
 REAL_TOL = 1e-6
+SINGULAR_REAL_TOL = 1e-2
 RESIDUAL_TOL = 1e-10
 
 
@@ -90,6 +92,8 @@ class DKMBatch:
     q : (N, n) joint vectors.
     owner : (M,) index into q of each solution; solutions of one q are contiguous.
     poses, det_A, residual, cond_A : (M, n), (M,), (M,), (M,).
+    near_singular : (M,) bool, the solution is near a type-2 singularity (cond A > 1e6, or its
+        path stalled at a merging pair).
     counts : (N,) number of real solutions per joint vector.
     flags : N tuples of flags.
     """
@@ -99,6 +103,7 @@ class DKMBatch:
     det_A: np.ndarray
     residual: np.ndarray
     cond_A: np.ndarray
+    near_singular: np.ndarray
     flags: tuple[tuple[str, ...], ...] = field(repr=False)
 
     @property
@@ -113,10 +118,9 @@ class DKMBatch:
             raise IndexError(i)
         i %= len(self)
         sel = self.owner == i
-        cond = self.cond_A[sel]
         return DKMResult(q=self.q[i], poses=self.poses[sel], det_A=self.det_A[sel],
-                         residual=self.residual[sel], cond_A=cond,
-                         status=tuple("near-singular" if c > NEAR_SINGULAR_COND else "regular" for c in cond),
+                         residual=self.residual[sel], cond_A=self.cond_A[sel],
+                         status=tuple("near-singular" if s else "regular" for s in self.near_singular[sel]),
                          flags=self.flags[i])
 
     def __iter__(self):
@@ -134,11 +138,13 @@ def _paths(kin: Kinematics, q: np.ndarray, options) -> tuple[np.ndarray, np.ndar
 
 
 def _collisions(z: np.ndarray, status: np.ndarray) -> np.ndarray:
-    """(N,) bool: two finished paths of one joint vector end at the same point, or a path failed."""
+    """(N,) bool: a path failed early, or two finished paths of one joint vector end at the same
+    non-real point (a real double point is a singular target, not a failure)."""
     scale = 1 + np.abs(z).max(axis=2)
     d = np.abs(z[:, :, None, :] - z[:, None, :, :]).max(axis=3) / scale[:, :, None]
     done = status == 0
-    both = done[:, :, None] & done[:, None, :]
+    complex_end = np.abs(z.imag).max(axis=2) > REAL_TOL * scale
+    both = (done & complex_end)[:, :, None] & done[:, None, :]
     k = z.shape[1]
     same = (d < 1e-7) & both & ~np.eye(k, dtype=bool)[None]
     return same.any(axis=(1, 2)) | (status == 2).any(axis=1)
@@ -181,60 +187,75 @@ def solve_dkm(kinematics: Kinematics, q) -> DKMResult | DKMBatch:
         z[retry], status[retry] = _paths(kinematics, qa[retry], CONSERVATIVE_TRACKER)
     failed = _collisions(z, status)
     N, k, m = z.shape
-    flat = z.reshape(N * k, m)
-    owner = np.repeat(np.arange(N), k)
-    ok = status.reshape(-1) == 0
-    realish = ok & (np.abs(flat.imag).max(axis=1) <= REAL_TOL * (1 + np.abs(flat).max(axis=1)))
-    cand, owner = flat[realish], owner[realish]
-    X = _poses_of(kinematics, cand)
+    z, status, owner = z.reshape(N * k, m), status.reshape(-1), np.repeat(np.arange(N), k)
+    imag = np.abs(z.imag).max(axis=1) / (1 + np.abs(z).max(axis=1))
+    # endpoints of paths that stalled near t = 1 sit near a real double point: looser realness
+    realish = ((status == 0) & (imag <= REAL_TOL)) | ((status == 3) & (imag <= SINGULAR_REAL_TOL))
+    # a complex pair almost real: q lies close to the image of the singular surface
+    nearly_real = np.bincount(owner, weights=(status == 0) & (imag > REAL_TOL) & (imag < 1e-3),
+                              minlength=N) > 0
+    stalled, owner = status[realish] == 3, owner[realish]
+    X = _poses_of(kinematics, z[realish])
     qc = qa[owner]
-    for _ in range(6):
-        X, F = kinematics.newton_X(qc, X)
-    F = kinematics.F(qc, X)
-    residual = np.abs(F).reshape(len(X), -1).max(axis=1)
     # F is in the robot's own units (squared lengths for leg equations): scale by |q|^2
-    good = residual <= RESIDUAL_TOL * (1 + (qc ** 2).max(axis=1))
-    X, qc, owner, residual = wrap_pose(robot, X[good]), qc[good], owner[good], residual[good]
-    lost = np.bincount(np.repeat(np.arange(N), k)[realish][~good], minlength=N) > 0
-    X, qc, owner, residual, merged = _unique(robot, X, qc, owner, residual, N)
+    tol = RESIDUAL_TOL * (1 + (qc ** 2).max(axis=1))
+    X, residual = _polish(kinematics, qc, X, 6)
+    slow = np.flatnonzero(residual > tol)  # Newton converges linearly at a double point
+    if slow.size:
+        X[slow], residual[slow] = _polish(kinematics, qc[slow], X[slow], 40)
+    good = residual <= tol
+    lost = np.bincount(owner[~good], minlength=N) > 0
+    X, qc, owner, residual, stalled = wrap_pose(robot, X[good]), qc[good], owner[good], residual[good], stalled[good]
+    keep, merged = _unique(robot, X, owner, N)
+    X, qc, owner, residual, stalled = X[keep], qc[keep], owner[keep], residual[keep], stalled[keep]
     A = kinematics.A(qc, X).reshape(len(X), robot.n, robot.n)
     det_A = np.linalg.det(A) if len(X) else np.empty(0)
     cond = np.linalg.cond(A) if len(X) else np.empty(0)
+    near = stalled | (cond > NEAR_SINGULAR_COND)
     order = np.lexsort(_sort_keys(robot, X, owner))
-    X, owner, residual, det_A, cond = X[order], owner[order], residual[order], det_A[order], cond[order]
+    X, owner, residual, det_A, cond, near = (a[order] for a in (X, owner, residual, det_A, cond, near))
     inside = kinematics.within_limits(qa)
-    near = np.bincount(owner, weights=cond > NEAR_SINGULAR_COND, minlength=N) > 0
-    flags = tuple(tuple(f for f, on in (("outside-limits", not inside[i]),
-                                          ("near-singular", near[i] or lost[i] or merged[i]),
+    near_q = (np.bincount(owner, weights=near, minlength=N) > 0) | lost | merged | nearly_real
+    flags = tuple(tuple(f for f, on in (("outside-limits", not inside[i]), ("near-singular", near_q[i]),
                                           ("path-failure", failed[i])) if on)
                   for i in range(N))
-    batch = DKMBatch(q=qa, owner=owner, poses=X, det_A=det_A, residual=residual, cond_A=cond, flags=flags)
+    batch = DKMBatch(q=qa, owner=owner, poses=X, det_A=det_A, residual=residual, cond_A=cond,
+                     near_singular=near, flags=flags)
     return batch[0] if single else batch
+
+
+def _polish(kinematics: Kinematics, q: np.ndarray, X: np.ndarray, steps: int):
+    """Newton on the real system F(q, .) = 0: poses and their residual max |F|."""
+    for _ in range(steps):
+        X, _ = kinematics.newton_X(q, X)
+    F = kinematics.F(q, X).reshape(len(X), kinematics.robot.n)
+    residual = np.abs(F).max(axis=1, initial=0.0)
+    return X, np.where(np.isfinite(residual), residual, np.inf)
 
 
 def _sort_keys(robot, X, owner):
     periodic = [i for i, p in enumerate(robot.periods) if p is not None]
     others = [i for i, p in enumerate(robot.periods) if p is None]
-    # np.lexsort sorts by the last key first
-    return tuple(X[:, i] for i in reversed(periodic + others)) + (owner,)
+    # np.lexsort sorts by the last key first; rounding makes ties (mirror solutions) exact
+    R = np.round(X, 8)
+    return tuple(R[:, i] for i in reversed(periodic + others)) + (owner,)
 
 
-def _unique(robot, X, qc, owner, residual, N):
-    """Drop polished candidates that landed on the same pose as another of their joint vector
-    (a near-singular pair that Newton merged)."""
+def _unique(robot, X, owner, N):
+    """Which polished candidates to keep: not those that landed on the pose of an earlier one of
+    the same joint vector (a near-singular pair that Newton merged); and which q had such merges."""
     periods = np.array([p if p is not None else np.inf for p in robot.periods])
-    order = np.lexsort((X[:, 0], owner))
-    X, qc, owner, residual = X[order], qc[order], owner[order], residual[order]
-    k = int(np.bincount(owner, minlength=N).max(initial=0))
     keep = np.ones(len(X), dtype=bool)
+    order = np.lexsort((X[:, 0], owner))
+    Xs, os_ = X[order], owner[order]
+    k = int(np.bincount(owner, minlength=N).max(initial=0))
     for lag in range(1, k):  # compare each candidate with the next ones of the same owner
-        a, b = np.arange(len(X) - lag), np.arange(lag, len(X))
-        d = np.abs(X[a] - X[b])
+        a, b = np.arange(len(Xs) - lag), np.arange(lag, len(Xs))
+        d = np.abs(Xs[a] - Xs[b])
         d = np.where(np.isfinite(periods), np.minimum(d, periods - d), d).max(axis=1)
-        dup = (owner[a] == owner[b]) & (d <= 1e-7 * (1 + np.abs(X[a]).max(axis=1))) & keep[a]
-        keep[b[dup]] = False
-    merged = np.bincount(owner[~keep], minlength=N) > 0
-    return X[keep], qc[keep], owner[keep], residual[keep], merged
+        dup = (os_[a] == os_[b]) & (d <= 1e-7 * (1 + np.abs(Xs[a]).max(axis=1))) & keep[order[a]]
+        keep[order[b[dup]]] = False
+    return keep, np.bincount(owner[~keep], minlength=N) > 0
 
 
 @dataclass(frozen=True)
@@ -248,7 +269,7 @@ class Track:
     det_A : (K,) det A along the path.
     cond_A : (K,) condition number of A.
     sign_changes : indices k where sign(det A) differs between points k - 1 and k.
-    ill_conditioned : indices k where cond A exceeds 1e8.
+    ill_conditioned : indices k where cond A exceeds 1e6 (NEAR_SINGULAR_COND).
     ok : False if Newton failed to follow the solution (it was lost at ``q[len(q) - 1]``).
     """
     q: np.ndarray

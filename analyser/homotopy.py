@@ -183,7 +183,8 @@ class Homotopy:
         Returns
         -------
         z : (P, m) complex endpoints (the last point reached for failed paths).
-        status : (P,) int8: 0 reached t = 1, 1 diverged (at infinity), 2 step size too small.
+        status : (P,) int8: 0 reached t = 1, 1 diverged (at infinity), 2 step size too small,
+            3 step size too small after t = 0.9 (a singular endpoint: solutions merging at the target).
         """
         P = len(z0)
         z = np.array(z0, dtype=complex)
@@ -222,6 +223,7 @@ class Homotopy:
             status[acc[(t[acc] >= 1.0) & (status[acc] < 0)]] = 0
             active = a[status[a] < 0]
         status[status < 0] = 2
+        status[(status == 2) & (t > 0.9)] = 3
         done = np.flatnonzero(status == 0)
         if done.size:  # a zero-length step is two Newton corrections at t = 1
             zr, zi, _, _ = self._step(z[done].real, z[done].imag, np.ones(done.size), np.zeros(done.size),

@@ -1,0 +1,134 @@
+"""The `analyser` command line.
+
+    analyser robots                                   list the shipped robots
+    analyser dkm ROBOT --q 14.98 15.38 12.0           all direct-kinematic solutions
+    analyser dkm ROBOT --q-file FILE [--json]         one joint vector per line
+
+Errors in the input (a malformed robot file, a wrong number of joints, NaN) print one
+line on stderr and exit with code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .errors import AnalyserError, InputError
+from .loader import list_robots, load_robot, robot_summary
+
+__all__ = ["main"]
+
+
+def _geometry(pairs: list[str]) -> dict:
+    out = {}
+    for item in pairs or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.isidentifier():
+            raise InputError(f"--param takes NAME=VALUE, got {item!r}")
+        try:
+            out[key] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            out[key] = value
+    return out
+
+
+def read_q_file(path: str, n: int) -> np.ndarray:
+    """Joint vectors from a text file: one per line, numbers separated by spaces or commas, # comments."""
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise InputError(f"--q-file {path}: {exc.strerror}") from None
+    rows = []
+    for lineno, line in enumerate(text.splitlines(), 1):
+        line = line.split("#", 1)[0].replace(",", " ").strip()
+        if not line:
+            continue
+        try:
+            row = [float(v) for v in line.split()]
+        except ValueError:
+            raise InputError(f"{path}:{lineno}: not a list of numbers: {line!r}") from None
+        if len(row) != n:
+            raise InputError(f"{path}:{lineno}: {len(row)} values, the robot has {n} joints")
+        if not np.isfinite(row).all():
+            raise InputError(f"{path}:{lineno}: NaN or infinite value")
+        rows.append(row)
+    if not rows:
+        raise InputError(f"--q-file {path}: no joint vectors in the file")
+    return np.array(rows)
+
+
+def _cmd_robots(args) -> int:
+    robots = list_robots()
+    width = max(len(name) for name in robots)
+    for name, path in robots.items():
+        robot = load_robot(path)
+        print(f"{name:<{width}}  {robot.n} DOF  pose ({', '.join(s.name for s in robot.pose)})  "
+              f"joints ({', '.join(s.name for s in robot.joints)})  {robot_summary(path)}")
+    return 0
+
+
+def _cmd_dkm(args) -> int:
+    from .dkm import solve_dkm
+    from .kinematics import compile_robot
+
+    robot = load_robot(args.robot, **_geometry(args.param))
+    if args.q is not None:
+        if len(args.q) != robot.n:
+            raise InputError(f"--q has {len(args.q)} values, robot {robot.name!r} has {robot.n} joints "
+                             f"({', '.join(s.name for s in robot.joints)})")
+        q = np.array([args.q])
+    else:
+        q = read_q_file(args.q_file, robot.n)
+    kin = compile_robot(robot)
+    results = list(solve_dkm(kin, q))
+    if args.json:
+        json.dump([r.to_json() for r in results], sys.stdout, indent=1)
+        print()
+        return 0
+    names = [s.name for s in robot.pose]
+    for r in results:
+        print(f"q = ({', '.join(f'{v:.10g}' for v in r.q)}): {len(r)} real solutions"
+              + (f"  [{', '.join(r.flags)}]" if r.flags else ""))
+        if len(r):
+            print("  #  " + "".join(f"{nm:>12}" for nm in names) + "  det A   residual  status")
+        for i, (X, d, res, st) in enumerate(zip(r.poses, r.det_A, r.residual, r.status), 1):
+            print(f"  {i:<2} " + "".join(f"{v:12.6f}" for v in X)
+                  + f"  {'+' if d > 0 else '-':>5}  {res:9.1e}  {st}")
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="analyser", description="Uniqueness domains of parallel manipulators.")
+    sub = p.add_subparsers(dest="command", required=True)
+    sub.add_parser("robots", help="list the shipped robots").set_defaults(run=_cmd_robots)
+    d = sub.add_parser("dkm", help="all real direct-kinematic solutions of joint vectors")
+    d.add_argument("robot", help="a shipped robot's name or the path of a robot file")
+    src = d.add_mutually_exclusive_group(required=True)
+    src.add_argument("--q", type=float, nargs="+", metavar="Q", help="one joint vector")
+    src.add_argument("--q-file", metavar="FILE", help="joint vectors, one per line")
+    d.add_argument("--param", action="append", metavar="NAME=VALUE",
+                   help="a geometry argument of the robot file's make(), e.g. mirrored=True")
+    d.add_argument("--json", action="store_true", help="print JSON on stdout")
+    d.set_defaults(run=_cmd_dkm)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except AnalyserError as exc:
+        print(f"analyser: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("analyser: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,32 @@
+"""Shared fixtures: compiled kinematics of the shipped robots, built once per test session.
+
+The session uses its own cache folder, so the suite also checks the path from a clean
+machine: code generation, compilation and the start solutions of the homotopy.
+"""
+
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+os.environ.setdefault("ANALYSER_CACHE", tempfile.mkdtemp(prefix="analyser-test-cache-"))
+sys.path.insert(0, str(Path(__file__).parent))  # the oracles beside the tests
+
+import pytest  # noqa: E402
+
+from analyser import compile_robot, load_robot  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def rpr3():
+    return compile_robot(load_robot("rpr3"))
+
+
+@pytest.fixture(scope="session")
+def rpr3_mirrored():
+    return compile_robot(load_robot("rpr3", mirrored=True))
+
+
+@pytest.fixture(scope="session")
+def rpr2():
+    return compile_robot(load_robot("rpr2"))
