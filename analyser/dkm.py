@@ -127,14 +127,22 @@ class DKMBatch:
         return (self[i] for i in range(len(self)))
 
 
+CHUNK = 4096  # joint vectors tracked together: large enough to amortise numpy, small enough for the cache
+
+
 def _paths(kin: Kinematics, q: np.ndarray, options) -> tuple[np.ndarray, np.ndarray]:
     """Endpoints (N, k, m) and statuses (N, k) of the start solutions tracked to each q."""
     hom = kin.dkm
     N, k = len(q), len(hom.start)
-    z0 = np.tile(hom.start, (N, 1))
-    target_q = np.repeat(q, k, axis=0).astype(complex)
-    z, status = hom.track(z0, (hom.q_start, hom.e_start), (target_q, np.zeros_like(target_q)), options)
-    return z.reshape(N, k, -1), status.reshape(N, k)
+    z = np.empty((N, k, hom.m), dtype=complex)
+    status = np.empty((N, k), dtype=np.int8)
+    for lo in range(0, N, CHUNK):
+        part = q[lo:lo + CHUNK]
+        target = np.repeat(part, k, axis=0).astype(complex)
+        zc, sc = hom.track(np.tile(hom.start, (len(part), 1)), (hom.q_start, hom.e_start),
+                           (target, np.zeros_like(target)), options)
+        z[lo:lo + CHUNK], status[lo:lo + CHUNK] = zc.reshape(len(part), k, -1), sc.reshape(len(part), k)
+    return z, status
 
 
 def _collisions(z: np.ndarray, status: np.ndarray) -> np.ndarray:

@@ -38,7 +38,7 @@ from .codegen import BatchFunction, build_library
 from .robot import Robot
 from .symbolic import Complex, polynomial_form, to_casadi_complex
 
-__all__ = ["Homotopy", "TrackerOptions", "DEFAULT_TRACKER", "CONSERVATIVE_TRACKER"]
+__all__ = ["Homotopy", "TrackerOptions", "DEFAULT_TRACKER", "FAST_TRACKER", "CONSERVATIVE_TRACKER"]
 
 HOMOTOPY_VERSION = "1"
 
@@ -46,15 +46,18 @@ HOMOTOPY_VERSION = "1"
 @dataclass(frozen=True)
 class TrackerOptions:
     """Step control of the path tracker (t runs from 0 to 1)."""
-    initial_step: float = 0.05
-    max_step: float = 0.2
+    initial_step: float = 0.1
+    max_step: float = 0.5
     min_step: float = 1e-9
-    predictor_tol: float = 1e-3     # first Newton correction, relative to 1 + |z|
+    predictor_tol: float = 3e-3     # first Newton correction, relative to 1 + |z|
     divergence: float = 1e8         # |z| beyond which a path is at infinity
     max_iterations: int = 4000
 
 
+# Path jumping that loses a solution makes two paths end together, which solve_dkm detects and
+# tracks again with CONSERVATIVE_TRACKER; the second Newton correction must contract tenfold.
 DEFAULT_TRACKER = TrackerOptions()
+FAST_TRACKER = TrackerOptions(initial_step=0.3, max_step=1.0, predictor_tol=3e-2)
 CONSERVATIVE_TRACKER = TrackerOptions(initial_step=0.01, max_step=0.02, predictor_tol=1e-4)
 
 
@@ -135,10 +138,13 @@ class Homotopy:
 
     @staticmethod
     def _step_function(g_fun: ca.Function, m: int, n: int) -> ca.Function:
-        zr, zi = ca.SX.sym("zr", m), ca.SX.sym("zi", m)
-        t, h = ca.SX.sym("t"), ca.SX.sym("h")
-        q0r, q0i, dqr, dqi = (ca.SX.sym(s, n) for s in ("q0r", "q0i", "dqr", "dqi"))
-        e0r, e0i, der, dei = (ca.SX.sym(s, n) for s in ("e0r", "e0i", "der", "dei"))
+        """One predictor-corrector step: Z = (Re z, Im z), th = (t, h), C = the segment's ends
+        (q0, dq, e0, de, each real then imaginary parts) -> the corrected point at t + h and the
+        sizes of the two Newton corrections relative to 1 + |z|."""
+        Z, th, C = ca.SX.sym("Z", 2 * m), ca.SX.sym("th", 2), ca.SX.sym("C", 8 * n)
+        zr, zi = Z[:m], Z[m:]
+        t, h = th[0], th[1]
+        q0r, q0i, dqr, dqi, e0r, e0i, der, dei = ca.vertsplit(C, n)
         pad = ca.SX.zeros(m - n)
 
         def H(ar, ai, tau):
@@ -166,9 +172,8 @@ class Homotopy:
             dr, di = _csolve(Jr, Ji, -Hr, -Hi)
             pr, pi = pr + dr, pi + di
             corrections.append(ca.norm_inf(ca.vertcat(dr, di)) / scale)
-        return ca.Function("track_step",
-                           [zr, zi, t, h, q0r, q0i, dqr, dqi, e0r, e0i, der, dei],
-                           [ca.densify(pr), ca.densify(pi), corrections[0], corrections[1]])
+        return ca.Function("track_step", [Z, th, C],
+                           [ca.densify(ca.vertcat(pr, pi)), ca.densify(ca.vertcat(*corrections))])
 
     # --- tracking -----------------------------------------------------------------------
     def track(self, z0: np.ndarray, p0: tuple[np.ndarray, np.ndarray], p1: tuple[np.ndarray, np.ndarray],
@@ -186,29 +191,28 @@ class Homotopy:
         status : (P,) int8: 0 reached t = 1, 1 diverged (at infinity), 2 step size too small,
             3 step size too small after t = 0.9 (a singular endpoint: solutions merging at the target).
         """
-        P = len(z0)
-        z = np.array(z0, dtype=complex)
-        q0, e0 = (np.broadcast_to(a, (P, self.robot.n)).astype(complex) for a in p0)
-        dq = np.broadcast_to(p1[0], (P, self.robot.n)) - q0
-        de = np.broadcast_to(p1[1], (P, self.robot.n)) - e0
-        const = [q0.real, q0.imag, dq.real, dq.imag, e0.real, e0.imag, de.real, de.imag]
-        const = [np.ascontiguousarray(c) for c in const]
+        P, n, m = len(z0), self.robot.n, self.m
+        Z = np.concatenate([np.real(z0), np.imag(z0)], axis=1)
+        q0, e0 = (np.broadcast_to(a, (P, n)).astype(complex) for a in p0)
+        dq = np.broadcast_to(p1[0], (P, n)) - q0
+        de = np.broadcast_to(p1[1], (P, n)) - e0
+        C = np.concatenate([q0.real, q0.imag, dq.real, dq.imag, e0.real, e0.imag, de.real, de.imag], axis=1)
         t = np.zeros(P)
         h = np.full(P, options.initial_step)
-        streak = np.zeros(P, dtype=int)
+        streak = np.zeros(P, dtype=np.int8)
         status = np.full(P, -1, dtype=np.int8)
         active = np.arange(P)
         for _ in range(options.max_iterations):
             if active.size == 0:
                 break
             a = active
+            whole = a.size == P  # no gathering while every path is still running
             hh = np.minimum(h[a], 1.0 - t[a])
-            zr, zi, r1, r2 = self._step(z[a].real, z[a].imag, t[a], hh, *[c[a] for c in const])
-            r1, r2 = r1[:, 0], r2[:, 0]
-            ok = (np.isfinite(r1) & np.isfinite(r2) & (r1 < options.predictor_tol)
-                  & (r2 < 0.1 * r1 + 1e-13))
+            Zn, r = self._step(Z if whole else Z[a], np.stack([t[a], hh], axis=1), C if whole else C[a])
+            r1, r2 = r[:, 0], r[:, 1]
+            ok = (r1 < options.predictor_tol) & (r2 < 0.1 * r1 + 1e-13)  # False for NaN
             acc = a[ok]
-            z[acc] = zr[ok] + 1j * zi[ok]
+            Z[acc] = Zn[ok]
             t[acc] += hh[ok]
             streak[acc] += 1
             grow = acc[streak[acc] >= 3]
@@ -218,18 +222,16 @@ class Homotopy:
             h[rej] /= 2
             streak[rej] = 0
             status[rej[h[rej] < options.min_step]] = 2
-            big = np.abs(z[acc]).max(axis=1) > options.divergence
-            status[acc[big]] = 1
+            status[acc[np.abs(Zn[ok]).max(axis=1) > options.divergence]] = 1
             status[acc[(t[acc] >= 1.0) & (status[acc] < 0)]] = 0
             active = a[status[a] < 0]
         status[status < 0] = 2
         status[(status == 2) & (t > 0.9)] = 3
         done = np.flatnonzero(status == 0)
         if done.size:  # a zero-length step is two Newton corrections at t = 1
-            zr, zi, _, _ = self._step(z[done].real, z[done].imag, np.ones(done.size), np.zeros(done.size),
-                                      *[c[done] for c in const])
-            z[done] = zr + 1j * zi
-        return z, status
+            Z[done] = self._step(Z[done], np.stack([np.ones(done.size), np.zeros(done.size)], axis=1),
+                                 C[done])[0]
+        return Z[:, :m] + 1j * Z[:, m:], status
 
     def residual(self, z: np.ndarray, q: np.ndarray, e: np.ndarray) -> np.ndarray:
         """max |H(z; q, e)| per row: (P,)."""

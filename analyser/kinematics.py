@@ -40,8 +40,11 @@ def as_points(value, n: int, what: str) -> tuple[np.ndarray, bool]:
     if a.ndim != 2 or a.shape[1] != n:
         raise InputError(f"{what} must have {n} values per point (shape ({n},) or (N, {n})), "
                          f"got shape {np.shape(value)}")
-    bad = ~np.isfinite(a).all(axis=1)
-    if bad.any():
+    if not np.isfinite(a.sum()):  # fast path; the row-wise check only on failure
+        bad = ~np.isfinite(a).all(axis=1)
+        if not bad.any():
+            return a, single
+
         raise InputError(f"{what} holds NaN or infinite values (row {int(np.argmax(bad))}: {a[bad][0].tolist()})")
     return a, single
 
