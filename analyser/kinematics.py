@@ -20,7 +20,7 @@ import numpy as np
 from .codegen import BatchFunction, build_library
 from .errors import InputError
 from .robot import Robot
-from .symbolic import to_casadi
+from .symbolic import ikm_expressions, to_casadi
 
 __all__ = ["Kinematics", "compile_robot", "as_points", "wrap_pose"]
 
@@ -91,9 +91,11 @@ class Kinematics:
                         ["q", "X"], ["X_next", "F"]),
             ca.Function("newton_q", [q, X], [ca.densify(q - ca.solve(B, F))], ["q", "X"], ["q_next"]),
         ]
-        if robot.ikm is not None:
-            g = ca.vertcat(*[to_casadi(e, env) for e in robot.ikm])
+        ikm = ikm_expressions(robot)
+        if ikm is not None:
+            g = ca.vertcat(*[to_casadi(e, env) for e in ikm])
             functions.append(ca.Function("g", [X], [ca.densify(g)], ["X"], ["q"]))
+            functions.append(ca.Function("g_jacobian", [X], [flat(ca.jacobian(g, X))], ["X"], ["dg"]))
         lib = build_library(functions, f"kin_{robot.name.replace('-', '_')}")
         self._f = {f.name(): BatchFunction(f, lib) for f in functions}
         self.compiled = lib is not None
@@ -143,8 +145,9 @@ class Kinematics:
         return (self.g(q), q) if X is None else (q, X)
 
     def g(self, X) -> np.ndarray:
-        """The IKM q = g(X), (N, n): the robot's explicit ikm, else Newton on F(., X) = 0 in q
-        from the centre of the joint box (one IKM solution, the paper's hypothesis)."""
+        """The IKM q = g(X), (N, n): the robot's explicit ikm (or one solved from F by sympy),
+        else Newton on F(., X) = 0 in q from the centre of the joint box (one IKM solution,
+        the paper's hypothesis)."""
         if "g" in self._f:
             return self._call("g", X)
         Xa, single = as_points(X, self.robot.n, "X")
@@ -156,6 +159,12 @@ class Kinematics:
             if done:
                 break
         return q[0] if single else q
+
+    def g_jacobian(self, X) -> np.ndarray:
+        """dg/dX, (N, n, n); needs an explicit or solvable IKM."""
+        if "g_jacobian" not in self._f:
+            raise InputError(f"robot {self.robot.name!r} has no explicit IKM g(X) (give ikm=... in its file)")
+        return self._call("g_jacobian", X, shape=(self.robot.n, self.robot.n))
 
     def newton_X(self, q: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One Newton step on F(q, .) = 0 from X: (X_next, F(q, X)), arrays (N, n)."""

@@ -12,6 +12,7 @@ import math
 from typing import Callable, Mapping
 
 import casadi as ca
+import numpy as np
 import sympy as sp
 
 from .errors import RobotError
@@ -200,3 +201,34 @@ def polynomial_form(equations, pose, periods):
         system.append(e)
     system += [c**2 + si**2 - 1 for _, c, si in circles]
     return tuple(unknowns), tuple(system), angle_of
+
+
+def ikm_expressions(robot) -> tuple[sp.Expr, ...] | None:
+    """The IKM q = g(X) as sympy expressions: the robot's own, or solved from F when each
+    equation involves one joint (choosing the branch that lands in the joint limits), else None."""
+    if robot.ikm is not None:
+        return robot.ikm
+    joints = set(robot.joints)
+    used = [e.free_symbols & joints for e in robot.equations]
+    if any(len(u) != 1 for u in used) or len({next(iter(u)) for u in used}) != robot.n:
+        return None
+    rng = np.random.default_rng(0)
+    lo, hi = np.array(robot.pose_bounds).T
+    samples = rng.uniform(lo, hi, size=(200, robot.n))
+    by_joint = {}
+    for e, u in zip(robot.equations, used):
+        qj = next(iter(u))
+        k = robot.joints.index(qj)
+        jlo, jhi = robot.joint_limits[k]
+        best, best_hits = None, 0
+        for branch in sp.solve(e, qj):
+            f = sp.lambdify(robot.pose, branch, "numpy")
+            with np.errstate(all="ignore"):
+                v = np.asarray(f(*samples.T), dtype=complex) * np.ones(len(samples))
+            hits = int(np.sum((np.abs(v.imag) < 1e-12) & (v.real >= jlo) & (v.real <= jhi)))
+            if hits > best_hits:
+                best, best_hits = branch, hits
+        if best is None:
+            return None
+        by_joint[k] = best
+    return tuple(by_joint[k] for k in range(robot.n))

@@ -1,0 +1,230 @@
+"""The reachable joint space Q = g(W) as a 2^n-tree of the joint box (paper, equation 9).
+
+Sampling poses and marking where g sends them leaves holes; imaging every pose cell
+conservatively costs millions of boxes. Instead: inside the joint box, the number of
+direct-kinematic solutions can only change across the image g(S) of the singular surface
+(the joint-limit surfaces map onto the faces of the box). So
+
+1. every singular leaf of W is cut into boxes small enough that the interval enclosure of
+   g over each is at most ``spread`` joint cells wide; every joint cell meeting one of
+   them is marked: the marked band covers g(S), whatever the sampling;
+2. the unmarked cells split into connected components, on each of which the number of
+   DKM solutions is constant; it is counted with `solve_dkm` at a few cells of each;
+3. Q is the marked band (g(S) lies in Q) and the components with at least one solution.
+
+The marked grid is then compressed into the tree of its uniform blocks. The components,
+with their solution counts, are the raw material of the joint-space domains.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .interval import IntervalFunction
+from .kinematics import Kinematics
+from .tree import Tree, tree_from_grid
+
+__all__ = ["JointSpace", "JointGrid", "image_cells", "build_joint_space"]
+
+
+@dataclass(frozen=True)
+class JointGrid:
+    """The uniform grid of the joint box at ``depth`` (2^depth cells per axis), for marking images."""
+    lo: np.ndarray
+    hi: np.ndarray
+    depth: int
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return (1 << self.depth,) * len(self.lo)
+
+    @property
+    def width(self) -> np.ndarray:
+        return (self.hi - self.lo) / (1 << self.depth)
+
+    def cell_of(self, q: np.ndarray) -> np.ndarray:
+        """Flat index of the cell holding each joint vector (M, n); -1 outside the box."""
+        q = np.asarray(q, dtype=float).reshape(-1, len(self.lo))
+        c = np.floor((q - self.lo) / self.width).astype(np.int64)
+        res = 1 << self.depth
+        inside = np.all((q >= self.lo) & (q <= self.hi), axis=1)
+        c = np.clip(c, 0, res - 1)
+        return np.where(inside, np.ravel_multi_index(c.T, self.shape), -1)
+
+    def rasterize(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The cells met by each box (M, n): (flat cell index, box index) pairs, boxes clipped to the grid."""
+        n = len(self.lo)
+        res = 1 << self.depth
+        a = np.floor((lo - self.lo) / self.width).astype(np.int64)
+        b = np.floor((hi - self.lo) / self.width).astype(np.int64)
+        meets = np.all((b >= 0) & (a < res), axis=1)
+        a, b = np.clip(a, 0, res - 1), np.clip(b, 0, res - 1)
+        box = np.flatnonzero(meets)
+        a, b = a[box], b[box]
+        extent = b - a + 1
+        cells, owners = [], []
+        # group boxes by extent so that each group enumerates a fixed offset block
+        code = np.ravel_multi_index(extent.T - 1, (res,) * n) if len(extent) else extent[:, 0]
+        order = np.argsort(code, kind="stable")
+        bounds = np.flatnonzero(np.diff(code[order])) + 1
+        for sel in np.split(order, bounds):
+            if sel.size == 0:
+                continue
+            ext = extent[sel[0]]
+            offs = np.stack(np.meshgrid(*[np.arange(e) for e in ext], indexing="ij"), axis=-1).reshape(-1, n)
+            c = a[sel][:, None, :] + offs[None, :, :]
+            cells.append(np.ravel_multi_index(c.reshape(-1, n).T, self.shape))
+            owners.append(np.repeat(box[sel], len(offs)))
+        if not cells:
+            return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
+        return np.concatenate(cells), np.concatenate(owners)
+
+
+def image_cells(g_bounds: IntervalFunction, kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray,
+                grid: JointGrid, spread: float = 2.0, max_splits: int = 30,
+                surface: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The joint cells met by the image g(box) of each pose box (M, n), conservatively.
+
+    Each box is halved, along the axis that moves g the most (from dg/dX at its centre),
+    until the enclosure of g over each piece is at most ``spread`` cells wide. With
+    ``surface=True``, ``g_bounds`` also encloses one more expression (det A) after g, and
+    pieces on which it is certified nonzero are dropped: only the image of the surface
+    det A = 0 is marked, a band ``spread`` cells thick, not the image of whole leaves.
+
+    Returns
+    -------
+    cells, owner : flat indices of the joint cells met and the box each comes from (a pair
+        may repeat).
+    """
+    target = spread * grid.width
+    owner = np.arange(len(lo))
+    lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
+    out_cells, out_owner = [], []
+    for it in range(max_splits + 1):
+        if len(lo) == 0:
+            break
+        L, H = g_bounds(lo, hi)
+        if surface:
+            on = (L[:, -1] <= 0) & (H[:, -1] >= 0)
+            lo, hi, owner, L, H = lo[on], hi[on], owner[on], L[on, :-1], H[on, :-1]
+        done = np.all(H - L <= target, axis=1) | (it == max_splits)
+        if done.any():
+            c, b = grid.rasterize(L[done], H[done])
+            out_cells.append(c)
+            out_owner.append(owner[done][b])
+        lo, hi, owner = lo[~done], hi[~done], owner[~done]
+        if len(lo) == 0:
+            break
+        J = np.abs(kinematics.g_jacobian((lo + hi) / 2))         # (M, n, n): dg_i / dX_j
+        axis = np.argmax(J.max(axis=1) * (hi - lo), axis=1)
+        mid = (lo[np.arange(len(lo)), axis] + hi[np.arange(len(lo)), axis]) / 2
+        lo2, hi2 = lo.copy(), hi.copy()
+        hi[np.arange(len(lo)), axis] = mid
+        lo2[np.arange(len(lo)), axis] = mid
+        lo, hi = np.concatenate([lo, lo2]), np.concatenate([hi, hi2])
+        owner = np.concatenate([owner, owner])
+    if not out_cells:
+        return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
+    return np.concatenate(out_cells), np.concatenate(out_owner)
+
+
+@dataclass(frozen=True, eq=False)
+class JointSpace:
+    """The joint-space tree: leaves over the joint box with their component of Q - g(S).
+
+    Attributes
+    ----------
+    tree : the leaves (uniform blocks of the marking grid).
+    component : (N,) int32, the component of the unmarked cells that holds the leaf, -1 for
+        leaves of the marked band around g(S).
+    counts : (C,) the number of DKM solutions (in the pose box) in each component.
+    count_disagreements : (C,) how many sampled cells of the component gave another count.
+    grid : the marking grid at the tree's depth.
+    """
+    tree: Tree
+    component: np.ndarray
+    counts: np.ndarray
+    count_disagreements: np.ndarray
+    grid: JointGrid
+
+    @property
+    def singular_image(self) -> np.ndarray:
+        """(N,) bool: leaves of the marked band around g(S)."""
+        return self.component < 0
+
+    @property
+    def reachable(self) -> np.ndarray:
+        """(N,) bool: leaves in Q (the band around g(S), or a component with solutions)."""
+        c = self.component
+        return (c < 0) | (self.counts[np.maximum(c, 0)] > 0)
+
+    def volume(self) -> float:
+        return float(self.tree.volumes()[self.reachable].sum())
+
+    def box_volume(self) -> float:
+        return float(np.prod(self.grid.hi - self.grid.lo))
+
+    def contains(self, q: np.ndarray) -> np.ndarray:
+        """(M,) bool: each joint vector lies in a reachable leaf."""
+        leaf = self.tree.locate(q)
+        return (leaf >= 0) & self.reachable[np.maximum(leaf, 0)]
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {**self.tree.arrays("q_"), "q_component": self.component, "q_counts": self.counts,
+                "q_count_disagreements": self.count_disagreements}
+
+    @classmethod
+    def from_arrays(cls, data) -> "JointSpace":
+        tree = Tree.from_arrays(data, "q_")
+        return cls(tree=tree, component=np.asarray(data["q_component"]), counts=np.asarray(data["q_counts"]),
+                   count_disagreements=np.asarray(data["q_count_disagreements"]),
+                   grid=JointGrid(lo=tree.lo, hi=tree.hi, depth=tree.depth))
+
+
+def count_solutions(kinematics: Kinematics, q: np.ndarray) -> np.ndarray:
+    """The number of real DKM solutions of each joint vector that lie in the pose box."""
+    from .dkm import solve_dkm
+    batch = solve_dkm(kinematics, q)
+    robot = kinematics.robot
+    ok = np.ones(len(batch.poses), dtype=bool)
+    for i, (lo, hi) in enumerate(robot.pose_bounds):
+        if robot.periods[i] is None:
+            ok &= (batch.poses[:, i] >= lo) & (batch.poses[:, i] <= hi)
+    return np.bincount(batch.owner[ok], minlength=len(q))
+
+
+def build_joint_space(kinematics: Kinematics, g_bounds: IntervalFunction, lo: np.ndarray, hi: np.ndarray,
+                      depth: int, spread: float = 2.0, samples: int = 3,
+                      rng: np.random.Generator | None = None) -> JointSpace:
+    """Q at ``depth`` from the singular leaves [lo, hi] of W (see the module docstring).
+
+    ``g_bounds`` encloses g and then det A (with q = g(X)) over pose boxes.
+
+    ``samples`` cells of each component (chosen with ``rng``) are solved to count its solutions;
+    the count is their majority, and disagreements are recorded.
+    """
+    from scipy import ndimage
+    robot = kinematics.robot
+    rng = np.random.default_rng(0) if rng is None else rng
+    jlo, jhi = np.array(robot.joint_limits, dtype=float).T
+    grid = JointGrid(lo=jlo, hi=jhi, depth=depth)
+    cells, _ = image_cells(g_bounds, kinematics, lo, hi, grid, spread, surface=True)
+    marked = np.zeros(int(np.prod(grid.shape)), dtype=bool)
+    marked[cells] = True
+    comp, count = ndimage.label(~marked.reshape(grid.shape))   # face connectivity
+    comp = comp.ravel().astype(np.int32) - 1                       # -1: marked
+    # a few random cells of each component, solved in one batch
+    order = np.argsort(comp, kind="stable")
+    starts = np.searchsorted(comp[order], np.arange(count))
+    sizes = np.bincount(comp[comp >= 0], minlength=count)
+    picks = (starts[:, None] + (rng.random((count, samples)) * sizes[:, None]).astype(np.int64))
+    cells_q = order[picks.ravel()]
+    centre = grid.lo + (np.stack(np.unravel_index(cells_q, grid.shape), axis=1) + 0.5) * grid.width
+    found = count_solutions(kinematics, centre).reshape(count, samples)
+    counts = np.array([np.bincount(row).argmax() for row in found], dtype=np.int64)
+    disagreements = (found != counts[:, None]).sum(axis=1)
+    tree, label = tree_from_grid(jlo, jhi, [False] * robot.n, comp.reshape(grid.shape))
+    return JointSpace(tree=tree, component=label.astype(np.int32), counts=counts,
+                      count_disagreements=disagreements, grid=grid)

@@ -1,0 +1,293 @@
+"""A 2^n-tree over a box, stored as arrays of leaves, with periodic axes.
+
+A leaf is a dyadic cell: its level L and its integer coordinates c (0 <= c_i < 2^L), so
+that it spans lo + (c + [0, 1]) * (hi - lo) / 2^L. There is no Python object per cell:
+a tree is the arrays ``level`` (N,) and ``coords`` (N, n), sorted by a key that makes
+lookups binary searches. Children of c are 2c + b for the 2^n bit vectors b; for n = 2:
+
+        axis 1
+          ^
+          |  +-----+-----+
+          |  |  2  |  3  |      child k has b_i = bit i of k:
+          |  +-----+-----+      0 = (0, 0), 1 = (1, 0), 2 = (0, 1), 3 = (1, 1)
+          |  |  0  |  1  |
+          |  +-----+-----+
+          +-----------------> axis 0
+
+`build` subdivides from the root with any vectorised classifier; `adjacency` gives the
+face-adjacent pairs of leaves of any levels, across the seams of periodic axes; `locate`
+gives the leaf holding each of an array of points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["Tree", "build_tree", "tree_from_grid"]
+
+
+@dataclass(frozen=True, eq=False)
+class Tree:
+    """The leaves of a 2^n-tree over the box [lo, hi] (periodic axes wrap around).
+
+    Attributes
+    ----------
+    lo, hi : (n,) the box.
+    periodic : (n,) bool, which axes wrap.
+    depth : the deepest level allowed.
+    level : (N,) int8, the level of each leaf.
+    coords : (N, n) int64, integer coordinates of each leaf at its level.
+    """
+    lo: np.ndarray
+    hi: np.ndarray
+    periodic: tuple[bool, ...]
+    depth: int
+    level: np.ndarray
+    coords: np.ndarray
+
+    def __post_init__(self):
+        n = len(self.lo)
+        if n * self.depth > 60:
+            raise ValueError(f"a 2^{n}-tree of depth {self.depth} does not fit 64-bit keys (n * depth <= 60)")
+        keys = self._keys(self.level, self.coords)
+        order = np.argsort(keys, kind="stable")
+        if not np.all(order == np.arange(len(order))):  # store the leaves in key order
+            object.__setattr__(self, "level", self.level[order])
+            object.__setattr__(self, "coords", self.coords[order])
+            keys = keys[order]
+        object.__setattr__(self, "_sorted_keys", keys)
+        object.__setattr__(self, "_order", order)
+
+    @property
+    def n(self) -> int:
+        return len(self.lo)
+
+    def __len__(self) -> int:
+        return len(self.level)
+
+    @property
+    def build_order(self) -> np.ndarray:
+        """For leaf i in storage order, its index in the arrays the tree was built from."""
+        return self._order
+
+    # --- geometry ---------------------------------------------------------------------
+    def bounds(self, idx=None) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper corners (M, n) of the leaves (all, or those indexed by ``idx``)."""
+        level = self.level if idx is None else self.level[idx]
+        coords = self.coords if idx is None else self.coords[idx]
+        width = (self.hi - self.lo) / (2.0 ** level.astype(float))[:, None]
+        lo = self.lo + coords * width
+        return lo, lo + width
+
+    def centres(self, idx=None) -> np.ndarray:
+        lo, hi = self.bounds(idx)
+        return (lo + hi) / 2
+
+    def volumes(self, idx=None) -> np.ndarray:
+        level = self.level if idx is None else self.level[idx]
+        return float(np.prod(self.hi - self.lo)) / 2.0 ** (self.n * level.astype(float))
+
+    # --- keys and lookups ---------------------------------------------------------------
+    def _keys(self, level, coords) -> np.ndarray:
+        n = self.n
+        level = np.asarray(level, dtype=np.int64)
+        offset = ((1 << (n * level)) - 1) // ((1 << n) - 1)   # cells on all coarser levels
+        key = offset.copy()
+        for i in range(n):
+            key += coords[:, i].astype(np.int64) << (level * i)
+        return key
+
+    def find(self, level, coords) -> np.ndarray:
+        """The index of the leaf with exactly this level and coordinates, or -1."""
+        if len(level) == 0:
+            return np.empty(0, dtype=np.int64)
+        keys = self._keys(level, coords)
+        pos = np.searchsorted(self._sorted_keys, keys)
+        pos = np.minimum(pos, len(self._sorted_keys) - 1)
+        return np.where(self._sorted_keys[pos] == keys, pos, -1)
+
+    def _containing(self, level, coords) -> np.ndarray:
+        """The leaf at level <= ``level`` that contains the cell (level, coords), or -1."""
+        out = np.full(len(level), -1, dtype=np.int64)
+        pending = np.arange(len(level))
+        lev, crd = np.asarray(level, dtype=np.int64).copy(), coords.copy()
+        while pending.size:
+            found = self.find(lev[pending], crd[pending])
+            hit = found >= 0
+            out[pending[hit]] = found[hit]
+            pending = pending[~hit & (lev[pending] > 0)]
+            lev[pending] -= 1
+            crd[pending] >>= 1
+        return out
+
+    def locate(self, points: np.ndarray) -> np.ndarray:
+        """(M,) index of the leaf holding each point (M, n), -1 outside the box.
+
+        Periodic coordinates are wrapped first; a point on a face between leaves goes to the
+        leaf on its upper side.
+        """
+        p = np.asarray(points, dtype=float).reshape(-1, self.n)
+        span = self.hi - self.lo
+        u = (p - self.lo) / span
+        per = np.array(self.periodic)
+        u[:, per] = u[:, per] % 1.0
+        inside = np.all((u >= 0) & (u <= 1), axis=1)
+        res = 1 << self.depth
+        c = np.clip(np.floor(u * res), 0, res - 1).astype(np.int64)
+        out = np.full(len(p), -1, dtype=np.int64)
+        idx = np.flatnonzero(inside)
+        out[idx] = self._containing(np.full(idx.size, self.depth), c[idx])
+        return out
+
+    # --- adjacency ----------------------------------------------------------------------
+    def adjacency(self) -> tuple[np.ndarray, np.ndarray]:
+        """Face-adjacent pairs of leaves, each once: arrays (E,) i < j, and the axis of the face.
+
+        For each leaf and each of its 2n faces, the neighbour is the leaf at the same or a
+        coarser level that holds the same-level cell across the face; a finer neighbour
+        finds this leaf from its own side. Periodic axes wrap.
+        """
+        pairs, axes = [], []
+        level = self.level.astype(np.int64)
+        for axis in range(self.n):
+            for step in (-1, 1):
+                c = self.coords.copy()
+                c[:, axis] += step
+                size = np.int64(1) << level
+                if self.periodic[axis]:
+                    c[:, axis] %= size
+                    ok = level > 0
+                else:
+                    ok = (c[:, axis] >= 0) & (c[:, axis] < size)
+                src = np.flatnonzero(ok)
+                nb = self._containing(level[src], c[src])
+                hit = (nb >= 0) & (nb != src)
+                pairs.append(np.stack([src[hit], nb[hit]], axis=1))
+                axes.append(np.full(hit.sum(), axis, dtype=np.int8))
+        p = np.concatenate(pairs)
+        ax = np.concatenate(axes)
+        p.sort(axis=1)
+        key = p[:, 0] * len(self) + p[:, 1]
+        key, first = np.unique(key, return_index=True)
+        return p[first, 0], p[first, 1], ax[first]
+
+    def adjacency_matrix(self):
+        """The leaf adjacency as a symmetric scipy.sparse CSR matrix (N, N)."""
+        from scipy.sparse import coo_matrix
+        i, j, _ = self.adjacency()
+        data = np.ones(2 * len(i), dtype=np.int8)
+        return coo_matrix((data, (np.concatenate([i, j]), np.concatenate([j, i]))),
+                          shape=(len(self), len(self))).tocsr()
+
+    # --- storage ------------------------------------------------------------------------
+    def arrays(self, prefix: str) -> dict[str, np.ndarray]:
+        return {f"{prefix}lo": self.lo, f"{prefix}hi": self.hi, f"{prefix}periodic": np.array(self.periodic),
+                f"{prefix}depth": np.array(self.depth), f"{prefix}level": self.level,
+                f"{prefix}coords": self.coords}
+
+    @classmethod
+    def from_arrays(cls, data, prefix: str) -> "Tree":
+        return cls(lo=np.asarray(data[f"{prefix}lo"]), hi=np.asarray(data[f"{prefix}hi"]),
+                   periodic=tuple(bool(v) for v in data[f"{prefix}periodic"]),
+                   depth=int(data[f"{prefix}depth"]), level=np.asarray(data[f"{prefix}level"]),
+                   coords=np.asarray(data[f"{prefix}coords"]))
+
+
+def _children(coords: np.ndarray) -> np.ndarray:
+    n = coords.shape[1]
+    bits = (np.arange(1 << n)[:, None] >> np.arange(n)[None, :]) & 1     # (2^n, n)
+    return (2 * coords[:, None, :] + bits[None, :, :]).reshape(-1, n)
+
+
+Classifier = Callable[[np.ndarray, np.ndarray, bool], tuple[dict[str, np.ndarray], np.ndarray]]
+
+
+def build_tree(lo, hi, periodic, classify: Classifier, depth: int, min_depth: int = 0,
+               progress: Callable[[int, int, int], None] | None = None) -> tuple[Tree, dict[str, np.ndarray]]:
+    """Subdivide the box from the root until the classifier decides each cell, or ``depth``.
+
+    Parameters
+    ----------
+    classify : called as classify(cell_lo, cell_hi, final) on (M, n) arrays; returns a dict of
+        (M,) label arrays and an (M,) bool array ``decided``. With final=True (cells at
+        ``depth``) every cell becomes a leaf whatever ``decided`` says.
+    min_depth : cells are subdivided regardless of the classifier above this level.
+    progress : called as progress(level, cells at this level, leaves so far).
+
+    Returns
+    -------
+    tree : the leaves (in key order).
+    labels : the classifier's labels per leaf (in the tree's order), plus ``decided``.
+    """
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    n = len(lo)
+    coords = np.zeros((1, n), dtype=np.int64)
+    out_level, out_coords, out_labels = [], [], []
+    for level in range(depth + 1):
+        width = (hi - lo) / 2.0**level
+        cell_lo = lo + coords * width
+        cell_hi = cell_lo + width
+        final = level == depth
+        if level < min_depth:
+            keep = np.zeros(len(coords), dtype=bool)
+            labels = None
+        else:
+            labels, decided = classify(cell_lo, cell_hi, final)
+            labels = {**labels, "decided": decided}
+            keep = np.ones(len(coords), dtype=bool) if final else decided
+        if keep.any():
+            out_level.append(np.full(keep.sum(), level, dtype=np.int8))
+            out_coords.append(coords[keep])
+            out_labels.append({k: v[keep] for k, v in labels.items()})
+        if progress is not None:
+            progress(level, len(coords), sum(len(c) for c in out_coords))
+        if final:
+            break
+        coords = _children(coords[~keep])
+        if len(coords) == 0:
+            break
+    tree = Tree(lo=lo, hi=hi, periodic=tuple(bool(p) for p in periodic), depth=depth,
+                level=np.concatenate(out_level), coords=np.concatenate(out_coords))
+    names = out_labels[0].keys() if out_labels else []
+    merged = {k: np.concatenate([lab[k] for lab in out_labels])[tree.build_order] for k in names}
+    return tree, merged
+
+
+def tree_from_grid(lo, hi, periodic, grid: np.ndarray) -> tuple[Tree, np.ndarray]:
+    """Compress a dense grid of labels (2^D cells per axis) into the 2^n-tree of its uniform blocks.
+
+    Returns the tree and the label of each leaf.
+    """
+    n = grid.ndim
+    D = int(round(np.log2(grid.shape[0])))
+    if grid.shape != (1 << D,) * n:
+        raise ValueError(f"grid shape {grid.shape} is not (2^D,) * n")
+    levels = [grid]
+    uniform = [np.ones(grid.shape, dtype=bool)]
+    for L in range(D - 1, -1, -1):
+        g, u = levels[-1], uniform[-1]
+        shape = [v for _ in range(n) for v in (1 << L, 2)]
+        gb, ub = g.reshape(shape), u.reshape(shape)
+        red = tuple(range(1, 2 * n, 2))
+        same = (gb.min(axis=red) == gb.max(axis=red)) & ub.all(axis=red)
+        levels.append(gb.max(axis=red))  # the label of a uniform block
+        uniform.append(same)
+    out_level, out_coords, out_labels = [], [], []
+    for L, (g, u) in enumerate(zip(reversed(levels), reversed(uniform))):
+        leaf = u
+        if L > 0:  # a uniform block is a leaf where its parent is not uniform
+            up = uniform[D - L + 1]
+            for axis in range(n):
+                up = np.repeat(up, 2, axis=axis)
+            leaf = u & ~up
+        c = np.argwhere(leaf)
+        out_level.append(np.full(len(c), L, dtype=np.int8))
+        out_coords.append(c.astype(np.int64))
+        out_labels.append(g[leaf])
+    tree = Tree(lo=np.asarray(lo, dtype=float), hi=np.asarray(hi, dtype=float),
+                periodic=tuple(bool(p) for p in periodic), depth=D,
+                level=np.concatenate(out_level), coords=np.concatenate(out_coords))
+    return tree, np.concatenate(out_labels)[tree.build_order]

@@ -1,0 +1,163 @@
+"""The workspace W as a 2^n-tree of the pose box, and its singular sets (paper, sections 2.2-2.3, 3.1).
+
+A pose cell is classified from sound interval enclosures (`analyser.interval`) of the IKM
+g, of det A and of det B over the whole cell, with q = g(X):
+
+- OUTSIDE: some g_i lies beyond its joint limits on the whole cell;
+- INSIDE_POS / INSIDE_NEG: every g_i within its limits and det A > 0 / < 0 on the whole cell;
+- SINGULAR: inside the limits but det A not of one sign: the type-2 singular surface may cross it;
+- LIMIT: the limits cannot be decided: a joint-limit surface (the boundary of W) may cross it.
+
+Decided cells are leaves; the others are subdivided down to the maximum depth, where they
+are flagged ``undecided`` and also classified at their centre (``centre_inside``,
+``centre_sign``). Type-1 singular leaves (det B not of one sign) are a leaf set of their own.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from .errors import RobotError
+from .interval import IntervalFunction
+from .kinematics import Kinematics
+from .robot import Robot
+from .symbolic import ikm_expressions
+from .tree import Tree, build_tree
+
+__all__ = ["OUTSIDE", "INSIDE_POS", "INSIDE_NEG", "SINGULAR", "LIMIT", "CLASS_NAMES",
+           "Workspace", "workspace_expressions", "build_workspace"]
+
+OUTSIDE, INSIDE_POS, INSIDE_NEG, SINGULAR, LIMIT = range(5)
+CLASS_NAMES = ("outside", "inside, det A > 0", "inside, det A < 0", "type-2 singular", "joint-limit boundary")
+
+
+def workspace_expressions(robot: Robot) -> tuple[tuple[sp.Expr, ...], sp.Expr, sp.Expr]:
+    """g(X), det A(g(X), X) and det B(g(X), X) as sympy expressions of the pose alone."""
+    g = ikm_expressions(robot)
+    if g is None:
+        raise RobotError(f"robot {robot.name!r}: the workspace tree needs the IKM g(X); give ikm=... "
+                         "in the robot file (it cannot be solved from F one joint per equation)")
+    F = sp.Matrix(robot.equations)
+    on_g = dict(zip(robot.joints, g))
+    det_A = sp.expand(F.jacobian(robot.pose).det().xreplace(on_g))
+    det_B = F.jacobian(robot.joints).det().xreplace(on_g)
+    return g, det_A, det_B
+
+
+@dataclass(frozen=True, eq=False)
+class Workspace:
+    """The workspace tree W and the class of each leaf.
+
+    Attributes
+    ----------
+    tree : the leaves over the pose box.
+    cls : (N,) int8, OUTSIDE, INSIDE_POS, INSIDE_NEG, SINGULAR or LIMIT.
+    sign : (N,) int8, the certified sign of det A on the leaf (0: not certified).
+    undecided : (N,) bool, the leaf reached the maximum depth undecided.
+    centre_inside : (N,) bool, the leaf's centre lies in W.
+    centre_sign : (N,) int8, sign of det A at the centre.
+    type1 : (N,) bool, det B is not certified nonzero on the leaf (type-1 singular leaves).
+    """
+    tree: Tree
+    cls: np.ndarray
+    sign: np.ndarray
+    undecided: np.ndarray
+    centre_inside: np.ndarray
+    centre_sign: np.ndarray
+    type1: np.ndarray
+
+    @property
+    def in_w(self) -> np.ndarray:
+        """(N,) bool: leaves counted in W: inside, singular, or boundary leaves whose centre is in W."""
+        return ((self.cls == INSIDE_POS) | (self.cls == INSIDE_NEG) | (self.cls == SINGULAR)
+                | ((self.cls == LIMIT) & self.centre_inside))
+
+    def volume(self) -> float:
+        """The volume of W: certified leaves plus boundary leaves by their centre (midpoint rule)."""
+        return float(self.tree.volumes()[self.in_w].sum())
+
+    def volume_bounds(self) -> tuple[float, float]:
+        """Certified lower and upper bounds of vol W: inside leaves, and inside plus every boundary leaf."""
+        v = self.tree.volumes()
+        certain = np.isin(self.cls, (INSIDE_POS, INSIDE_NEG, SINGULAR))
+        return float(v[certain].sum()), float(v[certain | (self.cls == LIMIT)].sum())
+
+    @property
+    def singular(self) -> np.ndarray:
+        """Indices of the type-2 singular leaves (det A not certified of one sign, inside W)."""
+        return np.flatnonzero((self.cls == SINGULAR) | ((self.cls == LIMIT) & (self.sign == 0)
+                                                          & self.centre_inside))
+
+    @property
+    def boundary(self) -> np.ndarray:
+        """Indices of the joint-limit boundary leaves."""
+        return np.flatnonzero(self.cls == LIMIT)
+
+    @property
+    def type1_singular(self) -> np.ndarray:
+        """Indices of the type-1 singular leaves (det B not certified nonzero, in W)."""
+        return np.flatnonzero(self.type1 & self.in_w)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        out = self.tree.arrays("w_")
+        for name in ("cls", "sign", "undecided", "centre_inside", "centre_sign", "type1"):
+            out[f"w_{name}"] = getattr(self, name)
+        return out
+
+    @classmethod
+    def from_arrays(cls, data) -> "Workspace":
+        return cls(tree=Tree.from_arrays(data, "w_"),
+                   **{name: np.asarray(data[f"w_{name}"]) for name in
+                      ("cls", "sign", "undecided", "centre_inside", "centre_sign", "type1")})
+
+
+def _sign(lo, hi) -> np.ndarray:
+    return np.where(lo > 0, 1, np.where(hi < 0, -1, 0)).astype(np.int8)
+
+
+def build_workspace(robot: Robot, kinematics: Kinematics, depth: int, min_depth: int = 2,
+                    mean_value: bool = True, progress=None) -> Workspace:
+    """Build the workspace tree W of ``robot`` down to ``depth`` (2^depth cells per axis at most)."""
+    g, det_A, det_B = workspace_expressions(robot)
+    n = robot.n
+    natural = IntervalFunction([*g, det_A, det_B], robot.pose)
+    centred = IntervalFunction([*g, det_A, det_B], robot.pose, mean_value=True) if mean_value else None
+    qlo, qhi = np.array(robot.joint_limits).T
+
+    def classify(lo, hi, final):
+        L, H = natural(lo, hi)
+        if centred is not None:  # the centred form where the natural enclosure does not decide
+            sa, sb = _sign(L[:, n], H[:, n]), _sign(L[:, n + 1], H[:, n + 1])
+            retry = np.flatnonzero((sa == 0) | (sb == 0))
+            if retry.size:
+                L2, H2 = centred(lo[retry], hi[retry])
+                L[retry], H[retry] = np.maximum(L[retry], L2), np.minimum(H[retry], H2)
+        gl, gh = L[:, :n], H[:, :n]
+        outside = np.any((gh < qlo) | (gl > qhi), axis=1)
+        inside = np.all((gl >= qlo) & (gh <= qhi), axis=1)
+        sign = _sign(L[:, n], H[:, n])
+        b_ok = _sign(L[:, n + 1], H[:, n + 1]) != 0
+        decided = outside | (inside & (sign != 0) & b_ok)
+        cls = np.where(outside, OUTSIDE, np.where(~inside, LIMIT, np.where(sign == 0, SINGULAR,
+                       np.where(sign > 0, INSIDE_POS, INSIDE_NEG)))).astype(np.int8)
+        labels = {"cls": cls, "sign": sign, "type1": ~outside & ~b_ok}
+        if final:
+            c = (lo + hi) / 2
+            qc = kinematics.g(c)
+            labels["centre_inside"] = np.all((qc >= qlo) & (qc <= qhi), axis=1)
+            labels["centre_sign"] = np.sign(kinematics.det_A(qc, c)).astype(np.int8)
+        else:
+            labels["centre_inside"] = ~outside
+            labels["centre_sign"] = sign
+        return labels, decided
+
+    lo, hi = np.array(robot.pose_bounds).T
+    periodic = [p is not None for p in robot.periods]
+    tree, labels = build_tree(lo, hi, periodic, classify, depth, min_depth=min(min_depth, depth),
+                              progress=progress)
+    return Workspace(tree=tree, cls=labels["cls"], sign=labels["sign"], undecided=~labels["decided"],
+                     centre_inside=labels["centre_inside"], centre_sign=labels["centre_sign"],
+                     type1=labels["type1"])
