@@ -3,6 +3,7 @@
     analyser robots                                   list the shipped robots
     analyser dkm ROBOT --q 14.98 15.38 12.0           all direct-kinematic solutions
     analyser dkm ROBOT --q-file FILE [--json]         one joint vector per line
+    analyser analyse ROBOT [--depth D] [--out DIR]    workspace, joint space, aspects
 
 Errors in the input (a malformed robot file, a wrong number of joints, NaN) print one
 line on stderr and exit with code 2.
@@ -102,6 +103,54 @@ def _cmd_dkm(args) -> int:
     return 0
 
 
+def _assignments(items: list[str] | None, what: str) -> dict[str, float]:
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        try:
+            out[key] = float(value)
+        except ValueError:
+            raise InputError(f"{what} takes SYMBOL=NUMBER, got {item!r}") from None
+        if not sep or not key:
+            raise InputError(f"{what} takes SYMBOL=NUMBER, got {item!r}")
+    return out
+
+
+def _cmd_analyse(args) -> int:
+    from .analysis import analyse, with_options
+    from .cache import atomic_write_json, atomic_write_text, cache_dir
+    from .result import Analysis
+
+    robot = load_robot(args.robot, **_geometry(args.param))
+    options = with_options(args.preset, depth=args.depth, joint_depth=args.joint_depth, seed=args.seed)
+    cached = cache_dir() / "analysis" / f"{robot.name}-{robot.fingerprint()}-{options.key()}"
+    if not args.no_cache and (cached / "analysis.json").exists():
+        result = Analysis.load(cached, robot)
+    else:
+        result = analyse(robot, options)
+        result.save(cached)
+    out = Path(args.out or Path("out") / robot.name)
+    out.mkdir(parents=True, exist_ok=True)
+    result.save(out)
+    atomic_write_json(out / "summary.json", result.summary())
+    text = result.summary_text()
+    atomic_write_text(out / "summary.txt", text + "\n")
+    print(text)
+    if not args.no_figures:
+        from .plot import figures
+        paths = figures(result, out / "figures", _assignments(args.w_section, "--w-section"),
+                        _assignments(args.q_section, "--q-section"))
+        print(f"figures: {', '.join(str(p) for p in paths)}")
+    if args.vtu:
+        from .export import write_vtu
+        write_vtu(result.workspace.tree, out / "workspace.vtu", cls=result.workspace.cls,
+                  aspect=result.aspects.label.astype("int32"))
+        write_vtu(result.joint_space.tree, out / "joint_space.vtu", component=result.joint_space.component)
+    print(f"written to {out}/ (summary.json, summary.txt, analysis.npz, analysis.json"
+          f"{', figures/' if not args.no_figures else ''}{', *.vtu' if args.vtu else ''})")
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="analyser", description="Uniqueness domains of parallel manipulators.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -115,6 +164,22 @@ def _parser() -> argparse.ArgumentParser:
                    help="a geometry argument of the robot file's make(), e.g. mirrored=True")
     d.add_argument("--json", action="store_true", help="print JSON on stdout")
     d.set_defaults(run=_cmd_dkm)
+    a = sub.add_parser("analyse", help="workspace, joint space, singular sets and aspects of a robot")
+    a.add_argument("robot", help="a shipped robot's name or the path of a robot file")
+    a.add_argument("--preset", default="default", help="fast, default or fine")
+    a.add_argument("--depth", type=int, help="workspace tree depth (2^depth cells per axis)")
+    a.add_argument("--joint-depth", type=int, help="joint-space grid depth (default: --depth)")
+    a.add_argument("--seed", type=int, help="seed of every random choice (default 0)")
+    a.add_argument("--out", metavar="DIR", help="output folder (default out/ROBOT)")
+    a.add_argument("--param", action="append", metavar="NAME=VALUE", help="a geometry argument of make()")
+    a.add_argument("--w-section", action="append", metavar="SYMBOL=VALUE",
+                   help="the pose section plane of the figures, e.g. phi=0.5")
+    a.add_argument("--q-section", action="append", metavar="SYMBOL=VALUE",
+                   help="the joint section plane of the figures, e.g. rho1=14.98")
+    a.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    a.add_argument("--vtu", action="store_true", help="also export the trees as VTU for ParaView")
+    a.add_argument("--no-cache", action="store_true", help="recompute even if a cached result exists")
+    a.set_defaults(run=_cmd_analyse)
     return p
 
 

@@ -1,0 +1,41 @@
+"""Exports of trees for other tools: leaves as VTU (meshio) for ParaView."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["write_vtu"]
+
+
+def write_vtu(tree, path: str | Path, **cell_data: np.ndarray) -> Path:
+    """Write the leaves of a 2- or 3-D tree as quads or hexahedra, with per-leaf data."""
+    import meshio
+
+    from .cache import atomic_write_bytes
+
+    n = tree.n
+    if n not in (2, 3):
+        raise ValueError(f"VTU export draws 2-D and 3-D trees, this one is {n}-D")
+    lo, hi = tree.bounds()
+    if n == 2:
+        corners = [(0, 0), (1, 0), (1, 1), (0, 1)]
+        kind = "quad"
+    else:
+        corners = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)]
+        kind = "hexahedron"
+    pts = np.stack([np.where(np.array(c, dtype=bool), hi, lo) for c in corners], axis=1)   # (N, k, n)
+    points = pts.reshape(-1, n)
+    if n == 2:
+        points = np.column_stack([points, np.zeros(len(points))])
+    cells = np.arange(len(points)).reshape(len(tree), len(corners))
+    data = {"level": [tree.level.astype(np.int32)]}
+    data.update({k: [np.asarray(v)] for k, v in cell_data.items()})
+    mesh = meshio.Mesh(points, [(kind, cells)], cell_data=data)
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp.vtu")
+    mesh.write(tmp)
+    atomic_write_bytes(path, tmp.read_bytes())
+    tmp.unlink()
+    return path

@@ -1,0 +1,185 @@
+"""Figures of an analysis (PNG, matplotlib), as the paper's Figures 2, 3, 5 and 6, and 2-D sections.
+
+Trees are drawn as scatters of leaf centres coloured by class (a voxel plot of 10^5 cells
+takes 46 s, a scatter 0.7 s: DESIGN.md section 3). Sections are chosen by the robot's own
+symbols, ``at={phi: 0.2}``, and drawn by locating a grid of pixels in the tree.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.colors import ListedColormap  # noqa: E402
+
+from .errors import InputError  # noqa: E402
+from .workspace import CLASS_NAMES, INSIDE_NEG, INSIDE_POS, LIMIT, SINGULAR  # noqa: E402
+
+__all__ = ["figures", "scatter", "section"]
+
+MAX_POINTS = 60_000
+CLASS_COLOURS = ["#ffffff", "#3b75af", "#ef8636", "#202020", "#9ecae1"]
+ASPECT_COLOURS = ["#3b75af", "#ef8636", "#519e3e", "#c53a32", "#8d69b8", "#84584e", "#d57dbe", "#7f7f7f"]
+
+
+def _subsample(idx: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    return idx if idx.size <= MAX_POINTS else np.sort(rng.choice(idx, MAX_POINTS, replace=False))
+
+
+def scatter(tree, idx, colours, names, title, path, labels=None, seed=0):
+    """A scatter of the centres of the leaves ``idx``, 3-D for n >= 3 (first three axes), 2-D for n = 2."""
+    rng = np.random.default_rng(seed)
+    idx = _subsample(np.asarray(idx), rng)
+    c = tree.centres(idx)
+    fig = plt.figure(figsize=(7, 6))
+    if tree.n >= 3:
+        ax = fig.add_subplot(projection="3d")
+        ax.scatter(c[:, 0], c[:, 1], c[:, 2], c=colours, s=1.5, marker=".", linewidths=0)
+        ax.set_zlabel(names[2])
+    else:
+        ax = fig.add_subplot()
+        ax.scatter(c[:, 0], c[:, 1], c=colours, s=2, marker="s", linewidths=0)
+        ax.set_aspect("equal")
+    ax.set_xlabel(names[0])
+    ax.set_ylabel(names[1])
+    ax.set_title(title)
+    if labels:
+        for text, colour in labels:
+            ax.plot([], [], "s", color=colour, label=text)
+        ax.legend(loc="upper left", fontsize=7, markerscale=1.5)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return idx
+
+
+def section(tree, values: np.ndarray, axes: tuple[int, int], at: dict[int, float], resolution: int = 500):
+    """A 2-D section of a tree: the value of the leaf holding each pixel, (resolution, resolution).
+
+    ``values`` has one entry per leaf; pixels outside the tree get -1. ``at`` fixes the other
+    axes: {axis index: value}.
+    """
+    i, j = axes
+    u = np.linspace(tree.lo[i], tree.hi[i], resolution, endpoint=False) + (tree.hi[i] - tree.lo[i]) / (2 * resolution)
+    v = np.linspace(tree.lo[j], tree.hi[j], resolution, endpoint=False) + (tree.hi[j] - tree.lo[j]) / (2 * resolution)
+    U, V = np.meshgrid(u, v)
+    P = np.zeros((U.size, tree.n))
+    P[:, i], P[:, j] = U.ravel(), V.ravel()
+    for k, val in at.items():
+        P[:, k] = val
+    leaf = tree.locate(P)
+    out = np.where(leaf >= 0, values[np.maximum(leaf, 0)], -1)
+    return out.reshape(resolution, resolution), (tree.lo[i], tree.hi[i], tree.lo[j], tree.hi[j])
+
+
+def _section_figure(img, extent, cmap, names, title, path, legend):
+    fig, ax = plt.subplots(figsize=(6.5, 6))
+    ax.imshow(img, origin="lower", extent=extent, cmap=cmap, vmin=-0.5, vmax=cmap.N - 0.5,
+              interpolation="nearest", aspect="auto")
+    ax.set_xlabel(names[0])
+    ax.set_ylabel(names[1])
+    ax.set_title(title)
+    for text, colour in legend:
+        ax.plot([], [], "s", color=colour, label=text)
+    if legend:
+        ax.legend(loc="upper right", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _axes_and_at(symbols, at: dict, bounds, default_axis: int) -> tuple[tuple[int, int], dict[int, float], str]:
+    names = [s.name for s in symbols]
+    fixed = {}
+    for key, value in (at or {}).items():
+        name = key.name if hasattr(key, "name") else str(key)
+        if name not in names:
+            raise InputError(f"section: {name!r} is not one of {names}")
+        fixed[names.index(name)] = float(value)
+    if len(symbols) > 2 and not fixed:
+        lo, hi = bounds[default_axis]
+        fixed[default_axis] = (lo + hi) / 2
+    free = [k for k in range(len(symbols)) if k not in fixed]
+    if len(free) != 2:
+        raise InputError(f"section: fix {len(symbols) - 2} of {names}, leaving two free axes")
+    label = ", ".join(f"{names[k]} = {v:g}" for k, v in fixed.items())
+    return (free[0], free[1]), fixed, label
+
+
+def figures(analysis, folder: str | Path, w_section: dict | None = None, q_section: dict | None = None) -> list[Path]:
+    """Write the figures of an analysis into ``folder``; returns their paths.
+
+    ``w_section`` and ``q_section`` fix the section planes by symbol name, e.g.
+    ``{"phi": 0.0}`` and ``{"rho1": 14.98}``; by default the middle of the last pose axis and
+    of the first joint.
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    robot, ws, js, asp = analysis.robot, analysis.workspace, analysis.joint_space, analysis.aspects
+    pose_names = [s.name for s in robot.pose]
+    joint_names = [s.name for s in robot.joints]
+    out = []
+    seed = analysis.options.seed
+
+    # Figure 2: the joint space, coloured by the number of DKM solutions
+    counts = np.where(js.component >= 0, js.counts[np.maximum(js.component, 0)], -1)
+    max_count = int(max(js.counts.max(initial=0), 1))
+    sol_cmap = plt.get_cmap("viridis", max_count + 1)
+    path = folder / "joint_space.png"
+    idx = _subsample(np.flatnonzero(js.reachable), np.random.default_rng(seed))
+    palette = np.array([matplotlib.colors.to_hex(sol_cmap(k)) for k in range(max_count + 1)])
+    colours = np.where(counts[idx] < 0, "#202020", palette[np.maximum(counts[idx], 0)])
+    scatter(js.tree, idx, colours, joint_names, "Q = g(W): leaves by number of DKM solutions", path,
+            labels=[(f"{k} solutions", matplotlib.colors.to_hex(sol_cmap(k))) for k in np.unique(js.counts)]
+            + [("band around g(S)", "#202020")], seed=seed)
+    out.append(path)
+
+    # Figure 3: the workspace by class
+    in_w = np.flatnonzero(ws.in_w)
+    idx = _subsample(in_w, np.random.default_rng(seed))
+    path = folder / "workspace.png"
+    scatter(ws.tree, idx, np.array(CLASS_COLOURS)[ws.cls[idx]], pose_names, "Workspace W: leaves by class", path,
+            labels=[(CLASS_NAMES[k], CLASS_COLOURS[k]) for k in (INSIDE_POS, INSIDE_NEG, SINGULAR, LIMIT)], seed=seed)
+    out.append(path)
+
+    # Figure 5: the type-2 singular surface
+    path = folder / "singular.png"
+    scatter(ws.tree, ws.singular, "#202020", pose_names, "Type-2 singular leaves (det A = 0)", path, seed=seed)
+    out.append(path)
+
+    # Figure 6: the aspects
+    lab = asp.label
+    members = np.flatnonzero(lab >= 0)
+    idx = _subsample(members, np.random.default_rng(seed))
+    path = folder / "aspects.png"
+    scatter(ws.tree, idx, np.array(ASPECT_COLOURS)[lab[idx] % len(ASPECT_COLOURS)], pose_names,
+            f"{len(asp.aspects)} aspects", path,
+            labels=[(f"WA{a.id + 1} (det A {'>' if a.sign > 0 else '<'} 0)", ASPECT_COLOURS[a.id % len(ASPECT_COLOURS)])
+                    for a in asp.aspects], seed=seed)
+    out.append(path)
+
+    # sections
+    axes, at, text = _axes_and_at(robot.pose, w_section, robot.pose_bounds, robot.n - 1)
+    values = np.where(lab >= 0, lab, np.where(ws.in_w, len(ASPECT_COLOURS), len(ASPECT_COLOURS) + 1))
+    img, extent = section(ws.tree, values, axes, at)
+    img = np.where(img < 0, len(ASPECT_COLOURS) + 1, img)
+    cmap = ListedColormap(ASPECT_COLOURS + ["#202020", "#ffffff"])
+    path = folder / "workspace_section.png"
+    _section_figure(img, extent, cmap, [pose_names[a] for a in axes],
+                    f"W section {text}: aspects; black: singular and boundary leaves" if text else "W: aspects",
+                    path, [(f"WA{a.id + 1}", ASPECT_COLOURS[a.id % len(ASPECT_COLOURS)]) for a in asp.aspects])
+    out.append(path)
+
+    axes, at, text = _axes_and_at(robot.joints, q_section, robot.joint_limits, 0)
+    img, extent = section(js.tree, counts, axes, at)
+    colours = ["#202020"] + [matplotlib.colors.to_hex(sol_cmap(k)) for k in range(max_count + 1)]
+    path = folder / "joint_section.png"
+    _section_figure(img + 1, extent, ListedColormap(colours), [joint_names[a] for a in axes],
+                    f"Q section {text}: number of DKM solutions; black: g(S)" if text else "Q: number of DKM solutions",
+                    path, [(f"{k} solutions", colours[k + 1]) for k in np.unique(js.counts)])
+    out.append(path)
+    return out
