@@ -149,8 +149,10 @@ class IntervalFunction:
         if len(lo) > self.CHUNK:
             parts = [self(lo[i:i + self.CHUNK], hi[i:i + self.CHUNK]) for i in range(0, len(lo), self.CHUNK)]
             return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-        out_lo, out_hi = self._natural(lo, hi)
-        if self.mean_value:
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # infinities are valid bounds
+            out_lo, out_hi = self._natural(lo, hi)
+            if not self.mean_value:
+                return out_lo, out_hi
             mlo, mhi = self._centred(lo, hi)
             out_lo, out_hi = np.maximum(out_lo, mlo), np.minimum(out_hi, mhi)
         return out_lo, out_hi

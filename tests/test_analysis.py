@@ -1,0 +1,93 @@
+"""analyse(): reproducible summaries, save and reload, Q without holes against the DKM, the CLI."""
+
+import json
+
+import numpy as np
+import pytest
+
+from analyser import InputError, load_robot, solve_dkm
+from analyser.analysis import Options, analyse, with_options
+from analyser.cli import main
+from analyser.result import Analysis
+
+
+@pytest.fixture(scope="module")
+def rpr3_analysis(rpr3):
+    return analyse(rpr3.robot, Options(depth=6), progress=False)
+
+
+def test_same_seed_same_summary(rpr3):
+    a = analyse(rpr3.robot, Options(depth=5, seed=4), progress=False)
+    b = analyse(rpr3.robot, Options(depth=5, seed=4), progress=False)
+    assert a.summary_text() == b.summary_text()
+    ja, jb = a.summary(), b.summary()
+    ja.pop("timings"), jb.pop("timings")
+    assert json.dumps(ja, sort_keys=True) == json.dumps(jb, sort_keys=True)
+
+
+def test_summary_json_fields(rpr3_analysis):
+    s = rpr3_analysis.summary()
+    assert {"robot", "options", "workspace", "joint_space", "aspects", "timings"} <= set(s)
+    assert {"volume", "leaves"} <= set(s["workspace"])
+    assert {"volume", "box_volume", "leaves"} <= set(s["joint_space"])
+    assert all({"id", "sign", "volume", "leaves"} <= set(a) for a in s["aspects"])
+    assert len(s["aspects"]) == 2
+    assert s["joint_space"]["box_volume"] == 22.0**3
+    assert set(s["timings"]) >= {"workspace", "aspects", "joint space"}
+
+
+def test_joint_space_has_no_holes(rpr3, rpr3_analysis):
+    """Every sampled joint vector with a DKM solution lies in Q; the count matches its component's."""
+    js = rpr3_analysis.joint_space
+    rng = np.random.default_rng(11)
+    q = rng.uniform(10, 32, size=(4000, 3))
+    counts = solve_dkm(rpr3, q).counts
+    inside = js.contains(q)
+    assert np.all(inside[counts > 0])
+    leaf = js.tree.locate(q)
+    comp = js.component[leaf]
+    away = comp >= 0                    # not in the band around g(S)
+    assert away.mean() > 0.6
+    np.testing.assert_array_equal(js.counts[comp[away]], counts[away])
+    # the overshoot: few joint vectors without solutions fall in Q, and only near g(S)
+    assert (inside & (counts == 0)).sum() <= 0.5 * (counts == 0).sum()
+
+
+def test_save_and_load(tmp_path, rpr3_analysis):
+    rpr3_analysis.save(tmp_path)
+    back = Analysis.load(tmp_path)
+    assert back.summary_text() == rpr3_analysis.summary_text()
+    np.testing.assert_array_equal(back.aspects.label, rpr3_analysis.aspects.label)
+    with pytest.raises(InputError, match="another robot"):
+        Analysis.load(tmp_path, load_robot("rpr3", mirrored=True))
+    with pytest.raises(InputError, match="no saved analysis"):
+        Analysis.load(tmp_path / "nothing")
+
+
+def test_options_are_checked():
+    with pytest.raises(InputError, match="depth"):
+        Options(depth=0)
+    with pytest.raises(InputError, match="unknown preset"):
+        with_options("huge")
+    assert with_options("fast", seed=3).seed == 3 and with_options("fast").depth == 6
+
+
+def test_cli_analyse_writes_summary_figures_and_exports(tmp_path, capsys, rpr2):
+    out = tmp_path / "rpr2"
+    assert main(["analyse", "rpr2", "--depth", "7", "--out", str(out), "--vtu", "--no-cache"]) == 0
+    text = capsys.readouterr().out
+    assert "aspects: 2" in text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["robot"] == "rpr2" and len(summary["aspects"]) == 2
+    for name in ("joint_space", "workspace", "singular", "aspects", "workspace_section", "joint_section"):
+        assert (out / "figures" / f"{name}.png").stat().st_size > 1000
+    assert (out / "workspace.vtu").exists() and (out / "joint_space.vtu").exists()
+    assert (out / "summary.txt").read_text().strip() == text.split("\nfigures:")[0].strip()
+    # the second run reads the cache and gives the same summary
+    assert main(["analyse", "rpr2", "--depth", "7", "--out", str(out), "--no-figures"]) == 0
+    assert json.loads((out / "summary.json").read_text())["aspects"] == summary["aspects"]
+
+
+def test_cli_analyse_bad_section(capsys):
+    assert main(["analyse", "rpr2", "--depth", "5", "--q-section", "theta=3", "--out", "/tmp/analyser-bad"]) == 2
+    assert "section: 'theta' is not one of" in capsys.readouterr().err

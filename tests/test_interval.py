@@ -1,0 +1,84 @@
+"""Interval enclosures are sound: every sampled point of a box evaluates inside the enclosure
+(property tests with hypothesis), for the robots' g, det A and det B, natural and centred."""
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from analyser import load_robot
+from analyser.interval import IntervalFunction
+from analyser.workspace import workspace_expressions
+
+x, y = sp.symbols("x y")
+
+ELEMENTARY = [x * y - x, (x - 1) ** 2 * y, sp.sin(x) * sp.cos(y), sp.sqrt(x**2 + 1) - y**3,
+              sp.exp(x / 3) - sp.cos(2 * x + y), x**-2 + y, 1 / (y + 5), sp.sin(3 * x) ** 2]
+
+boxes = st.tuples(st.floats(-7, 7), st.floats(-4, 4), st.floats(0, 3), st.floats(0, 3))
+
+
+def _samples(f, lo, hi, count=400, seed=0):
+    rng = np.random.default_rng(seed)
+    pts = lo + rng.random((count, len(lo))) * (hi - lo)
+    pts = np.vstack([pts, lo, hi])
+    with np.errstate(all="ignore"):
+        return np.array([[float(v) for v in f(*p)] for p in pts])
+
+
+@settings(max_examples=60, deadline=None)
+@given(boxes)
+def test_elementary_functions_are_enclosed(box):
+    cx, cy, wx, wy = box
+    lo, hi = np.array([cx, cy]), np.array([cx + wx, cy + wy])
+    if lo[0] <= 0 <= hi[0]:   # x**-2 is unbounded there: the enclosure says so, samples cannot
+        lo[0], hi[0] = 0.1 + abs(lo[0]), 0.2 + abs(hi[0])
+    for mean_value in (False, True):
+        f = IntervalFunction(ELEMENTARY, [x, y], mean_value=mean_value)
+        L, H = f(lo[None], hi[None])
+        vals = _samples(sp.lambdify([x, y], ELEMENTARY, "math"), lo, hi)
+        assert np.all(vals >= L[0]) and np.all(vals <= H[0])
+
+
+def test_trigonometric_extrema_and_even_powers():
+    f = IntervalFunction([sp.sin(x), sp.cos(x), x**2, (x - 3) ** 4], [x])
+    L, H = f(np.array([[1.0], [-0.5], [3.5]]), np.array([[2.0], [0.5], [10.0]]))
+    assert H[0, 0] >= 1.0 and L[0, 0] <= math.sin(1.0)           # sin peaks at pi/2 inside [1, 2]
+    assert H[1, 1] >= 1.0 and L[1, 1] <= math.cos(0.5)           # cos peaks at 0 inside [-0.5, 0.5]
+    assert L[1, 2] == 0.0 and H[1, 2] >= 0.25                     # x^2 over [-0.5, 0.5]
+    assert L[2, 0] == -1.0 and H[2, 0] == 1.0                     # a box wider than a period
+    assert L[0, 2] <= 1.0 <= 4.0 <= H[0, 2] and H[0, 2] < 4.0001  # tight where monotone
+
+
+@pytest.mark.parametrize("name", ["rpr2", "rpr3"])
+@settings(max_examples=40, deadline=None)
+@given(st.data())
+def test_robot_expressions_are_enclosed(name, data):
+    robot = load_robot(name)
+    g, det_A, det_B = workspace_expressions(robot)
+    exprs = [*g, det_A, det_B]
+    bounds = np.array(robot.pose_bounds)
+    u = np.array([data.draw(st.floats(0, 1)) for _ in range(robot.n)])
+    size = 2.0 ** -data.draw(st.integers(1, 8))
+    lo = bounds[:, 0] + u * (1 - size) * (bounds[:, 1] - bounds[:, 0])
+    hi = lo + size * (bounds[:, 1] - bounds[:, 0])
+    f_pt = sp.lambdify([robot.pose], exprs, "math")
+    vals = _samples(lambda *p: f_pt(p), lo, hi, count=300)
+    for mean_value in (False, True):
+        L, H = IntervalFunction(exprs, robot.pose, mean_value=mean_value)(lo[None], hi[None])
+        assert np.all(vals >= L[0]) and np.all(vals <= H[0])
+
+
+def test_centred_form_is_tighter_on_small_boxes():
+    robot = load_robot("rpr3")
+    _, det_A, _ = workspace_expressions(robot)
+    rng = np.random.default_rng(3)
+    c = rng.uniform([-20, -20, -3], [20, 20, 3], size=(500, 3))
+    w = np.array([64, 64, 2 * np.pi]) / 256
+    nat = IntervalFunction([det_A], robot.pose)(c - w / 2, c + w / 2)
+    mv = IntervalFunction([det_A], robot.pose, mean_value=True)(c - w / 2, c + w / 2)
+    assert np.all(mv[0] >= nat[0]) and np.all(mv[1] <= nat[1])
+    assert np.median((mv[1] - mv[0]) / (nat[1] - nat[0])) < 0.7

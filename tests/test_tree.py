@@ -1,0 +1,126 @@
+"""The 2^n-tree against a brute-force dense grid: the same classification, the same face
+adjacency (periodic seams included), point location, volumes, and grid compression."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from analyser import load_robot
+from analyser.tree import Tree, build_tree, tree_from_grid
+from analyser.workspace import build_workspace
+
+
+def ball_classifier(centre, radius):
+    """A classifier deciding cells wholly inside or outside a ball: an isotone test."""
+    centre = np.asarray(centre)
+
+    def classify(lo, hi, final):
+        near = np.clip(centre, lo, hi)
+        far = np.where(np.abs(lo - centre) > np.abs(hi - centre), lo, hi)
+        dmin = np.linalg.norm(near - centre, axis=1)
+        dmax = np.linalg.norm(far - centre, axis=1)
+        cls = np.where(dmax < radius, 1, np.where(dmin > radius, 0, 2)).astype(np.int8)
+        return {"cls": cls}, cls != 2
+
+    return classify
+
+
+def dense_cells(tree: Tree) -> np.ndarray:
+    """The leaf of every cell of the dense grid at the tree's depth, as an n-D array."""
+    D, n = tree.depth, tree.n
+    owner = np.full((1 << D,) * n, -1, dtype=np.int64)
+    for k in range(len(tree)):
+        s = 1 << (D - tree.level[k])
+        sl = tuple(slice(c * s, (c + 1) * s) for c in tree.coords[k])
+        owner[sl] = k
+    return owner
+
+
+def dense_adjacency(owner: np.ndarray, periodic) -> set:
+    pairs = set()
+    for axis, per in enumerate(periodic):
+        a = owner
+        b = np.roll(owner, -1, axis=axis)
+        if not per:  # drop the wrap-around face
+            sl = [slice(None)] * owner.ndim
+            sl[axis] = slice(0, owner.shape[axis] - 1)
+            a, b = a[tuple(sl)], b[tuple(sl)]
+        diff = a != b
+        for u, v in zip(a[diff], b[diff]):
+            pairs.add((min(u, v), max(u, v)))
+    return pairs
+
+
+def dense_classes(lo, hi, periodic, classify, depth) -> np.ndarray:
+    n = len(lo)
+    idx = np.array(list(itertools.product(range(1 << depth), repeat=n)))
+    w = (np.asarray(hi) - np.asarray(lo)) / (1 << depth)
+    labels, _ = classify(lo + idx * w, lo + (idx + 1) * w, True)
+    return labels["cls"].reshape((1 << depth,) * n)
+
+
+@pytest.mark.parametrize("n, periodic", [(2, (False, True)), (3, (False, False, True)), (3, (True, False, False))])
+def test_tree_equals_the_dense_grid(n, periodic):
+    lo, hi = np.zeros(n), np.array([2.0, 1.0, 1.5][:n])
+    classify = ball_classifier(np.array([0.3, 0.05, 0.7][:n]), 0.45)   # crosses the seams at 0
+    depth = 5 if n == 2 else 4
+    tree, labels = build_tree(lo, hi, periodic, classify, depth)
+    owner = dense_cells(tree)
+    assert (owner >= 0).all()
+    np.testing.assert_array_equal(labels["cls"][owner], dense_classes(lo, hi, periodic, classify, depth))
+    i, j, _ = tree.adjacency()
+    assert set(zip(i.tolist(), j.tolist())) == dense_adjacency(owner, periodic)
+    assert len(tree) < (1 << depth) ** n
+
+
+def test_workspace_tree_equals_the_dense_grid():
+    """rpr3's workspace classifier at depth 4 (natural enclosures: an isotone test), phi periodic."""
+    from analyser import compile_robot
+    robot = load_robot("rpr3")
+    ws = build_workspace(robot, compile_robot(robot), depth=4, min_depth=0, mean_value=False)
+    owner = dense_cells(ws.tree)
+    # the dense grid classified cell by cell with the same enclosures
+    dense = build_workspace(robot, compile_robot(robot), depth=4, min_depth=4, mean_value=False)
+    dense_owner = dense_cells(dense.tree)
+    np.testing.assert_array_equal(ws.cls[owner], dense.cls[dense_owner])
+    i, j, _ = ws.tree.adjacency()
+    assert set(zip(i.tolist(), j.tolist())) == dense_adjacency(owner, (False, False, True))
+    seam = [(a, b) for a, b in zip(i, j) if {ws.tree.coords[a, 2] * 2 ** (4 - ws.tree.level[a]),
+                                              ws.tree.coords[b, 2] * 2 ** (4 - ws.tree.level[b])} >= {0}
+            and abs(ws.tree.centres([a])[0, 2] - ws.tree.centres([b])[0, 2]) > np.pi]
+    assert seam, "no adjacency across the phi = +-pi seam"
+
+
+def test_locate_and_volumes():
+    rng = np.random.default_rng(0)
+    tree, _ = build_tree([0, -1, 0], [1, 1, 2 * np.pi], (False, False, True),
+                         ball_classifier([0.5, 0.0, 0.1], 0.6), 5)
+    assert np.isclose(tree.volumes().sum(), 2 * 2 * np.pi)
+    p = rng.uniform([0, -1, -10], [1, 1, 10], size=(5000, 3))
+    leaf = tree.locate(p)
+    assert (leaf >= 0).all()
+    lo, hi = tree.bounds(leaf)
+    wrapped = p.copy()
+    wrapped[:, 2] %= 2 * np.pi
+    assert np.all((wrapped >= lo - 1e-12) & (wrapped <= hi + 1e-12))
+    assert (tree.locate(np.array([[2.0, 0.0, 0.0], [0.5, -1.5, 0.0]])) == -1).all()
+
+
+def test_tree_from_grid_round_trip():
+    rng = np.random.default_rng(1)
+    grid = np.zeros((16, 16, 16), dtype=np.int8)
+    grid[4:8, 0:8, 8:16] = 1
+    grid[tuple(rng.integers(0, 16, size=(3, 20)))] = 2
+    tree, label = tree_from_grid([0, 0, 0], [1, 1, 1], (False,) * 3, grid)
+    np.testing.assert_array_equal(label[dense_cells(tree)], grid)
+    assert len(tree) < grid.size / 4
+    assert np.isclose(tree.volumes().sum(), 1.0)
+
+
+def test_save_and_reload():
+    tree, _ = build_tree([0, 0], [1, 1], (False, True), ball_classifier([0.5, 0.5], 0.3), 4)
+    again = Tree.from_arrays(tree.arrays("t_"), "t_")
+    np.testing.assert_array_equal(again.coords, tree.coords)
+    np.testing.assert_array_equal(again.level, tree.level)
+    assert again.periodic == tree.periodic

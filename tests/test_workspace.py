@@ -1,0 +1,102 @@
+"""The workspace tree and the aspects: certified leaves checked by sampling, the paper's two
+aspects of the 3-RPR holding Table 1's solutions 2, 3, 6 and 1, 4, 5, and rpr2's aspects
+against the closed-form area of two annuli."""
+
+import math
+
+import numpy as np
+import pytest
+
+from analyser import solve_dkm
+from analyser.aspects import find_aspects
+from analyser.workspace import INSIDE_NEG, INSIDE_POS, OUTSIDE, SINGULAR, build_workspace
+
+TABLE_1_Q = [14.98, 15.38, 12.0]
+
+
+@pytest.fixture(scope="module")
+def ws_rpr3(rpr3):
+    return build_workspace(rpr3.robot, rpr3, depth=6)
+
+
+def test_certified_leaves_hold_at_sampled_points(rpr3, ws_rpr3):
+    ws, kin = ws_rpr3, rpr3
+    rng = np.random.default_rng(0)
+    lo_q, hi_q = np.array(kin.robot.joint_limits).T
+    for cls, check in [(INSIDE_POS, lambda q, d: np.all((q >= lo_q) & (q <= hi_q), axis=1) & (d > 0)),
+                       (INSIDE_NEG, lambda q, d: np.all((q >= lo_q) & (q <= hi_q), axis=1) & (d < 0)),
+                       (OUTSIDE, lambda q, d: np.any((q < lo_q) | (q > hi_q), axis=1))]:
+        leaves = np.flatnonzero((ws.cls == cls) & ~ws.undecided)
+        leaves = rng.choice(leaves, min(3000, leaves.size), replace=False)
+        lo, hi = ws.tree.bounds(leaves)
+        for _ in range(5):
+            X = lo + rng.random(lo.shape) * (hi - lo)
+            q = kin.g(X)
+            assert check(q, kin.det_A(q, X)).all(), cls
+
+
+def test_singular_leaves_cover_the_singular_surface(rpr3, ws_rpr3):
+    """At random poses of W the certified sign of det A is the sign there; so every segment
+    crossing det A = 0 has an end in a singular leaf or leaves of opposite signs."""
+    ws, kin = ws_rpr3, rpr3
+    rng = np.random.default_rng(1)
+    X = rng.uniform(*np.array(kin.robot.pose_bounds).T, size=(200000, 3))
+    q = kin.g(X)
+    lim = np.array(kin.robot.joint_limits)
+    in_w = np.all((q >= lim[:, 0]) & (q <= lim[:, 1]), axis=1)
+    leaf = ws.tree.locate(X[in_w])
+    sign = ws.sign[leaf]
+    true = np.sign(kin.det_A(q[in_w], X[in_w]))
+    assert np.all((sign == 0) | (sign == true))
+    assert (ws.cls[leaf] != OUTSIDE).all()
+    step = np.array([0.1, 0.1, 0.01])
+    crossing = np.sign(kin.det_A(X + step)) != np.sign(kin.det_A(X))
+    crossing &= in_w & np.all((kin.g(X + step) >= lim[:, 0]) & (kin.g(X + step) <= lim[:, 1]), axis=1)
+    assert crossing.sum() > 50
+    a, b = ws.sign[ws.tree.locate(X[crossing])], ws.sign[ws.tree.locate(X[crossing] + step)]
+    assert np.all((a == 0) | (b == 0) | (a != b))
+
+
+def test_two_aspects_hold_table_1_as_in_the_paper(rpr3, ws_rpr3):
+    asp = find_aspects(ws_rpr3)
+    assert len(asp.aspects) == 2
+    assert {a.sign for a in asp.aspects} == {1, -1}
+    sols = solve_dkm(rpr3, TABLE_1_Q)
+    ids = asp.of_leaves(ws_rpr3.tree.locate(sols.poses))
+    assert ids[1] == ids[2] == ids[5] != ids[0] == ids[3] == ids[4]
+    assert (ids >= 0).all()
+    plus = next(a for a in asp.aspects if a.sign > 0)
+    assert ids[1] == plus.id          # solutions 2, 3, 6 in WA1, det A > 0
+    total = sum(a.volume for a in asp.aspects) + sum(a.volume for a in asp.specks)
+    assert total <= ws_rpr3.volume()
+
+
+def _lens(r1, r2, d):
+    if d >= r1 + r2:
+        return 0.0
+    if d <= abs(r1 - r2):
+        return math.pi * min(r1, r2) ** 2
+    a = r1**2 * math.acos((d**2 + r1**2 - r2**2) / (2 * d * r1))
+    b = r2**2 * math.acos((d**2 + r2**2 - r1**2) / (2 * d * r2))
+    return a + b - 0.5 * math.sqrt((-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2))
+
+
+def test_rpr2_aspects_against_the_annuli(rpr2):
+    """W is the intersection of two annuli 4 <= |P - A_i| <= 12; its halves y > 0 and y < 0 are the aspects."""
+    d, r, R = 10.0, 4.0, 12.0
+    area = _lens(R, R, d) - 2 * _lens(r, R, d) + _lens(r, r, d)
+    errors = []
+    for depth in (7, 9, 11):
+        ws = build_workspace(rpr2.robot, rpr2, depth=depth)
+        lo, hi = ws.volume_bounds()
+        assert lo <= area <= hi
+        asp = find_aspects(ws)
+        assert len(asp.aspects) == 2 and {a.sign for a in asp.aspects} == {1, -1}
+        c = ws.tree.centres()
+        for a in asp.aspects:
+            members = asp.label == a.id
+            assert np.all(np.sign(c[members, 1]) == a.sign)     # det A > 0 is y > 0
+            assert math.isclose(a.volume, asp.aspects[0].volume, rel_tol=1e-12)   # mirror symmetry
+        errors.append(abs(sum(a.volume for a in asp.aspects) - area))
+    assert errors[2] < errors[1] < errors[0]
+    assert errors[2] < 0.005 * area
