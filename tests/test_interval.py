@@ -35,7 +35,7 @@ def test_elementary_functions_are_enclosed(box):
     cx, cy, wx, wy = box
     lo, hi = np.array([cx, cy]), np.array([cx + wx, cy + wy])
     if lo[0] <= 0 <= hi[0]:   # x**-2 is unbounded there: the enclosure says so, samples cannot
-        lo[0], hi[0] = 0.1 + abs(lo[0]), 0.2 + abs(hi[0])
+        lo[0], hi[0] = 0.1, 0.2 + wx
     for mean_value in (False, True):
         f = IntervalFunction(ELEMENTARY, [x, y], mean_value=mean_value)
         L, H = f(lo[None], hi[None])
