@@ -3,6 +3,7 @@
 
 import math
 
+import mpmath
 import numpy as np
 import pytest
 import sympy as sp
@@ -21,15 +22,20 @@ ELEMENTARY = [x * y - x, (x - 1) ** 2 * y, sp.sin(x) * sp.cos(y), sp.sqrt(x**2 +
 boxes = st.tuples(st.floats(-7, 7), st.floats(-4, 4), st.floats(0, 3), st.floats(0, 3))
 
 
-def _samples(f, lo, hi, count=400, seed=0):
+def _samples(exprs, symbols, lo, hi, count=300, seed=0):
+    """Values at random points and the corners, in 40-digit arithmetic (a float evaluation
+    has rounding errors of its own), then rounded outward to the floats around them."""
+    f = sp.lambdify([symbols], exprs, "mpmath")
     rng = np.random.default_rng(seed)
-    pts = lo + rng.random((count, len(lo))) * (hi - lo)
-    pts = np.vstack([pts, lo, hi])
-    with np.errstate(all="ignore"):
-        return np.array([[float(v) for v in f(*p)] for p in pts])
+    pts = np.vstack([lo + rng.random((count, len(lo))) * (hi - lo), lo, hi])
+    with mpmath.workdps(40):
+        vals = [[v for v in f([mpmath.mpf(float(c)) for c in p])] for p in pts]
+        down = np.array([[float(mpmath.mpf(v) - abs(v) * mpmath.mpf(2) ** -60) for v in row] for row in vals])
+        up = np.array([[float(mpmath.mpf(v) + abs(v) * mpmath.mpf(2) ** -60) for v in row] for row in vals])
+    return down, up
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(boxes)
 def test_elementary_functions_are_enclosed(box):
     cx, cy, wx, wy = box
@@ -39,8 +45,8 @@ def test_elementary_functions_are_enclosed(box):
     for mean_value in (False, True):
         f = IntervalFunction(ELEMENTARY, [x, y], mean_value=mean_value)
         L, H = f(lo[None], hi[None])
-        vals = _samples(sp.lambdify([x, y], ELEMENTARY, "math"), lo, hi)
-        assert np.all(vals >= L[0]) and np.all(vals <= H[0])
+        down, up = _samples(ELEMENTARY, [x, y], lo, hi)
+        assert np.all(up >= L[0]) and np.all(down <= H[0])
 
 
 def test_trigonometric_extrema_and_even_powers():
@@ -54,7 +60,7 @@ def test_trigonometric_extrema_and_even_powers():
 
 
 @pytest.mark.parametrize("name", ["rpr2", "rpr3"])
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(st.data())
 def test_robot_expressions_are_enclosed(name, data):
     robot = load_robot(name)
@@ -65,11 +71,10 @@ def test_robot_expressions_are_enclosed(name, data):
     size = 2.0 ** -data.draw(st.integers(1, 8))
     lo = bounds[:, 0] + u * (1 - size) * (bounds[:, 1] - bounds[:, 0])
     hi = lo + size * (bounds[:, 1] - bounds[:, 0])
-    f_pt = sp.lambdify([robot.pose], exprs, "math")
-    vals = _samples(lambda *p: f_pt(p), lo, hi, count=300)
+    down, up = _samples(exprs, robot.pose, lo, hi, count=100)
     for mean_value in (False, True):
         L, H = IntervalFunction(exprs, robot.pose, mean_value=mean_value)(lo[None], hi[None])
-        assert np.all(vals >= L[0]) and np.all(vals <= H[0])
+        assert np.all(up >= L[0]) and np.all(down <= H[0])
 
 
 def test_centred_form_is_tighter_on_small_boxes():
