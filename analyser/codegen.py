@@ -28,7 +28,7 @@ import numpy as np
 
 from .cache import cache_dir
 
-__all__ = ["BatchFunction", "build_library", "compiler"]
+__all__ = ["BatchFunction", "build_library", "compile_c", "compiler"]
 
 CODEGEN_VERSION = "1"
 
@@ -81,45 +81,45 @@ def _wrapper(f: ca.Function) -> str:
                            sz_arg=max(1, f.sz_arg()), sz_res=max(1, f.sz_res()))
 
 
-def _key(functions: Sequence[ca.Function], cc: str) -> str:
-    h = hashlib.sha256()
-    h.update(f"{CODEGEN_VERSION} {ca.__version__} {cc}".encode())
-    for f in functions:
-        h.update(f.serialize().encode())
-    return h.hexdigest()[:24]
+def compile_c(source: str, label: str) -> ctypes.CDLL | None:
+    """Compile C ``source`` into a shared library, cached on disk by a hash of the source.
 
-
-def build_library(functions: Sequence[ca.Function], label: str) -> ctypes.CDLL | None:
-    """Generate, compile and load one shared library holding ``functions`` (cached on disk).
-
-    Returns None where no compiler is available or compilation fails: callers fall back
-    to casadi's virtual machine.
+    Returns None where no compiler is available or compilation fails (callers fall back
+    to a slower path). OpenMP is used where the compiler has it.
     """
     cc = compiler()
     if cc is None:
         return None
     folder = cache_dir() / "lib"
     folder.mkdir(parents=True, exist_ok=True)
-    lib_path = folder / f"{label}-{_key(functions, cc)}.so"
+    key = hashlib.sha256(f"{CODEGEN_VERSION} {cc}\n{source}".encode()).hexdigest()[:24]
+    lib_path = folder / f"{label}-{key}.so"
     if not lib_path.exists():
         with tempfile.TemporaryDirectory(dir=folder) as tmp:
-            gen = ca.CodeGenerator(f"{label}.c", {"with_header": False, "casadi_int": "long long"})
-            for f in functions:
-                gen.add(f)
-            gen.generate(tmp + os.sep)
-            source = Path(tmp) / f"{label}.c"
-            with open(source, "a") as fh:
-                for f in functions:
-                    fh.write(_wrapper(f))
+            src = Path(tmp) / f"{label}.c"
+            src.write_text(source)
             tmp_lib = Path(tmp) / "lib.so"
             for flags in (["-fopenmp"], []):  # without libgomp, one thread
-                cmd = [cc, "-O3", "-fPIC", "-shared", *flags, str(source), "-o", str(tmp_lib), "-lm"]
+                cmd = [cc, "-O3", "-fPIC", "-shared", *flags, str(src), "-o", str(tmp_lib), "-lm"]
                 if subprocess.run(cmd, capture_output=True).returncode == 0:
                     break
             else:
                 return None
             os.replace(tmp_lib, lib_path)  # atomic: a reader never sees half a library
     return ctypes.CDLL(str(lib_path))
+
+
+def build_library(functions: Sequence[ca.Function], label: str) -> ctypes.CDLL | None:
+    """Generate C for casadi ``functions``, each with a batch wrapper, and compile it (cached)."""
+    if compiler() is None:
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        gen = ca.CodeGenerator(f"{label}.c", {"with_header": False, "casadi_int": "long long"})
+        for f in functions:
+            gen.add(f)
+        gen.generate(tmp + os.sep)
+        source = (Path(tmp) / f"{label}.c").read_text()
+    return compile_c(source + "".join(_wrapper(f) for f in functions), label)
 
 
 class BatchFunction:

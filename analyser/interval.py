@@ -119,58 +119,117 @@ def _monotone(f, ulps=4):
     return op
 
 
-_FUNCS = {sp.sin: _sin, sp.cos: _cos, sp.exp: _monotone(np.exp),
-          sp.log: _monotone(lambda v: np.log(np.maximum(v, 0.0))), sp.atan: _monotone(np.arctan)}
+_FUNCS = {"sin": _sin, "cos": _cos, "exp": _monotone(np.exp),
+          "log": _monotone(lambda v: np.log(np.maximum(v, 0.0))), "atan": _monotone(np.arctan)}
+_SYMPY_FUNCS = {sp.sin: "sin", sp.cos: "cos", sp.exp: "exp", sp.log: "log", sp.atan: "atan"}
+
+
+class NumpyOps:
+    """Interval operations on pairs (lo, hi) of numpy arrays."""
+
+    @staticmethod
+    def number(v: float, exact: bool):
+        v = np.float64(v)
+        return (v, v) if exact else (_down(v), _up(v))
+
+    add, mul, scale, pow, sqrt, recip = (staticmethod(f) for f in (_add, _mul, _scale, _pow, _sqrt, _recip))
+
+    @staticmethod
+    def func(name: str, a):
+        return _FUNCS[name](a)
+
+
+def walk(e, env: dict, memo: dict, ops):
+    """Evaluate the sympy tree ``e`` with the interval operations ``ops`` (numpy arrays, or C code).
+
+    Every node is evaluated once (``memo``); symbols take their values from ``env``.
+    """
+    if e in memo:
+        return memo[e]
+    if e.is_Symbol:
+        if e not in env:
+            raise RobotError(f"symbol {e} has no interval")
+        out = env[e]
+    elif e.is_Number or isinstance(e, sp.NumberSymbol):
+        # integers and binary floats are exact; 1/3 or pi are not: widen by an ulp
+        out = ops.number(float(e), bool(e.is_Integer or e.is_Float))
+    elif e.is_Add:
+        out = walk(e.args[0], env, memo, ops)
+        for a in e.args[1:]:
+            out = ops.add(out, walk(a, env, memo, ops))
+    elif e.is_Mul:
+        coeff, factors = e.as_coeff_mul()
+        out = walk(factors[0], env, memo, ops)
+        for f in factors[1:]:
+            out = ops.mul(out, walk(f, env, memo, ops))
+        if coeff != 1:
+            out = (ops.scale(float(coeff), out) if (coeff.is_Integer or coeff.is_Float)
+                   else ops.mul(out, walk(coeff, env, memo, ops)))
+    elif e.is_Pow:
+        base, p = e.args
+        b = walk(base, env, memo, ops)
+        if p.is_Integer:
+            out = ops.pow(b, int(p))
+        elif p == sp.Rational(1, 2):
+            out = ops.sqrt(b)
+        elif p == -sp.Rational(1, 2):
+            out = ops.recip(ops.sqrt(b))
+        else:
+            raise RobotError(f"interval evaluation does not support the power {e}")
+    elif type(e) in _SYMPY_FUNCS:
+        out = ops.func(_SYMPY_FUNCS[type(e)], walk(e.args[0], env, memo, ops))
+    else:
+        raise RobotError(f"interval evaluation does not support {type(e).__name__} (in {e})")
+    memo[e] = out
+    return out
 
 
 class IntervalFunction:
-    """Enclosures of ``exprs`` over boxes of ``symbols``: call with lo, hi of shape (N, k)."""
+    """Enclosures of ``exprs`` over boxes of ``symbols``: call with lo, hi of shape (N, k).
 
-    def __init__(self, exprs, symbols, mean_value: bool = False):
+    The enclosures are computed by compiled C (`analyser.interval_c`) where a compiler is
+    found, else by numpy; both apply the same operations with the same outward rounding.
+    ``backend`` says which ("c" or "numpy"); ``compiled=False`` forces numpy.
+    """
+
+    CHUNK = 8192  # boxes per numpy pass: the temporaries stay in cache
+
+    def __init__(self, exprs, symbols, mean_value: bool = False, compiled: bool = True):
         self.symbols = tuple(symbols)
         self.exprs = tuple(sp.sympify(e) for e in exprs)
-        self._replacements, self._reduced = sp.cse(self.exprs, optimizations="basic")
-        self.mean_value = mean_value
-        if mean_value:
-            grads = [[sp.diff(e, s) for s in self.symbols] for e in self.exprs]
-            self._grad = IntervalFunction([g for row in grads for g in row], self.symbols)
         for e in self.exprs:
-            self._check(e)
-
-    def _check(self, e):
-        for node in sp.preorder_traversal(e):
-            if node.is_Function and type(node) not in _FUNCS:
-                raise RobotError(f"interval evaluation does not support {type(node).__name__} (in {e})")
-
-    CHUNK = 8192  # boxes per pass: the temporaries stay in cache
+            for node in sp.preorder_traversal(e):
+                if node.is_Function and type(node) not in _SYMPY_FUNCS:
+                    raise RobotError(f"interval evaluation does not support {type(node).__name__} (in {e})")
+        self.mean_value = mean_value
+        self.gradients = tuple(sp.diff(e, s) for e in self.exprs for s in self.symbols) if mean_value else ()
+        self.plan = sp.cse(self.exprs, optimizations="basic")
+        self.gradient_plan = sp.cse(self.gradients, optimizations="basic") if mean_value else None
+        self._c = None
+        if compiled:
+            from .interval_c import compile_intervals
+            self._c = compile_intervals(self)
+        self.backend = "numpy" if self._c is None else "c"
 
     def __call__(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+        lo = np.ascontiguousarray(lo, dtype=float)
+        hi = np.ascontiguousarray(hi, dtype=float)
+        if self._c is not None:
+            return self._c(lo, hi)
         if len(lo) > self.CHUNK:
             parts = [self(lo[i:i + self.CHUNK], hi[i:i + self.CHUNK]) for i in range(0, len(lo), self.CHUNK)]
             return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # infinities are valid bounds
-            out_lo, out_hi = self._natural(lo, hi)
+            out_lo, out_hi = _evaluate(self.plan, self.symbols, lo, hi)
             if not self.mean_value:
                 return out_lo, out_hi
             mlo, mhi = self._centred(lo, hi)
-            out_lo, out_hi = np.maximum(out_lo, mlo), np.minimum(out_hi, mhi)
-        return out_lo, out_hi
-
-    def _natural(self, lo, hi):
-        env = {s: (lo[:, i], hi[:, i]) for i, s in enumerate(self.symbols)}
-        memo: dict = {}
-        for sym, sub in self._replacements:
-            env[sym] = self._walk(sub, env, memo)
-        values = [self._walk(e, env, memo) for e in self._reduced]
-        N = len(lo)
-        return (np.stack([np.broadcast_to(v[0], (N,)) for v in values], axis=1),
-                np.stack([np.broadcast_to(v[1], (N,)) for v in values], axis=1))
+            return np.maximum(out_lo, mlo), np.minimum(out_hi, mhi)
 
     def _centred(self, lo, hi):
         c = (lo + hi) / 2
-        f_lo, f_hi = self._natural(c, c)
-        g_lo, g_hi = self._grad(lo, hi)
+        f_lo, f_hi = _evaluate(self.plan, self.symbols, c, c)
+        g_lo, g_hi = _evaluate(self.gradient_plan, self.symbols, lo, hi)
         k = len(self.symbols)
         d = (_down(lo - c), _up(hi - c))
         for j in range(len(self.exprs)):
@@ -179,43 +238,14 @@ class IntervalFunction:
                 f_lo[:, j], f_hi[:, j] = _add((f_lo[:, j], f_hi[:, j]), t)
         return f_lo, f_hi
 
-    def _walk(self, e, env, memo):
-        if e in memo:
-            return memo[e]
-        if e.is_Symbol:
-            if e not in env:
-                raise RobotError(f"symbol {e} has no interval")
-            out = env[e]
-        elif e.is_Number or isinstance(e, sp.NumberSymbol):
-            v = np.float64(float(e))
-            # integers and binary floats are exact; 1/3 or pi are not: widen by an ulp
-            out = (v, v) if (e.is_Integer or e.is_Float) else (_down(v), _up(v))
-        elif e.is_Add:
-            out = self._walk(e.args[0], env, memo)
-            for a in e.args[1:]:
-                out = _add(out, self._walk(a, env, memo))
-        elif e.is_Mul:
-            coeff, factors = e.as_coeff_mul()
-            out = self._walk(factors[0], env, memo)
-            for f in factors[1:]:
-                out = _mul(out, self._walk(f, env, memo))
-            if coeff != 1:
-                out = (_scale(float(coeff), out) if (coeff.is_Integer or coeff.is_Float)
-                       else _mul(out, self._walk(coeff, env, memo)))
-        elif e.is_Pow:
-            base, p = e.args
-            b = self._walk(base, env, memo)
-            if p.is_Integer:
-                out = _pow(b, int(p))
-            elif p == sp.Rational(1, 2):
-                out = _sqrt(b)
-            elif p == -sp.Rational(1, 2):
-                out = _recip(_sqrt(b))
-            else:
-                raise RobotError(f"interval evaluation does not support the power {e}")
-        elif type(e) in _FUNCS:
-            out = _FUNCS[type(e)](self._walk(e.args[0], env, memo))
-        else:
-            raise RobotError(f"interval evaluation does not support {type(e).__name__} (in {e})")
-        memo[e] = out
-        return out
+
+def _evaluate(plan, symbols, lo, hi):
+    replacements, reduced = plan
+    env = {s: (lo[:, i], hi[:, i]) for i, s in enumerate(symbols)}
+    memo: dict = {}
+    for sym, sub in replacements:
+        env[sym] = walk(sub, env, memo, NumpyOps)
+    values = [walk(e, env, memo, NumpyOps) for e in reduced]
+    N = len(lo)
+    return (np.stack([np.broadcast_to(v[0], (N,)) for v in values], axis=1),
+            np.stack([np.broadcast_to(v[1], (N,)) for v in values], axis=1))

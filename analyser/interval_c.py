@@ -1,0 +1,180 @@
+"""Interval enclosures compiled to C: the same operations as `analyser.interval`'s numpy ones.
+
+The sympy trees (after common-subexpression elimination) are walked once with an
+operation set that writes C instead of computing, so the C code applies exactly the
+numpy path's operations, rounding outward with nextafter by the same number of ulps.
+The generated function loops over boxes with OpenMP. Where no C compiler is found,
+`compile_intervals` returns None and the numpy path is used.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+from .codegen import compile_c, threads
+
+__all__ = ["compile_intervals"]
+
+RUNTIME = r"""
+#include <math.h>
+typedef struct { double l, h; } I;
+static inline I iv(double l, double h) { I r; r.l = l; r.h = h; return r; }
+#include <stdint.h>
+#include <string.h>
+/* nextafter(a, -inf) and nextafter(a, +inf), inlined: one step of the bit pattern */
+static inline double DN(double a) {
+  if (a != a || a == -INFINITY) return a;
+  if (a == 0.0) return -4.9406564584124654e-324;
+  int64_t i; memcpy(&i, &a, 8); i += (a > 0) ? -1 : 1; memcpy(&a, &i, 8); return a;
+}
+static inline double UP(double a) {
+  if (a != a || a == INFINITY) return a;
+  if (a == 0.0) return 4.9406564584124654e-324;
+  int64_t i; memcpy(&i, &a, 8); i += (a > 0) ? 1 : -1; memcpy(&a, &i, 8); return a;
+}
+static inline double DNk(double a, int k) { while (k-- > 0) a = DN(a); return a; }
+static inline double UPk(double a, int k) { while (k-- > 0) a = UP(a); return a; }
+static inline I I_add(I a, I b) { return iv(DN(a.l + b.l), UP(a.h + b.h)); }
+static inline I I_mul(I a, I b) {
+  double p1 = a.l * b.l, p2 = a.l * b.h, p3 = a.h * b.l, p4 = a.h * b.h;
+  if (isnan(p1) || isnan(p2) || isnan(p3) || isnan(p4)) return iv(-INFINITY, INFINITY);
+  return iv(DN(fmin(fmin(p1, p2), fmin(p3, p4))), UP(fmax(fmax(p1, p2), fmax(p3, p4))));
+}
+static inline I I_scale(double c, I a) {
+  return c >= 0 ? iv(DN(c * a.l), UP(c * a.h)) : iv(DN(c * a.h), UP(c * a.l));
+}
+static inline I I_recip(I a) {
+  if (a.l <= 0 && a.h >= 0) return iv(-INFINITY, INFINITY);
+  return iv(DN(1.0 / a.h), UP(1.0 / a.l));
+}
+static inline double ipow(double x, int k) { double r = 1; while (k-- > 0) r *= x; return r; }
+static inline I I_pow(I a, int k) {
+  if (k == 0) return iv(1.0, 1.0);
+  if (k < 0) return I_pow(I_recip(a), -k);
+  double lo = ipow(a.l, k), hi = ipow(a.h, k);
+  if (k % 2) return iv(DNk(lo, k), UPk(hi, k));
+  double low = (a.l <= 0 && a.h >= 0) ? 0.0 : fmin(lo, hi);
+  return iv(fmax(DNk(low, k), 0.0), UPk(fmax(lo, hi), k));
+}
+static inline I I_sqrt(I a) { return iv(fmax(DN(sqrt(fmax(a.l, 0.0))), 0.0), UP(sqrt(fmax(a.h, 0.0)))); }
+static inline int contains(I a, double p, double period) {
+  double k = ceil((a.l - p) / period - 1e-12);
+  return p + k * period <= a.h + 1e-12 * (1 + fabs(a.h));
+}
+static inline I I_sin(I a) {
+  if (!(a.h - a.l < 2 * M_PI)) return iv(-1.0, 1.0);
+  double s1 = sin(a.l), s2 = sin(a.h), lo = fmin(s1, s2), hi = fmax(s1, s2);
+  if (contains(a, M_PI / 2, 2 * M_PI)) hi = 1.0;
+  if (contains(a, -M_PI / 2, 2 * M_PI)) lo = -1.0;
+  return iv(fmax(DNk(lo, 4), -1.0), fmin(UPk(hi, 4), 1.0));
+}
+static inline I I_cos(I a) {
+  if (!(a.h - a.l < 2 * M_PI)) return iv(-1.0, 1.0);
+  double s1 = cos(a.l), s2 = cos(a.h), lo = fmin(s1, s2), hi = fmax(s1, s2);
+  if (contains(a, 0.0, 2 * M_PI)) hi = 1.0;
+  if (contains(a, M_PI, 2 * M_PI)) lo = -1.0;
+  return iv(fmax(DNk(lo, 4), -1.0), fmin(UPk(hi, 4), 1.0));
+}
+static inline I I_exp(I a) { return iv(DNk(exp(a.l), 4), UPk(exp(a.h), 4)); }
+static inline I I_log(I a) { return iv(DNk(log(fmax(a.l, 0.0)), 4), UPk(log(fmax(a.h, 0.0)), 4)); }
+static inline I I_atan(I a) { return iv(DNk(atan(a.l), 4), UPk(atan(a.h), 4)); }
+"""
+
+
+class COps:
+    """Interval operations that write C statements; values are C variable names."""
+
+    def __init__(self):
+        self.lines: list[str] = []
+        self.count = 0
+
+    def _emit(self, expr: str) -> str:
+        name = f"t{self.count}"
+        self.count += 1
+        self.lines.append(f"    I {name} = {expr};")
+        return name
+
+    def number(self, v: float, exact: bool) -> str:
+        lit = float(v).hex()
+        return self._emit(f"iv({lit}, {lit})" if exact else f"iv(DN({lit}), UP({lit}))")
+
+    def add(self, a, b):
+        return self._emit(f"I_add({a}, {b})")
+
+    def mul(self, a, b):
+        return self._emit(f"I_mul({a}, {b})")
+
+    def scale(self, c, a):
+        return self._emit(f"I_scale({float(c).hex()}, {a})")
+
+    def pow(self, a, k):
+        return self._emit(f"I_pow({a}, {int(k)})")
+
+    def sqrt(self, a):
+        return self._emit(f"I_sqrt({a})")
+
+    def recip(self, a):
+        return self._emit(f"I_recip({a})")
+
+    def func(self, name, a):
+        return self._emit(f"I_{name}({a})")
+
+
+def _emit_plan(ops: COps, plan, env: dict) -> list[str]:
+    from .interval import walk
+    replacements, reduced = plan
+    env = dict(env)
+    memo: dict = {}
+    for sym, sub in replacements:
+        env[sym] = walk(sub, env, memo, ops)
+    return [walk(e, env, memo, ops) for e in reduced]
+
+
+def source(f) -> str:
+    """The C source of the interval function ``f`` (an `IntervalFunction`)."""
+    k, m = len(f.symbols), len(f.exprs)
+    ops = COps()
+    box = {s: f"x{i}" for i, s in enumerate(f.symbols)}
+    head = [f"    I x{i} = iv(lo[r * {k} + {i}], hi[r * {k} + {i}]);" for i in range(k)]
+    outs = _emit_plan(ops, f.plan, box)
+    tail = []
+    if f.mean_value:
+        grads = _emit_plan(ops, f.gradient_plan, box)
+        head += [f"    double c{i} = 0.5 * (lo[r * {k} + {i}] + hi[r * {k} + {i}]);" for i in range(k)]
+        head += [f"    I p{i} = iv(c{i}, c{i}); I d{i} = iv(DN(x{i}.l - c{i}), UP(x{i}.h - c{i}));" for i in range(k)]
+        centre = _emit_plan(ops, f.plan, {s: f"p{i}" for i, s in enumerate(f.symbols)})
+        for j in range(m):
+            acc = centre[j]
+            for i in range(k):
+                acc = ops.add(acc, ops.mul(grads[j * k + i], f"d{i}"))
+            tail.append(f"    olo[r * {m} + {j}] = fmax({outs[j]}.l, {acc}.l);"
+                        f" ohi[r * {m} + {j}] = fmin({outs[j]}.h, {acc}.h);")
+    else:
+        tail = [f"    olo[r * {m} + {j}] = {outs[j]}.l; ohi[r * {m} + {j}] = {outs[j]}.h;" for j in range(m)]
+    body = "\n".join(head + ops.lines + tail)
+    return (RUNTIME + "\nint enclose(const double* lo, const double* hi, double* olo, double* ohi,"
+            " long long n, int nthreads) {\n  long long r;\n"
+            "  #pragma omp parallel for num_threads(nthreads) schedule(static)\n"
+            f"  for (r = 0; r < n; ++r) {{\n{body}\n  }}\n  return 0;\n}}\n")
+
+
+def compile_intervals(f):
+    """A callable (lo, hi) -> (out_lo, out_hi) running ``f`` compiled, or None without a compiler."""
+    lib = compile_c(source(f), "intervals")
+    if lib is None:
+        return None
+    fn = lib.enclose
+    fn.restype = ctypes.c_int
+    fn.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_longlong, ctypes.c_int]
+    m = len(f.exprs)
+
+    def call(lo: np.ndarray, hi: np.ndarray):
+        n = len(lo)
+        olo, ohi = np.empty((n, m)), np.empty((n, m))
+        fn(lo.ctypes.data, hi.ctypes.data, olo.ctypes.data, ohi.ctypes.data, n, threads() if n >= 4096 else 1)
+        return olo, ohi
+
+    call.lib = lib  # keep the library loaded with the callable
+    return call
