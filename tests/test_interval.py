@@ -87,3 +87,19 @@ def test_centred_form_is_tighter_on_small_boxes():
     mv = IntervalFunction([det_A], robot.pose, mean_value=True)(c - w / 2, c + w / 2)
     assert np.all(mv[0] >= nat[0]) and np.all(mv[1] <= nat[1])
     assert np.median((mv[1] - mv[0]) / (nat[1] - nat[0])) < 0.7
+
+
+def test_compiled_and_numpy_enclosures_agree():
+    robot = load_robot("rpr3")
+    g, det_A, det_B = workspace_expressions(robot)
+    rng = np.random.default_rng(5)
+    c = rng.uniform([-30, -30, -3], [30, 30, 3], size=(3000, 3))
+    w = np.array([64, 64, 2 * np.pi]) / 2.0 ** rng.integers(2, 9, size=(3000, 1))
+    for mean_value in (False, True):
+        fc = IntervalFunction([*g, det_A, det_B], robot.pose, mean_value=mean_value)
+        fn = IntervalFunction([*g, det_A, det_B], robot.pose, mean_value=mean_value, compiled=False)
+        assert fc.backend == "c" and fn.backend == "numpy"
+        (lc, hc), (ln, hn) = fc(c - w / 2, c + w / 2), fn(c - w / 2, c + w / 2)
+        scale = 1 + np.maximum(np.abs(hn), np.abs(ln))
+        np.testing.assert_allclose(lc, ln, rtol=0, atol=1e-12 * scale.max())
+        np.testing.assert_allclose(hc, hn, rtol=0, atol=1e-12 * scale.max())
