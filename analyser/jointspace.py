@@ -24,7 +24,9 @@ import numpy as np
 
 from .interval import IntervalFunction
 from .kinematics import Kinematics
-from .tree import Tree, tree_from_grid
+from functools import cached_property
+
+from .tree import Tree, tree_from_grid, tree_to_grid
 
 __all__ = ["JointSpace", "JointGrid", "image_cells", "build_joint_space"]
 
@@ -148,6 +150,11 @@ class JointSpace:
     counts: np.ndarray
     count_disagreements: np.ndarray
     grid: JointGrid
+
+    @cached_property
+    def cell_component(self) -> np.ndarray:
+        """(cells,) the component of each cell of the marking grid, flat; -1 in the band."""
+        return tree_to_grid(self.tree, self.component).ravel()
 
     @property
     def singular_image(self) -> np.ndarray:

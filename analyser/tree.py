@@ -26,7 +26,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["Tree", "build_tree", "tree_from_grid"]
+__all__ = ["Tree", "build_tree", "tree_from_grid", "tree_to_grid"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,8 +148,15 @@ class Tree:
 
         For each leaf and each of its 2n faces, the neighbour is the leaf at the same or a
         coarser level that holds the same-level cell across the face; a finer neighbour
-        finds this leaf from its own side. Periodic axes wrap.
+        finds this leaf from its own side. Periodic axes wrap. Computed once per tree.
         """
+        cached = self.__dict__.get("_adjacency")
+        if cached is None:
+            cached = self._adjacency_pairs()
+            object.__setattr__(self, "_adjacency", cached)
+        return cached
+
+    def _adjacency_pairs(self):
         pairs, axes = [], []
         level = self.level.astype(np.int64)
         for axis in range(self.n):
@@ -202,7 +209,7 @@ def _children(coords: np.ndarray) -> np.ndarray:
     return (2 * coords[:, None, :] + bits[None, :, :]).reshape(-1, n)
 
 
-Classifier = Callable[[np.ndarray, np.ndarray, bool], tuple[dict[str, np.ndarray], np.ndarray]]
+Classifier = Callable[[np.ndarray, np.ndarray, int, bool], tuple[dict[str, np.ndarray], np.ndarray]]
 
 
 def build_tree(lo, hi, periodic, classify: Classifier, depth: int, min_depth: int = 0,
@@ -211,9 +218,9 @@ def build_tree(lo, hi, periodic, classify: Classifier, depth: int, min_depth: in
 
     Parameters
     ----------
-    classify : called as classify(cell_lo, cell_hi, final) on (M, n) arrays; returns a dict of
-        (M,) label arrays and an (M,) bool array ``decided``. With final=True (cells at
-        ``depth``) every cell becomes a leaf whatever ``decided`` says.
+    classify : called as classify(cell_lo, cell_hi, level, final) on (M, n) arrays; returns a
+        dict of (M,) label arrays and an (M,) bool array ``decided``. With final=True (cells
+        at ``depth``) every cell becomes a leaf whatever ``decided`` says.
     min_depth : cells are subdivided regardless of the classifier above this level.
     progress : called as progress(level, cells at this level, leaves so far).
 
@@ -235,7 +242,7 @@ def build_tree(lo, hi, periodic, classify: Classifier, depth: int, min_depth: in
             keep = np.zeros(len(coords), dtype=bool)
             labels = None
         else:
-            labels, decided = classify(cell_lo, cell_hi, final)
+            labels, decided = classify(cell_lo, cell_hi, level, final)
             labels = {**labels, "decided": decided}
             keep = np.ones(len(coords), dtype=bool) if final else decided
         if keep.any():
@@ -291,3 +298,17 @@ def tree_from_grid(lo, hi, periodic, grid: np.ndarray) -> tuple[Tree, np.ndarray
                 periodic=tuple(bool(p) for p in periodic), depth=D,
                 level=np.concatenate(out_level), coords=np.concatenate(out_coords))
     return tree, np.concatenate(out_labels)[tree.build_order]
+
+
+def tree_to_grid(tree: Tree, values: np.ndarray) -> np.ndarray:
+    """The dense grid (2^depth cells per axis) of a tree's per-leaf values: the inverse of tree_from_grid."""
+    n, D = tree.n, tree.depth
+    grid = np.empty((1 << D,) * n, dtype=np.asarray(values).dtype)
+    for L in np.unique(tree.level):
+        idx = np.flatnonzero(tree.level == L)
+        s = 1 << (D - int(L))
+        offs = np.stack(np.meshgrid(*[np.arange(s)] * n, indexing="ij"), axis=-1).reshape(-1, n)
+        for chunk in np.array_split(idx, max(1, len(idx) * len(offs) // 4_000_000)):
+            cells = (tree.coords[chunk] * s)[:, None, :] + offs[None, :, :]
+            grid[tuple(cells.reshape(-1, n).T)] = np.repeat(values[chunk], len(offs))
+    return grid

@@ -28,7 +28,7 @@ from .symbolic import ikm_expressions
 from .tree import Tree, build_tree
 
 __all__ = ["OUTSIDE", "INSIDE_POS", "INSIDE_NEG", "SINGULAR", "LIMIT", "CLASS_NAMES",
-           "Workspace", "workspace_expressions", "build_workspace"]
+           "Workspace", "workspace_expressions", "workspace_classifier", "build_workspace"]
 
 OUTSIDE, INSIDE_POS, INSIDE_NEG, SINGULAR, LIMIT = range(5)
 CLASS_NAMES = ("outside", "inside, det A > 0", "inside, det A < 0", "type-2 singular", "joint-limit boundary")
@@ -118,16 +118,19 @@ def _sign(lo, hi) -> np.ndarray:
     return np.where(lo > 0, 1, np.where(hi < 0, -1, 0)).astype(np.int8)
 
 
-def build_workspace(robot: Robot, kinematics: Kinematics, depth: int, min_depth: int = 2,
-                    mean_value: bool = True, progress=None) -> Workspace:
-    """Build the workspace tree W of ``robot`` down to ``depth`` (2^depth cells per axis at most)."""
+def workspace_classifier(robot: Robot, kinematics: Kinematics, depth: int, mean_value: bool = True):
+    """The vectorised classifier of pose cells (see the module docstring).
+
+    Returns classify(lo, hi, level, final) -> (labels, decided) for `build_tree`; cells at
+    ``depth`` or deeper get their centre classified, as leaves that may stay undecided.
+    """
     g, det_A, det_B = workspace_expressions(robot)
     n = robot.n
     natural = IntervalFunction([*g, det_A, det_B], robot.pose)
     centred = IntervalFunction([*g, det_A, det_B], robot.pose, mean_value=True) if mean_value else None
     qlo, qhi = np.array(robot.joint_limits).T
 
-    def classify(lo, hi, final):
+    def classify(lo, hi, level, final):
         L, H = natural(lo, hi)
         if centred is not None:  # the centred form where the natural enclosure does not decide
             sa, sb = _sign(L[:, n], H[:, n]), _sign(L[:, n + 1], H[:, n + 1])
@@ -144,7 +147,7 @@ def build_workspace(robot: Robot, kinematics: Kinematics, depth: int, min_depth:
         cls = np.where(outside, OUTSIDE, np.where(~inside, LIMIT, np.where(sign == 0, SINGULAR,
                        np.where(sign > 0, INSIDE_POS, INSIDE_NEG)))).astype(np.int8)
         labels = {"cls": cls, "sign": sign, "type1": ~outside & ~b_ok}
-        if final:
+        if final or level >= depth:
             c = (lo + hi) / 2
             qc = kinematics.g(c)
             labels["centre_inside"] = np.all((qc >= qlo) & (qc <= qhi), axis=1)
@@ -154,6 +157,13 @@ def build_workspace(robot: Robot, kinematics: Kinematics, depth: int, min_depth:
             labels["centre_sign"] = sign
         return labels, decided
 
+    return classify
+
+
+def build_workspace(robot: Robot, kinematics: Kinematics, depth: int, min_depth: int = 2,
+                    mean_value: bool = True, progress=None) -> Workspace:
+    """Build the workspace tree W of ``robot`` down to ``depth`` (2^depth cells per axis at most)."""
+    classify = workspace_classifier(robot, kinematics, depth, mean_value)
     lo, hi = np.array(robot.pose_bounds).T
     periodic = [p is not None for p in robot.periods]
     tree, labels = build_tree(lo, hi, periodic, classify, depth, min_depth=min(min_depth, depth),

@@ -15,7 +15,7 @@ def ball_classifier(centre, radius):
     """A classifier deciding cells wholly inside or outside a ball: an isotone test."""
     centre = np.asarray(centre)
 
-    def classify(lo, hi, final):
+    def classify(lo, hi, level, final):
         near = np.clip(centre, lo, hi)
         far = np.where(np.abs(lo - centre) > np.abs(hi - centre), lo, hi)
         dmin = np.linalg.norm(near - centre, axis=1)
@@ -56,7 +56,7 @@ def dense_classes(lo, hi, periodic, classify, depth) -> np.ndarray:
     n = len(lo)
     idx = np.array(list(itertools.product(range(1 << depth), repeat=n)))
     w = (np.asarray(hi) - np.asarray(lo)) / (1 << depth)
-    labels, _ = classify(lo + idx * w, lo + (idx + 1) * w, True)
+    labels, _ = classify(lo + idx * w, lo + (idx + 1) * w, depth, True)
     return labels["cls"].reshape((1 << depth,) * n)
 
 

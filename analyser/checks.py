@@ -1,0 +1,94 @@
+"""Sampled checks of Proposition 1 and Theorem 1, run inside the analysis and reported.
+
+Joint vectors are drawn at random in the components of Q - g(S), at least ``margin``
+joint cells away from the band around g(S). Each is solved with `solve_dkm` and every
+solution is located in the workspace tree. For a joint vector of the domain D_k:
+
+- ``count_mismatch``: its number of solutions differs from the number of basic regions
+  mapping onto D_k (the coincident basic components, Proposition 1);
+- ``wrong_domain``: a solution lies in a basic region whose basic component is not D_k;
+- ``two_in_one_region``: two solutions in one basic region (Theorem 1 fails: the region
+  covers its component twice, as around a cusp edge where D_k is not simply connected);
+- ``two_in_one_uniqueness_domain``: two solutions in one uniqueness domain (Theorem 2);
+- ``unresolved``: a solution in a leaf of S_c, of a sliver region, or of no aspect (the
+  tree's resolution, not a failure of the theorems).
+
+Nothing is assumed to be zero: the counts, and the first joint vectors of each kind, are
+reported.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from .dkm import solve_dkm
+from .domains import Domains
+from .jointspace import JointSpace
+from .kinematics import Kinematics
+from .workspace import Workspace
+
+__all__ = ["check_domains", "sample_away_from_singular_image"]
+
+KINDS = ("count_mismatch", "wrong_domain", "two_in_one_region", "two_in_one_uniqueness_domain", "unresolved")
+
+
+def sample_away_from_singular_image(js: JointSpace, count: int, margin: int, rng: np.random.Generator):
+    """``count`` random joint vectors in components with solutions, ``margin`` cells clear of g(S).
+
+    Returns the joint vectors (count, n) and their component.
+    """
+    shape = js.grid.shape
+    comp = js.cell_component.reshape(shape)
+    band = comp < 0
+    if margin > 0:
+        band = ndimage.binary_dilation(band, structure=np.ones((3,) * len(shape), dtype=bool), iterations=margin)
+    ok = ~band & (comp >= 0)
+    ok &= js.counts[np.maximum(comp, 0)] > 0
+    cells = np.flatnonzero(ok.ravel())
+    if cells.size == 0:
+        return np.empty((0, len(shape))), np.empty(0, dtype=np.int64)
+    pick = rng.choice(cells, size=count, replace=True)
+    idx = np.stack(np.unravel_index(pick, shape), axis=1)
+    q = js.grid.lo + (idx + rng.random(idx.shape)) * js.grid.width
+    return q, js.cell_component[pick].astype(np.int64)
+
+
+def check_domains(kinematics: Kinematics, ws: Workspace, js: JointSpace, domains: Domains, samples: int,
+                  margin: int, rng: np.random.Generator, examples: int = 5) -> dict:
+    """Run the sampled checks (see the module docstring); returns the JSON-ready report."""
+    q, comp = sample_away_from_singular_image(js, samples, margin, rng)
+    report = {"samples": int(len(q)), "margin_cells": margin,
+              "margin": float(margin * js.grid.width.max()), "solutions": 0}
+    report.update({k: 0 for k in KINDS})
+    report["examples"] = {k: [] for k in KINDS}
+    if len(q) == 0:
+        return report
+    batch = solve_dkm(kinematics, q)
+    report["solutions"] = int(len(batch.poses))
+    leaf = ws.tree.locate(batch.poses)
+    region = np.where(leaf >= 0, domains.region[np.maximum(leaf, 0)], -1)
+    unique = np.where(leaf >= 0, domains.unique[np.maximum(leaf, 0)], -1)
+    n_regions = {d.id: d.solutions for d in domains.joint_domains}
+    region_domain = np.array([r.domain for r in domains.regions] + [-1], dtype=np.int64)
+    owner = batch.owner
+    flags = {k: np.zeros(len(q), dtype=bool) for k in KINDS}
+    counts = batch.counts
+    expected = np.array([n_regions.get(int(k), 0) for k in comp])
+    flags["count_mismatch"] = counts != expected
+    placed = region >= 0
+    flags["unresolved"] = np.bincount(owner[~placed], minlength=len(q)) > 0
+    wrong = placed & (region_domain[np.where(placed, region, -1)] != comp[owner])
+    flags["wrong_domain"] = np.bincount(owner[wrong], minlength=len(q)) > 0
+    for kind, labels in (("two_in_one_region", region), ("two_in_one_uniqueness_domain", unique)):
+        key = owner * (len(domains.regions) + len(domains.uniqueness) + 2) + labels
+        valid = labels >= 0
+        uniq, cnt = np.unique(key[valid], return_counts=True)
+        dup_owner = uniq[cnt > 1] // (len(domains.regions) + len(domains.uniqueness) + 2)
+        flags[kind][dup_owner] = True
+    for k in KINDS:
+        report[k] = int(flags[k].sum())
+        report["examples"][k] = [{"q": [round(float(v), 6) for v in q[i]], "domain": int(comp[i]),
+                                  "solutions": int(counts[i]), "expected": int(expected[i])}
+                                 for i in np.flatnonzero(flags[k])[:examples]]
+    return report
