@@ -68,7 +68,11 @@ def check_domains(kinematics: Kinematics, ws: Workspace, js: JointSpace, domains
     report["solutions"] = int(len(batch.poses))
     leaf = ws.tree.locate(batch.poses)
     region = np.where(leaf >= 0, domains.region[np.maximum(leaf, 0)], -1)
-    unique = np.where(leaf >= 0, domains.unique[np.maximum(leaf, 0)], -1)
+    # the uniqueness domain of a solution inside a basic region (those in S_c are unresolved)
+    group = np.full(len(domains.regions) + 1, -1, dtype=np.int64)
+    for u in domains.uniqueness:
+        group[list(u.regions)] = u.id
+    unique = np.where(region >= 0, group[region], -1)
     n_regions = {d.id: d.solutions for d in domains.joint_domains}
     region_domain = np.array([r.domain for r in domains.regions] + [-1], dtype=np.int64)
     owner = batch.owner

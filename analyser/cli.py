@@ -141,12 +141,16 @@ def _cmd_analyse(args) -> int:
         paths = figures(result, out / "figures", _assignments(args.w_section, "--w-section"),
                         _assignments(args.q_section, "--q-section"))
         print(f"figures: {', '.join(str(p) for p in paths)}")
+    from .export import write_graphs
+    graphs = write_graphs(result.domains, out)
+    print(f"graphs: {', '.join(str(p) for p in graphs)}")
     if args.vtu:
         from .export import write_vtu
         write_vtu(result.workspace.tree, out / "workspace.vtu", cls=result.workspace.cls,
-                  aspect=result.aspects.label.astype("int32"))
+                  aspect=result.aspects.label.astype("int32"), region=result.domains.region.astype("int32"),
+                  uniqueness_domain=result.domains.unique.astype("int32"))
         write_vtu(result.joint_space.tree, out / "joint_space.vtu", component=result.joint_space.component)
-    print(f"written to {out}/ (summary.json, summary.txt, analysis.npz, analysis.json"
+    print(f"written to {out}/ (summary.json, summary.txt, analysis.npz, analysis.json, graphs"
           f"{', figures/' if not args.no_figures else ''}{', *.vtu' if args.vtu else ''})")
     return 0
 
@@ -164,7 +168,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="a geometry argument of the robot file's make(), e.g. mirrored=True")
     d.add_argument("--json", action="store_true", help="print JSON on stdout")
     d.set_defaults(run=_cmd_dkm)
-    a = sub.add_parser("analyse", help="workspace, joint space, singular sets and aspects of a robot")
+    a = sub.add_parser("analyse", help="the whole analysis: W, Q, singular sets, aspects, characteristic "
+                                       "surfaces, basic regions, joint-space and uniqueness domains")
     a.add_argument("robot", help="a shipped robot's name or the path of a robot file")
     a.add_argument("--preset", default="default", help="fast, default or fine")
     a.add_argument("--depth", type=int, help="workspace tree depth (2^depth cells per axis)")

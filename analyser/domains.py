@@ -111,18 +111,25 @@ class Domains:
 
 
 def _grow(territory: np.ndarray, i: np.ndarray, j: np.ndarray, free: np.ndarray) -> np.ndarray:
-    """Breadth-first growth of labelled leaves into the ``free`` ones along edges (i, j)."""
-    terr = territory.copy()
-    src = np.concatenate([i, j])
-    dst = np.concatenate([j, i])
-    while True:
-        step = (terr[src] >= 0) & (terr[dst] < 0) & free[dst]
-        if not step.any():
-            return terr
-        new = np.full(len(terr), np.iinfo(np.int64).max)
-        np.minimum.at(new, dst[step], terr[src[step]])
-        hit = new < np.iinfo(np.int64).max
-        terr[hit] = new[hit]
+    """Each ``free`` leaf takes the label of the nearest labelled leaf (in edges along (i, j),
+    through free leaves only): a multi-source breadth-first search, by scipy's Dijkstra."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+    take = (territory >= 0) | free
+    idx = np.flatnonzero(take)
+    where = np.full(len(territory), -1, dtype=np.int64)
+    where[idx] = np.arange(idx.size)
+    keep = take[i] & take[j]
+    a, b = where[i[keep]], where[j[keep]]
+    graph = coo_matrix((np.ones(a.size), (a, b)), shape=(idx.size, idx.size)).tocsr()
+    seeds = np.flatnonzero(territory[idx] >= 0)
+    out = territory.copy()
+    if seeds.size == 0:
+        return out
+    _, _, source = dijkstra(graph, directed=False, indices=seeds, min_only=True, return_predecessors=True)
+    reached = source >= 0
+    out[idx[reached]] = territory[idx[source[reached]]]
+    return out
 
 
 def solutions_per_aspect(kinematics, ws: Workspace, aspects: Aspects, js: JointSpace,

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_vtu"]
+__all__ = ["write_vtu", "write_graphs"]
 
 
 def write_vtu(tree, path: str | Path, **cell_data: np.ndarray) -> Path:
@@ -39,3 +39,22 @@ def write_vtu(tree, path: str | Path, **cell_data: np.ndarray) -> Path:
     atomic_write_bytes(path, tmp.read_bytes())
     tmp.unlink()
     return path
+
+
+def write_graphs(domains, folder: str | Path) -> list[Path]:
+    """The region adjacency graph and the region/domain bijection graph, as GraphML and JSON."""
+    import json
+
+    import networkx as nx
+
+    from .cache import atomic_write_text
+
+    folder = Path(folder)
+    out = []
+    for name, G in (("region_graph", domains.region_graph()), ("bijection_graph", domains.bijection_graph())):
+        graphml = folder / f"{name}.graphml"
+        atomic_write_text(graphml, "\n".join(nx.generate_graphml(G)) + "\n")
+        js = folder / f"{name}.json"
+        atomic_write_text(js, json.dumps(nx.node_link_data(G, edges="edges"), indent=1) + "\n")
+        out += [graphml, js]
+    return out

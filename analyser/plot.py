@@ -32,8 +32,12 @@ def _subsample(idx: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 def scatter(tree, idx, colours, names, title, path, labels=None, seed=0):
     """A scatter of the centres of the leaves ``idx``, 3-D for n >= 3 (first three axes), 2-D for n = 2."""
-    rng = np.random.default_rng(seed)
-    idx = _subsample(np.asarray(idx), rng)
+    idx = np.asarray(idx)
+    if idx.size > MAX_POINTS:  # subsample the leaves and their colours together
+        keep = np.sort(np.random.default_rng(seed).choice(idx.size, MAX_POINTS, replace=False))
+        if np.ndim(colours) and len(colours) == idx.size:
+            colours = np.asarray(colours)[keep]
+        idx = idx[keep]
     c = tree.centres(idx)
     fig = plt.figure(figsize=(7, 6))
     if tree.n >= 3:
@@ -181,5 +185,88 @@ def figures(analysis, folder: str | Path, w_section: dict | None = None, q_secti
     _section_figure(img + 1, extent, ListedColormap(colours), [joint_names[a] for a in axes],
                     f"Q section {text}: number of DKM solutions; black: g(S)" if text else "Q: number of DKM solutions",
                     path, [(f"{k} solutions", colours[k + 1]) for k in np.unique(js.counts)])
+    out.append(path)
+    out += domain_figures(analysis, folder, w_section, q_section)
+    return out
+
+
+def _palette(k: int) -> np.ndarray:
+    cmap = plt.get_cmap("tab20")
+    return np.array([matplotlib.colors.to_hex(cmap(i % 20)) for i in range(max(k, 1))])
+
+
+def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> list[Path]:
+    """The paper's Figures 9 to 13 and sections of the regions and domains."""
+    robot, ws, js, d = analysis.robot, analysis.workspace, analysis.joint_space, analysis.domains
+    pose_names = [s.name for s in robot.pose]
+    joint_names = [s.name for s in robot.joints]
+    seed = analysis.options.seed
+    out = []
+    rng = lambda: np.random.default_rng(seed)
+    asp = analysis.aspects.label
+
+    # Figure 9: the singular surface and the characteristic surface of the first aspect
+    sc = np.flatnonzero((analysis.component == -1) & (asp == 0))
+    sing = _subsample(ws.singular, rng())
+    sc = _subsample(sc, rng())
+    idx = np.concatenate([sing, sc])
+    colours = np.array(["#202020"] * len(sing) + ["#d62728"] * len(sc))
+    path = folder / "characteristic.png"
+    scatter(ws.tree, idx, colours, pose_names, "Singular surface S (black) and S_c of WA1 (red)", path,
+            labels=[("S", "#202020"), ("S_c(WA1)", "#d62728")], seed=seed)
+    out.append(path)
+
+    # Figure 10: basic regions; Figure 12: uniqueness domains
+    pal = _palette(max(len(d.regions), len(d.uniqueness)))
+    for name, labels, title in (("basic_regions", d.region, f"{len(d.regions)} basic regions"),
+                                ("uniqueness_domains", d.unique, f"{len(d.uniqueness)} uniqueness domains")):
+        idx = _subsample(np.flatnonzero(labels >= 0), rng())
+        path = folder / f"{name}.png"
+        scatter(ws.tree, idx, pal[labels[idx] % len(pal)], pose_names, title, path, seed=seed)
+        out.append(path)
+
+    # Figure 11: the basic components in Q, coloured by joint-space domain
+    dom_ids = [jd.id for jd in d.joint_domains]
+    dpal = _palette(len(dom_ids))
+    colour_of = {k: dpal[n] for n, k in enumerate(dom_ids)}
+    idx = _subsample(np.flatnonzero(np.isin(js.component, dom_ids)), rng())
+    path = folder / "basic_components.png"
+    scatter(js.tree, idx, np.array([colour_of[int(k)] for k in js.component[idx]]), joint_names,
+            f"{len(dom_ids)} joint-space domains (coincident basic components)", path,
+            labels=[(f"D{jd.id}: {jd.solutions} solutions", colour_of[jd.id]) for jd in d.joint_domains], seed=seed)
+    out.append(path)
+
+    # Figure 13: the regions of the domain with the most solutions
+    if d.joint_domains:
+        top = max(d.joint_domains, key=lambda jd: (jd.solutions, jd.volume))
+        members = np.flatnonzero(np.isin(d.region, top.regions))
+        idx = _subsample(members, rng())
+        path = folder / "top_domain_regions.png"
+        scatter(ws.tree, idx, pal[d.region[idx] % len(pal)], pose_names,
+                f"The {top.solutions} basic regions over D{top.id}", path, seed=seed)
+        out.append(path)
+
+    # sections
+    axes, at, text = _axes_and_at(robot.pose, w_section, robot.pose_bounds, robot.n - 1)
+    for name, labels in (("uniqueness_section", d.unique), ("regions_section", d.region)):
+        img, extent = section(ws.tree, np.where(labels >= 0, labels % len(pal), len(pal)), axes, at)
+        img = np.where(img < 0, len(pal) + 1, img)
+        cmap = ListedColormap(list(pal) + ["#202020", "#ffffff"])
+        path = folder / f"{name}.png"
+        _section_figure(img, extent, cmap, [pose_names[a] for a in axes],
+                        f"W section {text}: {name.split('_')[0]}; black: S and S_c" if text else name,
+                        path, [])
+        out.append(path)
+    axes, at, text = _axes_and_at(robot.joints, q_section, robot.joint_limits, 0)
+    # domains in colour, the band around g(S) black, components outside Q (no solution) white
+    value = np.array([dom_ids.index(k) if k in dom_ids else len(dom_ids) + 1 for k in range(len(js.counts))])
+    img, extent = section(js.tree, np.where(js.component >= 0, value[np.maximum(js.component, 0)], len(dom_ids)),
+                          axes, at)
+    img = np.where(img < 0, len(dom_ids) + 1, img)
+    path = folder / "domains_section.png"
+    _section_figure(img, extent, ListedColormap(list(dpal[:len(dom_ids)]) + ["#202020", "#ffffff"]),
+                    [joint_names[a] for a in axes],
+                    f"Q section {text}: joint-space domains; black: g(S)" if text else "Q: joint-space domains", path,
+                    [(f"D{jd.id}: {jd.solutions} solutions", colour_of[jd.id]) for jd in d.joint_domains])
     out.append(path)
     return out

@@ -182,7 +182,7 @@ class Analysis:
             arr = {k: np.asarray(data[k]) for k in ("component", "region", "territory", "unique")}
         dm = meta["domains"]
         domains = Domains(region=arr["region"], territory=arr["territory"], unique=arr["unique"],
-                          regions=tuple(BasicRegion(**r) for r in dm["regions"]),
+                          regions=tuple(BasicRegion(**r) for r in dm["basic_regions"]),
                           slivers=tuple(BasicRegion(**r) for r in dm["slivers"]),
                           joint_domains=tuple(JointDomain(**{**j, "solutions_per_aspect": tuple(j["solutions_per_aspect"]),
                                                              "regions": tuple(j["regions"])})
