@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .graph import components
+from .graph import components, lookup
 from .workspace import INSIDE_NEG, INSIDE_POS, LIMIT, Workspace
 
 __all__ = ["Aspect", "Aspects", "find_aspects"]
@@ -49,7 +49,7 @@ class Aspects:
     def of_leaves(self, leaves: np.ndarray) -> np.ndarray:
         """The aspect id of each leaf index (-1: none, or a leaf outside the tree)."""
         leaves = np.asarray(leaves)
-        out = np.where(leaves >= 0, self.label[np.maximum(leaves, 0)], -1)
+        out = lookup(self.label, leaves)
         return np.where(out >= 0, out, -1)
 
 
@@ -78,7 +78,7 @@ def find_aspects(ws: Workspace, speck_fraction: float = 1e-4) -> Aspects:
     remap = np.full(count, -1, dtype=np.int64)
     remap[big] = np.arange(len(big))
     remap[small] = -2 - np.arange(len(small))
-    label = np.where(comp >= 0, remap[np.maximum(comp, 0)], -1)
+    label = lookup(remap, comp)
     make = lambda ids: tuple(Aspect(id=k, sign=int(comp_sign[c]), volume=float(comp_vol[c]),
                                     leaves=int(comp_leaves[c])) for k, c in enumerate(ids))
     return Aspects(label=label, aspects=make(big), specks=make(small))

@@ -27,6 +27,7 @@ from .domains import Domains
 from .jointspace import JointSpace
 from .kinematics import Kinematics
 from .workspace import Workspace
+from .graph import lookup
 
 __all__ = ["check_domains", "sample_away_from_singular_image"]
 
@@ -44,7 +45,7 @@ def sample_away_from_singular_image(js: JointSpace, count: int, margin: int, rng
     if margin > 0:
         band = ndimage.binary_dilation(band, structure=np.ones((3,) * len(shape), dtype=bool), iterations=margin)
     ok = ~band & (comp >= 0)
-    ok &= js.counts[np.maximum(comp, 0)] > 0
+    ok &= lookup(js.counts, comp, 0) > 0
     cells = np.flatnonzero(ok.ravel())
     if cells.size == 0:
         return np.empty((0, len(shape))), np.empty(0, dtype=np.int64)
@@ -67,7 +68,7 @@ def check_domains(kinematics: Kinematics, ws: Workspace, js: JointSpace, domains
     batch = solve_dkm(kinematics, q)
     report["solutions"] = int(len(batch.poses))
     leaf = ws.tree.locate(batch.poses)
-    region = np.where(leaf >= 0, domains.region[np.maximum(leaf, 0)], -1)
+    region = lookup(domains.region, leaf)
     # the uniqueness domain of a solution inside a basic region (those in S_c are unresolved)
     group = np.full(len(domains.regions) + 1, -1, dtype=np.int64)
     for u in domains.uniqueness:

@@ -28,7 +28,7 @@ import networkx as nx
 import numpy as np
 
 from .aspects import Aspects
-from .graph import components
+from .graph import components, lookup
 from .jointspace import JointSpace
 from .workspace import Workspace
 
@@ -148,7 +148,7 @@ def solutions_per_aspect(kinematics, ws: Workspace, aspects: Aspects, js: JointS
     q = js.grid.lo + (idx + 0.5) * js.grid.width
     batch = solve_dkm(kinematics, q)
     leaf = ws.tree.locate(batch.poses)
-    a = np.where(leaf >= 0, aspects.label[np.maximum(leaf, 0)], -1)
+    a = lookup(aspects.label, leaf)
     n_a = len(aspects.aspects)
     table = np.zeros((len(q), n_a), dtype=np.int64)
     ok = a >= 0
@@ -166,6 +166,8 @@ def _merge_fragments(lab, count, r_aspect, r_comp, r_vol, asp, i, j, expected):
     """Merge regions of one aspect and one domain that meet across S_c, while there are more of
     them than the aspect has solutions over the domain (a region pinched in two by the band of
     S_c leaves). Returns the new labels, their count, and how many merges were made."""
+    if count == 0:
+        return lab, 0, 0
     in_aspect = asp >= 0
     same_aspect = asp[i] == asp[j]
     terr = _grow(lab, i[same_aspect], j[same_aspect], in_aspect)
@@ -211,7 +213,7 @@ def _merge_fragments(lab, count, r_aspect, r_comp, r_vol, asp, i, j, expected):
             merges += 1
     roots = np.array([root(r) for r in range(count)], dtype=np.int64)
     uniq, new = np.unique(roots, return_inverse=True)
-    return np.where(lab >= 0, new[np.maximum(lab, 0)], -1), len(uniq), merges
+    return lookup(new, lab), len(uniq), merges
 
 
 def find_domains(ws: Workspace, aspects: Aspects, component: np.ndarray, js: JointSpace,
@@ -253,7 +255,7 @@ def find_domains(ws: Workspace, aspects: Aspects, component: np.ndarray, js: Joi
                                  volume=float(r_vol[k]), leaves=int(r_leaves[k]))
     regions = tuple(make(k) for k in order[:n_res])
     slivers = tuple(make(k) for k in order[n_res:])
-    region = np.where(nodes, new_id[np.maximum(lab, 0)], -1)
+    region = np.where(nodes, lookup(new_id, lab), -1)
     region = np.where(region < n_res, region, -1)
     # territories: S_c leaves and slivers go to the nearest region of their aspect
     in_aspect = asp >= 0
@@ -291,7 +293,7 @@ def find_domains(ws: Workspace, aspects: Aspects, component: np.ndarray, js: Joi
     group_of = np.full(max(n_res, 1), -1, dtype=np.int64)
     for u in uniq:
         group_of[list(u.regions)] = u.id
-    unique = np.where(territory >= 0, group_of[np.maximum(territory, 0)], -1)
+    unique = lookup(group_of, territory)
     return Domains(region=region, territory=territory, regions=regions, slivers=slivers,
                    joint_domains=tuple(doms), adjacency=adjacency, uniqueness=tuple(uniq), unique=unique,
                    exact=tuple(exact), lower_bound=tuple(bound), merged_fragments=merges)

@@ -12,7 +12,16 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["components", "leaf_graph"]
+__all__ = ["components", "leaf_graph", "lookup"]
+
+
+def lookup(table: np.ndarray, index: np.ndarray, default=-1) -> np.ndarray:
+    """table[index] where index >= 0, ``default`` where index < 0 (also for an empty table)."""
+    index = np.asarray(index)
+    table = np.asarray(table)
+    if table.size == 0:
+        return np.full(index.shape, default, dtype=table.dtype if table.dtype != bool else bool)
+    return np.where(index >= 0, table[np.clip(index, 0, len(table) - 1)], default)
 
 
 def components(n_nodes: int, i: np.ndarray, j: np.ndarray, nodes: np.ndarray) -> tuple[int, np.ndarray]:

@@ -27,6 +27,7 @@ from .kinematics import Kinematics
 from functools import cached_property
 
 from .tree import Tree, tree_from_grid, tree_to_grid
+from .graph import lookup
 
 __all__ = ["JointSpace", "JointGrid", "image_cells", "build_joint_space"]
 
@@ -165,7 +166,7 @@ class JointSpace:
     def reachable(self) -> np.ndarray:
         """(N,) bool: leaves in Q (the band around g(S), or a component with solutions)."""
         c = self.component
-        return (c < 0) | (self.counts[np.maximum(c, 0)] > 0)
+        return (c < 0) | (lookup(self.counts, c, 0) > 0)
 
     def volume(self) -> float:
         return float(self.tree.volumes()[self.reachable].sum())
@@ -176,7 +177,7 @@ class JointSpace:
     def contains(self, q: np.ndarray) -> np.ndarray:
         """(M,) bool: each joint vector lies in a reachable leaf."""
         leaf = self.tree.locate(q)
-        return (leaf >= 0) & self.reachable[np.maximum(leaf, 0)]
+        return lookup(self.reachable, leaf, False)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {**self.tree.arrays("q_"), "q_component": self.component, "q_counts": self.counts,

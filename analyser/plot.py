@@ -18,6 +18,7 @@ from matplotlib.colors import ListedColormap  # noqa: E402
 
 from .errors import InputError  # noqa: E402
 from .workspace import CLASS_NAMES, INSIDE_NEG, INSIDE_POS, LIMIT, SINGULAR  # noqa: E402
+from .graph import lookup  # noqa: E402
 
 __all__ = ["figures", "scatter", "section"]
 
@@ -76,7 +77,7 @@ def section(tree, values: np.ndarray, axes: tuple[int, int], at: dict[int, float
     for k, val in at.items():
         P[:, k] = val
     leaf = tree.locate(P)
-    out = np.where(leaf >= 0, values[np.maximum(leaf, 0)], -1)
+    out = lookup(values, leaf)
     return out.reshape(resolution, resolution), (tree.lo[i], tree.hi[i], tree.lo[j], tree.hi[j])
 
 
@@ -130,7 +131,7 @@ def figures(analysis, folder: str | Path, w_section: dict | None = None, q_secti
     seed = analysis.options.seed
 
     # Figure 2: the joint space, coloured by the number of DKM solutions
-    counts = np.where(js.component >= 0, js.counts[np.maximum(js.component, 0)], -1)
+    counts = lookup(js.counts, js.component)
     max_count = int(max(js.counts.max(initial=0), 1))
     sol_cmap = plt.get_cmap("viridis", max_count + 1)
     path = folder / "joint_space.png"
