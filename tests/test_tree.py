@@ -124,3 +124,13 @@ def test_save_and_reload():
     np.testing.assert_array_equal(again.coords, tree.coords)
     np.testing.assert_array_equal(again.level, tree.level)
     assert again.periodic == tree.periodic
+
+
+def test_leaf_graph_as_networkx():
+    from analyser.graph import leaf_graph
+    tree, labels = build_tree([0, 0], [1, 1], (False, True), ball_classifier([0.5, 0.1], 0.3), 4)
+    G = leaf_graph(tree, cls=labels["cls"])
+    i, j, _ = tree.adjacency()
+    assert G.number_of_nodes() == len(tree) and G.number_of_edges() == len(i)
+    assert {d["cls"] for _, d in G.nodes(data=True)} == set(labels["cls"].tolist())
+    assert abs(sum(d["volume"] for _, d in G.nodes(data=True)) - 1.0) < 1e-12
