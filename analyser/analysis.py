@@ -156,6 +156,14 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | None 
         domains = find_domains(ws, aspects, component, js, options.region_fraction, expected=expected)
     with log.step("checks"):
         checks = check_domains(kin, ws, js, domains, options.check_samples, options.check_margin, rng)
+        splits: list = []
+        for _ in range(3):  # Theorem 1 fails where a region holds two solutions: cut it, check again
+            if not checks["double_covered_leaves"]:
+                break
+            splits += [tuple(p) for p in checks["double_covered_leaves"]]
+            domains = find_domains(ws, aspects, component, js, options.region_fraction, expected=expected,
+                                   splits=splits)
+            checks = check_domains(kin, ws, js, domains, options.check_samples, options.check_margin, rng)
     return Analysis(robot=robot, options=options, workspace=ws, aspects=aspects, joint_space=js,
                     component=component, domains=domains, checks=checks, timings=dict(log.timings))
 

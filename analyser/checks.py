@@ -85,12 +85,18 @@ def check_domains(kinematics: Kinematics, ws: Workspace, js: JointSpace, domains
     flags["unresolved"] = np.bincount(owner[~placed], minlength=len(q)) > 0
     wrong = placed & (region_domain[np.where(placed, region, -1)] != comp[owner])
     flags["wrong_domain"] = np.bincount(owner[wrong], minlength=len(q)) > 0
+    pairs = []
     for kind, labels in (("two_in_one_region", region), ("two_in_one_uniqueness_domain", unique)):
         key = owner * (len(domains.regions) + len(domains.uniqueness) + 2) + labels
-        valid = labels >= 0
-        uniq, cnt = np.unique(key[valid], return_counts=True)
+        valid = np.flatnonzero(labels >= 0)
+        uniq, first, cnt = np.unique(key[valid], return_index=True, return_counts=True)
         dup_owner = uniq[cnt > 1] // (len(domains.regions) + len(domains.uniqueness) + 2)
         flags[kind][dup_owner] = True
+        if kind == "two_in_one_region":  # the leaves of two solutions sharing a region, to split it
+            for k in np.flatnonzero(cnt > 1):
+                same = valid[key[valid] == uniq[k]]
+                pairs.append((int(leaf[same[0]]), int(leaf[same[1]])))
+    report["double_covered_leaves"] = pairs[:50]
     for k in KINDS:
         report[k] = int(flags[k].sum())
         report["examples"][k] = [{"q": [round(float(v), 6) for v in q[i]], "domain": int(comp[i]),

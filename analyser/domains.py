@@ -77,6 +77,7 @@ class Domains:
     exact : per aspect, whether the partition is a proven minimum.
     lower_bound : per aspect, the largest number of its regions over one joint-space domain.
     merged_fragments : regions pinched in two by S_c and joined again (see `find_domains`).
+    split_regions : regions cut in two because they held two solutions of one joint vector.
     """
     region: np.ndarray
     territory: np.ndarray
@@ -89,6 +90,7 @@ class Domains:
     exact: tuple[bool, ...]
     lower_bound: tuple[int, ...]
     merged_fragments: int = 0
+    split_regions: int = 0
 
     def region_graph(self) -> nx.Graph:
         """Basic regions as nodes (aspect, domain, volume, leaves), adjacency across S_c as edges."""
@@ -218,10 +220,14 @@ def _merge_fragments(lab, count, r_aspect, r_comp, r_vol, asp, i, j, expected):
 
 def find_domains(ws: Workspace, aspects: Aspects, component: np.ndarray, js: JointSpace,
                  min_fraction: float = 1e-4, exact_limit: int = 40,
-                 expected: dict[tuple[int, int], int] | None = None) -> Domains:
+                 expected: dict[tuple[int, int], int] | None = None,
+                 splits: list[tuple[int, int]] = ()) -> Domains:
     """Basic regions, joint-space domains and uniqueness domains (see the module docstring).
 
     ``expected`` (from `solutions_per_aspect`) allows merging regions pinched in two by S_c.
+    ``splits`` lists pairs of leaves that hold two solutions of one joint vector in one
+    region (found by the checks: Theorem 1 fails there); each such region is cut in two,
+    every leaf going to the nearer of the two (through the region's own leaves).
     """
     N = len(ws.tree)
     i, j, _ = ws.tree.adjacency()
@@ -238,6 +244,17 @@ def find_domains(ws: Workspace, aspects: Aspects, component: np.ndarray, js: Joi
         r_comp = np.zeros(count, dtype=np.int64)
         r_comp[lab[nodes]] = component[nodes]
         lab, count, merges = _merge_fragments(lab, count, r_aspect, r_comp, r_vol, asp, i, j, expected)
+    split_count = 0
+    for a, b in splits:
+        if lab[a] < 0 or lab[a] != lab[b]:
+            continue
+        inside = lab == lab[a]
+        seeds = np.full(N, -1, dtype=np.int64)
+        seeds[a], seeds[b] = 0, 1
+        part = _grow(seeds, i, j, inside)
+        lab = np.where(inside & (part == 1), count, lab)
+        count += 1
+        split_count += 1
     r_vol = np.bincount(lab[nodes], weights=vol[nodes], minlength=count)
     r_leaves = np.bincount(lab[nodes], minlength=count)
     r_aspect = np.zeros(count, dtype=np.int64)
@@ -296,7 +313,8 @@ def find_domains(ws: Workspace, aspects: Aspects, component: np.ndarray, js: Joi
     unique = lookup(group_of, territory)
     return Domains(region=region, territory=territory, regions=regions, slivers=slivers,
                    joint_domains=tuple(doms), adjacency=adjacency, uniqueness=tuple(uniq), unique=unique,
-                   exact=tuple(exact), lower_bound=tuple(bound), merged_fragments=merges)
+                   exact=tuple(exact), lower_bound=tuple(bound), merged_fragments=merges,
+                   split_regions=split_count)
 
 
 def _component_volume(js: JointSpace, k: int) -> float:

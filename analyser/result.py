@@ -111,7 +111,8 @@ class Analysis:
         per_aspect = [sum(1 for r in d.regions if r.aspect == a.id) for a in self.aspects.aspects]
         lines.append(f"basic regions: {len(d.regions)} ({' + '.join(map(str, per_aspect))} by aspect), "
                      f"plus {len(d.slivers)} slivers below {100 * o.region_fraction:g} % of their aspect "
-                     f"(volume {sum(r.volume for r in d.slivers):.3g}); {d.merged_fragments} fragments pinched by S_c merged")
+                     f"(volume {sum(r.volume for r in d.slivers):.3g}); {d.merged_fragments} fragments pinched by S_c merged, "
+                     f"{d.split_regions} regions split (two solutions in one)")
         by_sol: dict[int, int] = {}
         for jd in d.joint_domains:
             by_sol[jd.solutions] = by_sol.get(jd.solutions, 0) + 1
@@ -191,7 +192,7 @@ class Analysis:
                           uniqueness=tuple(UniquenessDomain(**{**u, "regions": tuple(u["regions"])})
                                            for u in dm["uniqueness_domains"]),
                           exact=tuple(dm["exact"]), lower_bound=tuple(dm["lower_bound"]),
-                          merged_fragments=dm["merged_fragments"])
+                          merged_fragments=dm["merged_fragments"], split_regions=dm["split_regions"])
         aspects = Aspects(label=label, aspects=tuple(Aspect(**a) for a in meta["aspects"]),
                           specks=tuple(Aspect(**a) for a in meta["specks"]))
         return cls(robot=robot, options=Options(**meta["options"]), workspace=ws, aspects=aspects,
@@ -219,12 +220,14 @@ def _domains_json(d: Domains, full: bool = False) -> dict:
     extra = {"slivers": [{"id": r.id, "aspect": r.aspect, "volume": rnd(r.volume), "domain": r.domain,
                           "leaves": r.leaves} for r in d.slivers],
              "adjacency": [list(p) for p in d.adjacency], "exact": list(d.exact),
-             "lower_bound": list(d.lower_bound), "merged_fragments": d.merged_fragments}
+             "lower_bound": list(d.lower_bound), "merged_fragments": d.merged_fragments,
+             "split_regions": d.split_regions}
     if full:
         out.update(extra)
     else:
         out["sliver_regions"] = len(d.slivers)
         out["merged_fragments"] = d.merged_fragments
+        out["split_regions"] = d.split_regions
         out["uniqueness_lower_bound"] = list(d.lower_bound)
         out["uniqueness_exact"] = list(d.exact)
     return out

@@ -109,3 +109,43 @@ def test_graph_exports(tmp_path, rpr3_default):
     B = nx.read_graphml(tmp_path / "bijection_graph.graphml")
     assert B.number_of_nodes() == len(rpr3_default.domains.regions) + len(rpr3_default.domains.joint_domains)
     assert all(B.degree(f"R{r.id}") == 1 for r in rpr3_default.domains.regions)
+
+
+def test_a_region_holding_two_solutions_is_split(rpr3):
+    """Theorem 1 assumes simply connected domains: where a region holds two solutions of one
+    joint vector, find_domains cuts it in two between them, and the partition stays one."""
+    from analyser.domains import find_domains
+    a = analyse(rpr3.robot, Options(depth=6, check_samples=200), progress=False)
+    d = find_domains(a.workspace, a.aspects, a.component, a.joint_space)
+    big = max(d.regions, key=lambda r: r.volume)
+    leaves = np.flatnonzero(d.region == big.id)
+    c = a.workspace.tree.centres(leaves)
+    far = leaves[np.argmax(np.linalg.norm(c - c[0], axis=1))]
+    split = find_domains(a.workspace, a.aspects, a.component, a.joint_space, splits=[(leaves[0], far)])
+    assert split.split_regions == 1
+    assert len(split.regions) + len(split.slivers) == len(d.regions) + len(d.slivers) + 1
+    r0, r1 = split.region[leaves[0]], split.region[far]
+    assert r0 != r1 and r0 >= 0 and r1 >= 0
+    np.testing.assert_array_equal(np.isin(split.region, [r0, r1]), d.region == big.id)
+    jd = next(j for j in split.joint_domains if j.id == big.domain)
+    assert jd.solutions == next(j for j in d.joint_domains if j.id == big.domain).solutions + 1
+
+
+def test_analyse_splits_the_regions_the_checks_find_double_covered(monkeypatch, rpr2):
+    from analyser import analysis, checks
+    calls = []
+
+    def fake_checks(kin, ws, js, domains, *args):
+        report = checks.check_domains(kin, ws, js, domains, *args)
+        if not calls:  # pretend that the first check found two solutions in region 0
+            leaves = np.flatnonzero(domains.region == 0)
+            report["two_in_one_region"] = 1
+            report["double_covered_leaves"] = [(int(leaves[0]), int(leaves[-1]))]
+        calls.append(report)
+        return report
+
+    monkeypatch.setattr(analysis, "check_domains", fake_checks)
+    a = analyse(rpr2.robot, Options(depth=7), progress=False)
+    assert len(calls) == 2 and a.domains.split_regions == 1
+    assert len(a.domains.regions) + len(a.domains.slivers) == 3
+    assert a.checks is calls[-1]
