@@ -21,7 +21,6 @@ the sampled checks then test that no merged region holds two solutions.
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 
 import networkx as nx
@@ -30,9 +29,10 @@ import numpy as np
 from .aspects import Aspects
 from .graph import components, lookup
 from .jointspace import JointSpace
+from .partition import min_partition
 from .workspace import Workspace
 
-__all__ = ["BasicRegion", "JointDomain", "UniquenessDomain", "Domains", "find_domains", "min_partition"]
+__all__ = ["BasicRegion", "JointDomain", "UniquenessDomain", "Domains", "find_domains", "solutions_per_aspect"]
 
 
 @dataclass(frozen=True)
@@ -134,6 +134,27 @@ def _grow(territory: np.ndarray, i: np.ndarray, j: np.ndarray, free: np.ndarray)
     return out
 
 
+def _territories(labels: np.ndarray, asp: np.ndarray, i: np.ndarray, j: np.ndarray):
+    """Every leaf of an aspect goes to the nearest labelled leaf of that aspect; returns the
+    territories and the pairs of labels whose territories touch (each pair once, sorted)."""
+    same_aspect = asp[i] == asp[j]
+    terr = _grow(labels, i[same_aspect], j[same_aspect], asp >= 0)
+    a, b = terr[i], terr[j]
+    touch = same_aspect & (a >= 0) & (b >= 0) & (a != b)
+    return terr, np.unique(np.sort(np.stack([a[touch], b[touch]], axis=1), axis=1), axis=0)
+
+
+def _region_stats(lab, count, nodes, vol, asp, component):
+    """Volume, leaf count, aspect and domain of each raw region."""
+    r_vol = np.bincount(lab[nodes], weights=vol[nodes], minlength=count)
+    r_leaves = np.bincount(lab[nodes], minlength=count)
+    r_aspect = np.zeros(count, dtype=np.int64)
+    r_aspect[lab[nodes]] = asp[nodes]
+    r_comp = np.zeros(count, dtype=np.int64)
+    r_comp[lab[nodes]] = component[nodes]
+    return r_vol, r_leaves, r_aspect, r_comp
+
+
 def solutions_per_aspect(kinematics, ws: Workspace, aspects: Aspects, js: JointSpace,
                          rng: np.random.Generator, samples: int = 3) -> dict[tuple[int, int], int]:
     """(aspect, domain k) -> number of DKM solutions of a joint vector of D_k lying in that aspect
@@ -170,12 +191,7 @@ def _merge_fragments(lab, count, r_aspect, r_comp, r_vol, asp, i, j, expected):
     S_c leaves). Returns the new labels, their count, and how many merges were made."""
     if count == 0:
         return lab, 0, 0
-    in_aspect = asp >= 0
-    same_aspect = asp[i] == asp[j]
-    terr = _grow(lab, i[same_aspect], j[same_aspect], in_aspect)
-    a, b = terr[i], terr[j]
-    touch = same_aspect & (a >= 0) & (b >= 0) & (a != b)
-    pairs = np.unique(np.sort(np.stack([a[touch], b[touch]], axis=1), axis=1), axis=0)
+    _, pairs = _territories(lab, asp, i, j)
     parent = np.arange(count)
 
     def root(x):
@@ -238,11 +254,7 @@ def find_domains(ws: Workspace, aspects: Aspects, component: np.ndarray, js: Joi
     vol = ws.tree.volumes()
     merges = 0
     if expected:
-        r_vol = np.bincount(lab[nodes], weights=vol[nodes], minlength=count)
-        r_aspect = np.zeros(count, dtype=np.int64)
-        r_aspect[lab[nodes]] = asp[nodes]
-        r_comp = np.zeros(count, dtype=np.int64)
-        r_comp[lab[nodes]] = component[nodes]
+        r_vol, _, r_aspect, r_comp = _region_stats(lab, count, nodes, vol, asp, component)
         lab, count, merges = _merge_fragments(lab, count, r_aspect, r_comp, r_vol, asp, i, j, expected)
     split_count = 0
     for a, b in splits:
@@ -255,12 +267,7 @@ def find_domains(ws: Workspace, aspects: Aspects, component: np.ndarray, js: Joi
         lab = np.where(inside & (part == 1), count, lab)
         count += 1
         split_count += 1
-    r_vol = np.bincount(lab[nodes], weights=vol[nodes], minlength=count)
-    r_leaves = np.bincount(lab[nodes], minlength=count)
-    r_aspect = np.zeros(count, dtype=np.int64)
-    r_aspect[lab[nodes]] = asp[nodes]
-    r_comp = np.zeros(count, dtype=np.int64)
-    r_comp[lab[nodes]] = component[nodes]
+    r_vol, r_leaves, r_aspect, r_comp = _region_stats(lab, count, nodes, vol, asp, component)
     a_vol = np.array([a.volume for a in aspects.aspects])
     resolved = r_vol >= min_fraction * a_vol[r_aspect] if count else np.zeros(0, dtype=bool)
     # ids: resolved regions by aspect, then volume (largest first); slivers after
@@ -275,12 +282,7 @@ def find_domains(ws: Workspace, aspects: Aspects, component: np.ndarray, js: Joi
     region = np.where(nodes, lookup(new_id, lab), -1)
     region = np.where(region < n_res, region, -1)
     # territories: S_c leaves and slivers go to the nearest region of their aspect
-    in_aspect = asp >= 0
-    same_aspect = asp[i] == asp[j]
-    territory = _grow(region, i[same_aspect], j[same_aspect], in_aspect)
-    a, b = territory[i], territory[j]
-    touch = same_aspect & (a >= 0) & (b >= 0) & (a != b)
-    pairs = np.unique(np.sort(np.stack([a[touch], b[touch]], axis=1), axis=1), axis=0)
+    territory, pairs = _territories(region, asp, i, j)
     adjacency = tuple((int(p), int(q)) for p, q in pairs)
     # joint-space domains
     doms = []
@@ -319,108 +321,3 @@ def find_domains(ws: Workspace, aspects: Aspects, component: np.ndarray, js: Joi
 
 def _component_volume(js: JointSpace, k: int) -> float:
     return float(js.tree.volumes()[js.component == k].sum())
-
-
-def min_partition(nodes, label: dict, edges, exact_limit: int = 40) -> tuple[list[set], bool]:
-    """A partition of a graph into the fewest connected groups whose labels are pairwise distinct.
-
-    Exact (branch and bound over the connected label-distinct subsets) for at most
-    ``exact_limit`` nodes and 200,000 candidate groups; otherwise greedy growth from the
-    node with the rarest label. Returns the groups and whether the result is proven minimal.
-
-    Examples
-    --------
-    >>> min_partition([0, 1, 2], {0: "a", 1: "b", 2: "a"}, [(0, 1), (1, 2)])
-    ([{0, 1}, {2}], True)
-    """
-    nodes = list(nodes)
-    if not nodes:
-        return [], True
-    adj = {v: set() for v in nodes}
-    for p, q in edges:
-        if p in adj and q in adj:
-            adj[p].add(q)
-            adj[q].add(p)
-    if len(nodes) <= exact_limit:
-        cands = _connected_distinct_subsets(nodes, adj, label, limit=200_000)
-        if cands is not None:
-            return _exact_cover(nodes, cands, label), True
-    return _greedy(nodes, adj, label), False
-
-
-def _connected_distinct_subsets(nodes, adj, label, limit):
-    """All connected subsets with distinct labels (each found once, from its smallest node)."""
-    rank = {v: k for k, v in enumerate(nodes)}
-    out = []
-
-    def extend(sub, labels, frontier, root):
-        out.append(frozenset(sub))
-        if len(out) > limit:
-            raise OverflowError
-        frontier = sorted(frontier, key=rank.get)
-        for k, v in enumerate(frontier):
-            if label[v] in labels:
-                continue
-            rest = set(frontier[k + 1:]) | {w for w in adj[v] if rank[w] > rank[root] and w not in sub}
-            rest -= set(frontier[:k + 1])
-            extend(sub | {v}, labels | {label[v]}, rest, root)
-
-    try:
-        for v in nodes:
-            extend({v}, {label[v]}, {w for w in adj[v] if rank[w] > rank[v]}, v)
-    except OverflowError:
-        return None
-    return list(set(out))
-
-
-def _exact_cover(nodes, cands, label):
-    by_node = {v: [c for c in cands if v in c] for v in nodes}
-    for v in by_node:
-        by_node[v].sort(key=len, reverse=True)
-    best = [None]
-    biggest = max(len(c) for c in cands)
-
-    def lower(uncovered):
-        counts = {}
-        for v in uncovered:
-            counts[label[v]] = counts.get(label[v], 0) + 1
-        return max(max(counts.values()), -(-len(uncovered) // biggest))
-
-    def search(uncovered, chosen):
-        if not uncovered:
-            if best[0] is None or len(chosen) < len(best[0]):
-                best[0] = list(chosen)
-            return
-        if best[0] is not None and len(chosen) + lower(uncovered) >= len(best[0]):
-            return
-        v = min(uncovered, key=lambda u: sum(1 for c in by_node[u] if c <= uncovered))
-        for c in by_node[v]:
-            if c <= uncovered:
-                chosen.append(c)
-                search(uncovered - c, chosen)
-                chosen.pop()
-
-    search(frozenset(nodes), [])
-    return [set(c) for c in best[0]]
-
-
-def _greedy(nodes, adj, label):
-    left = set(nodes)
-    freq = {}
-    for v in nodes:
-        freq[label[v]] = freq.get(label[v], 0) + 1
-    groups = []
-    while left:
-        seed = min(left, key=lambda v: (freq[label[v]], v))
-        grp, used = {seed}, {label[seed]}
-        grew = True
-        while grew:
-            grew = False
-            for v in sorted(itertools.chain.from_iterable(adj[u] for u in grp)):
-                if v in left and v not in grp and label[v] not in used:
-                    grp.add(v)
-                    used.add(label[v])
-                    grew = True
-        groups.append(grp)
-        left -= grp
-    return groups

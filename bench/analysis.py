@@ -11,19 +11,10 @@ Target: every basic region resolved in <= 60 s and <= 4 GB on 2 cores.
 """
 
 import argparse
-import json
-import subprocess
-import sys
 
-CHILD = r"""
-import json, resource, sys, time
-from analyser import load_robot
-from analyser.analysis import analyse, Options
-robot = load_robot("rpr3")
-t = time.perf_counter()
-a = analyse(robot, Options(depth=int(sys.argv[1])), progress=False)
-total = time.perf_counter() - t
-s = a.summary()
+from _child import ANALYSE, run, warm_up
+
+REPORT = ANALYSE + r"""
 doms = {}
 for d in s["joint_space_domains"]:
     doms.setdefault(d["solutions"], []).append(round(d["volume"], 1))
@@ -31,8 +22,8 @@ print(json.dumps({"total": total, "timings": a.timings, "regions": len(s["basic_
                   "slivers": s["sliver_regions"], "merged": s["merged_fragments"],
                   "domains": doms, "uniqueness": len(s["uniqueness_domains"]),
                   "ud_volumes": [round(u["volume"], 1) for u in s["uniqueness_domains"]],
-                  "checks": {k: v for k, v in s["checks"].items() if k != "examples"},
-                  "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                  "checks": {k: v for k, v in s["checks"].items() if k not in ("examples", "double_covered_leaves")},
+                  "peak_mb": peak_mb()}))
 """
 
 
@@ -40,13 +31,11 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--depths", type=int, nargs="+", default=[6, 7, 8])
     args = ap.parse_args()
-    subprocess.run([sys.executable, "-c", CHILD, "4"], check=True, capture_output=True)  # compile, cache
+    warm_up(REPORT)
     for d in args.depths:
-        out = subprocess.run([sys.executable, "-c", CHILD, str(d)], capture_output=True, text=True)
-        if out.returncode != 0:
-            print(f"depth {d}: failed\n{out.stderr[-2000:]}")
+        r = run(REPORT, d)
+        if r is None:
             continue
-        r = json.loads(out.stdout.strip().splitlines()[-1])
         c = r["checks"]
         print(f"depth {d}: {r['total']:.1f} s, peak {r['peak_mb']:.0f} MB; "
               f"basic regions above 0.01 % of their aspect: {r['regions']} (slivers {r['slivers']}, "

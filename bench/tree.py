@@ -10,23 +10,31 @@ in 3-D where a uniform grid grows 8x). Target: depth 8 (256 cells per axis) in <
 """
 
 import argparse
-import json
-import subprocess
-import sys
 
-CHILD = r"""
-import json, resource, sys, time
-from analyser import load_robot
-from analyser.analysis import analyse, Options
-robot = load_robot("rpr3")
-t = time.perf_counter()
-a = analyse(robot, Options(depth=int(sys.argv[1])), progress=False)
-total = time.perf_counter() - t
-s = a.summary()
-print(json.dumps({"timings": a.timings, "total": total, "w_leaves": s["workspace"]["leaves"],
-                  "q_leaves": s["joint_space"]["leaves"], "w_volume": s["workspace"]["volume"],
-                  "aspects": [x["volume"] for x in s["aspects"]], "q_volume": s["joint_space"]["volume"],
-                  "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+from _child import HEADER, run, warm_up
+
+# the steps of the trees-and-aspects issue only: W, its aspects, and Q at the same depth
+CODE = HEADER + r"""
+import numpy as np
+from analyser.aspects import find_aspects
+from analyser.interval import IntervalFunction
+from analyser.jointspace import build_joint_space
+from analyser.workspace import OUTSIDE, build_workspace, workspace_expressions
+kin = compile_robot(robot)
+g, det_A, _ = workspace_expressions(robot)
+bounds = IntervalFunction([*g, det_A], robot.pose, mean_value=True)
+t0 = time.perf_counter()
+ws = build_workspace(robot, kin, depth)
+t1 = time.perf_counter()
+asp = find_aspects(ws)
+t2 = time.perf_counter()
+lo, hi = ws.tree.bounds(np.flatnonzero((ws.sign == 0) & (ws.cls != OUTSIDE)))
+js = build_joint_space(kin, bounds, lo, hi, depth, rng=np.random.default_rng(0))
+t3 = time.perf_counter()
+print(json.dumps({"timings": {"workspace": t1 - t0, "aspects": t2 - t1, "joint space": t3 - t2},
+                  "total": t3 - t0, "w_leaves": len(ws.tree), "q_leaves": len(js.tree),
+                  "w_volume": ws.volume(), "aspects": [a.volume for a in asp.aspects],
+                  "q_volume": js.volume(), "peak_mb": peak_mb()}))
 """
 
 
@@ -34,13 +42,14 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--depths", type=int, nargs="+", default=[5, 6, 7, 8])
     args = ap.parse_args()
-    subprocess.run([sys.executable, "-c", CHILD, "4"], check=True, capture_output=True)  # compile, cache
+    warm_up(CODE)
     print(f"{'depth':>5} {'cells/axis':>10} {'W leaves':>10} {'growth':>6} {'Q leaves':>10} "
           f"{'W s':>6} {'aspects s':>9} {'Q s':>6} {'total s':>8} {'peak MB':>8}  vol W    aspects        vol Q")
     prev = None
     for d in args.depths:
-        out = subprocess.run([sys.executable, "-c", CHILD, str(d)], check=True, capture_output=True, text=True)
-        r = json.loads(out.stdout.strip().splitlines()[-1])
+        r = run(CODE, d)
+        if r is None:
+            continue
         t = r["timings"]
         growth = f"{r['w_leaves'] / prev:.1f}x" if prev else "-"
         prev = r["w_leaves"]

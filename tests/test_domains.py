@@ -8,7 +8,7 @@ import pytest
 
 from analyser.analysis import Options, analyse
 from analyser.checks import check_domains
-from analyser.domains import min_partition
+from analyser.partition import min_partition
 from analyser.export import write_graphs
 
 
