@@ -3,7 +3,8 @@
     analyser robots                                   list the shipped robots
     analyser dkm ROBOT --q 14.98 15.38 12.0           all direct-kinematic solutions
     analyser dkm ROBOT --q-file FILE [--json]         one joint vector per line
-    analyser analyse ROBOT [--depth D] [--out DIR]    workspace, joint space, aspects
+    analyser analyse ROBOT [--depth D] [--out DIR]    the whole analysis
+    analyser path ROBOT --q Q... --from I --to J      an assembly-mode changing trajectory
 
 Errors in the input (a malformed robot file, a wrong number of joints, NaN) print one
 line on stderr and exit with code 2.
@@ -116,19 +117,56 @@ def _assignments(items: list[str] | None, what: str) -> dict[str, float]:
     return out
 
 
-def _cmd_analyse(args) -> int:
+def _analysis(robot, args):
+    """The analysis the options ask for: from the cache (keyed by robot, options and format), or computed."""
     from .analysis import analyse, with_options
-    from .cache import atomic_write_json, atomic_write_text, cache_dir
-    from .result import Analysis
+    from .cache import cache_dir
+    from .result import FORMAT_VERSION, Analysis
+
+    options = with_options(args.preset, depth=args.depth, joint_depth=args.joint_depth, seed=args.seed)
+    cached = cache_dir() / "analysis" / f"{robot.name}-{robot.fingerprint()}-{options.key()}-v{FORMAT_VERSION}"
+    if not args.no_cache and (cached / "analysis.json").exists():
+        try:
+            return Analysis.load(cached, robot)
+        except (InputError, KeyError, ValueError):
+            pass  # an unreadable cache entry is recomputed
+    result = analyse(robot, options)
+    result.save(cached)
+    return result
+
+
+def _cmd_path(args) -> int:
+    from .kinematics import compile_robot
+    from .paths import find_path
 
     robot = load_robot(args.robot, **_geometry(args.param))
-    options = with_options(args.preset, depth=args.depth, joint_depth=args.joint_depth, seed=args.seed)
-    cached = cache_dir() / "analysis" / f"{robot.name}-{robot.fingerprint()}-{options.key()}"
-    if not args.no_cache and (cached / "analysis.json").exists():
-        result = Analysis.load(cached, robot)
+    if len(args.q) != robot.n:
+        raise InputError(f"--q has {len(args.q)} values, robot {robot.name!r} has {robot.n} joints")
+    result = _analysis(robot, args)
+    path = find_path(result, compile_robot(robot), args.q, args.from_, args.to, margin=args.margin)
+    counts = {d.id: d.solutions for d in result.domains.joint_domains}
+    data = path.to_json()
+    data["domain_solutions"] = [counts.get(d) for d in path.domains]
+    if args.json:
+        json.dump(data, sys.stdout, indent=1)
+        print()
+    elif path.found:
+        print(f"path from solution {args.from_} to {args.to}: {len(path.waypoints)} waypoints, "
+              f"smallest |det A| {path.min_abs_det_A:.4g}, joints within "
+              f"[{', '.join(f'{v:.3f}' for v in path.q_min)}] .. [{', '.join(f'{v:.3f}' for v in path.q_max)}]")
+        print("joint-space domains crossed: " + " -> ".join(f"D{d} ({counts.get(d, '?')} solutions)"
+                                                           for d in path.domains))
+        print("checked densely (det A of one sign, joint limits) and by continuation: arrives at the goal")
     else:
-        result = analyse(robot, options)
-        result.save(cached)
+        print(f"no path from solution {args.from_} to {args.to}: {path.reason}")
+    return 0 if path.found else 1
+
+
+def _cmd_analyse(args) -> int:
+    from .cache import atomic_write_json, atomic_write_text
+
+    robot = load_robot(args.robot, **_geometry(args.param))
+    result = _analysis(robot, args)
     out = Path(args.out or Path("out") / robot.name)
     out.mkdir(parents=True, exist_ok=True)
     result.save(out)
@@ -185,6 +223,18 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--vtu", action="store_true", help="also export the trees as VTU for ParaView")
     a.add_argument("--no-cache", action="store_true", help="recompute even if a cached result exists")
     a.set_defaults(run=_cmd_analyse)
+    pa = sub.add_parser("path", help="a non-singular trajectory between two DKM solutions of one aspect")
+    pa.add_argument("robot")
+    pa.add_argument("--q", type=float, nargs="+", required=True, metavar="Q", help="the joint vector")
+    pa.add_argument("--from", dest="from_", type=int, required=True, help="solution index, as analyser dkm lists")
+    pa.add_argument("--to", type=int, required=True, help="solution index, as analyser dkm lists")
+    pa.add_argument("--margin", type=float, default=0.0, help="distance kept from the joint limits")
+    pa.add_argument("--json", action="store_true", help="print JSON on stdout")
+    for flag, kw in (("--preset", dict(default="default")), ("--depth", dict(type=int)),
+                     ("--joint-depth", dict(type=int)), ("--seed", dict(type=int)),
+                     ("--param", dict(action="append")), ("--no-cache", dict(action="store_true"))):
+        pa.add_argument(flag, **kw, help="as for analyse")
+    pa.set_defaults(run=_cmd_path)
     return p
 
 

@@ -23,7 +23,7 @@ from .workspace import CLASS_NAMES, Workspace
 
 __all__ = ["Analysis", "FORMAT_VERSION"]
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 def _r(v: float) -> float:

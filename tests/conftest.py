@@ -30,3 +30,10 @@ def rpr3_mirrored():
 @pytest.fixture(scope="session")
 def rpr2():
     return compile_robot(load_robot("rpr2"))
+
+
+@pytest.fixture(scope="session")
+def rpr3_default(rpr3):
+    """The full analysis of the 3-RPR at the default depth (about half a minute)."""
+    from analyser.analysis import Options, analyse
+    return analyse(rpr3.robot, Options(depth=7), progress=False)

@@ -62,11 +62,6 @@ def test_rpr2_one_region_per_aspect(rpr2):
     assert c["two_in_one_uniqueness_domain"] == 0
 
 
-@pytest.fixture(scope="module")
-def rpr3_default(rpr3):
-    return analyse(rpr3.robot, Options(depth=7), progress=False)
-
-
 def test_rpr3_domains_and_uniqueness_domains(rpr3_default):
     d = rpr3_default.domains
     sols = sorted({jd.solutions for jd in d.joint_domains if jd.volume > 100})
