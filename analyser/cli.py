@@ -147,6 +147,9 @@ def _cmd_path(args) -> int:
     counts = {d.id: d.solutions for d in result.domains.joint_domains}
     data = path.to_json()
     data["domain_solutions"] = [counts.get(d) for d in path.domains]
+    if args.plot and path.found:
+        from .plot import path_figure
+        path_figure(result, path, args.plot)
     if args.json:
         json.dump(data, sys.stdout, indent=1)
         print()
@@ -230,6 +233,7 @@ def _parser() -> argparse.ArgumentParser:
     pa.add_argument("--to", type=int, required=True, help="solution index, as analyser dkm lists")
     pa.add_argument("--margin", type=float, default=0.0, help="distance kept from the joint limits")
     pa.add_argument("--json", action="store_true", help="print JSON on stdout")
+    pa.add_argument("--plot", metavar="FILE", help="a figure of the path in W and of q(t) in Q (PNG)")
     for flag, kw in (("--preset", dict(default="default")), ("--depth", dict(type=int)),
                      ("--joint-depth", dict(type=int)), ("--seed", dict(type=int)),
                      ("--param", dict(action="append")), ("--no-cache", dict(action="store_true"))):

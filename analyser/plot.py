@@ -19,8 +19,9 @@ from matplotlib.colors import ListedColormap  # noqa: E402
 from .errors import InputError  # noqa: E402
 from .workspace import CLASS_NAMES, INSIDE_NEG, INSIDE_POS, LIMIT, SINGULAR  # noqa: E402
 from .graph import lookup  # noqa: E402
+from .kinematics import wrap_pose  # noqa: E402
 
-__all__ = ["figures", "scatter", "section"]
+__all__ = ["figures", "domain_figures", "path_figure", "scatter", "section"]
 
 MAX_POINTS = 60_000
 CLASS_COLOURS = ["#ffffff", "#3b75af", "#ef8636", "#202020", "#9ecae1"]
@@ -271,3 +272,35 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
                     [(f"D{jd.id}: {jd.solutions} solutions", colour_of[jd.id]) for jd in d.joint_domains])
     out.append(path)
     return out
+
+
+def path_figure(analysis, path, file: str | Path) -> Path:
+    """A trajectory in W over its aspect's leaves, and q(t) in Q among the leaves of the band around g(S)."""
+    robot, ws, js = analysis.robot, analysis.workspace, analysis.joint_space
+    pose_names = [s.name for s in robot.pose]
+    joint_names = [s.name for s in robot.joints]
+    rng = np.random.default_rng(analysis.options.seed)
+    leaf = ws.tree.locate(path.start[None])[0]
+    aspect = analysis.aspects.label[leaf]
+    fig = plt.figure(figsize=(12, 5.5))
+    three = robot.n >= 3
+    panels = [(ws.tree, np.flatnonzero(analysis.aspects.label == aspect), wrap_pose(robot, path.poses),
+               pose_names, f"the path in W, in WA{aspect + 1}"),
+              (js.tree, np.flatnonzero(js.singular_image), path.q, joint_names, "q(t) = g(X(t)); grey: g(S)")]
+    for k, (tree, idx, curve, names, title) in enumerate(panels):
+        ax = fig.add_subplot(1, 2, k + 1, projection="3d" if three else None)
+        idx = idx if idx.size <= 20000 else rng.choice(idx, 20000, replace=False)
+        c = tree.centres(idx)
+        coords = [c[:, d] for d in range(min(3, tree.n))]
+        ax.scatter(*coords, s=1.5, c="#999999", marker=".", linewidths=0, alpha=0.5)
+        ax.plot(*[curve[:, d] for d in range(min(3, tree.n))], color="#d62728", lw=1.5)
+        ax.scatter(*[curve[[0, -1], d] for d in range(min(3, tree.n))], color="k", s=20)
+        ax.set_xlabel(names[0])
+        ax.set_ylabel(names[1])
+        if three:
+            ax.set_zlabel(names[2])
+        ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(file, dpi=110)
+    plt.close(fig)
+    return Path(file)

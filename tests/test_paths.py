@@ -44,11 +44,14 @@ def test_solutions_of_different_aspects_are_not_joined(rpr3, rpr3_default):
     assert not path.found and "different aspects" in path.reason
 
 
-def test_cli_path_json(rpr3_default, capsys, monkeypatch):
+def test_cli_path_json(rpr3_default, capsys, monkeypatch, tmp_path):
     from analyser import cli
     monkeypatch.setattr(cli, "_analysis", lambda robot, args: rpr3_default)
-    assert main(["path", "rpr3", "--q", "14.98", "15.38", "12.0", "--from", "2", "--to", "3", "--json"]) == 0
+    figure = tmp_path / "path.png"
+    assert main(["path", "rpr3", "--q", "14.98", "15.38", "12.0", "--from", "2", "--to", "3", "--json",
+                 "--plot", str(figure)]) == 0
     data = json.loads(capsys.readouterr().out)
+    assert figure.stat().st_size > 10_000
     assert data["found"] and data["tracked"] and len(data["waypoints"]) >= 2
     assert {"min_abs_det_A", "q_min", "q_max", "domains", "domain_solutions"} <= set(data)
     assert min(data["q_min"]) >= 10 and max(data["q_max"]) <= 32
