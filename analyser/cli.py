@@ -88,6 +88,11 @@ def _cmd_dkm(args) -> int:
         q = read_q_file(args.q_file, robot.n)
     kin = compile_robot(robot)
     results = list(solve_dkm(kin, q))
+    if args.plot:
+        from .drawing import draw_assembly_modes
+        if len(results) != 1:
+            raise InputError("--plot draws the assembly modes of one joint vector: give --q, not --q-file")
+        draw_assembly_modes(robot, results[0], args.plot)
     if args.json:
         json.dump([r.to_json() for r in results], sys.stdout, indent=1)
         print()
@@ -150,6 +155,11 @@ def _cmd_path(args) -> int:
     if args.plot and path.found:
         from .plot import path_figure
         path_figure(result, path, args.plot)
+        if robot.drawing is not None:  # and the manipulator along the path
+            from .drawing import draw_frames
+            frames = Path(args.plot).with_name(Path(args.plot).stem + "_frames.png")
+            sign = int(np.sign(compile_robot(robot).det_A(path.start)))
+            draw_frames(robot, path.poses, sign, frames)
     if args.json:
         json.dump(data, sys.stdout, indent=1)
         print()
@@ -208,6 +218,7 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("--param", action="append", metavar="NAME=VALUE",
                    help="a geometry argument of the robot file's make(), e.g. mirrored=True")
     d.add_argument("--json", action="store_true", help="print JSON on stdout")
+    d.add_argument("--plot", metavar="FILE", help="draw every assembly mode (PNG)")
     d.set_defaults(run=_cmd_dkm)
     a = sub.add_parser("analyse", help="the whole analysis: W, Q, singular sets, aspects, characteristic "
                                        "surfaces, basic regions, joint-space and uniqueness domains")

@@ -84,6 +84,9 @@ class Robot:
     periodic : mapping from each periodic pose symbol to its period (e.g. 2*pi).
     ikm : optional n expressions q_i = g_i(X), the inverse kinematic model.
     description : free text, shown by `analyser robots`.
+    drawing : optional, how to draw the manipulator: {"base": points, "platform": points,
+        "legs": (base index, platform index) pairs, "platform_edges": (i, j) pairs}, points
+        being 2-D or 3-D tuples of numbers (base) or expressions of the pose (platform).
 
     Raises
     ------
@@ -100,6 +103,7 @@ class Robot:
     periodic: Mapping[sp.Symbol, float] = field(default_factory=dict)
     ikm: tuple[sp.Expr, ...] | None = None
     description: str = ""
+    drawing: Mapping | None = None
 
     def __post_init__(self):
         name = self.name
@@ -142,10 +146,34 @@ class Robot:
                 if e.free_symbols - set(pose):
                     raise RobotError(f"robot {name!r}: ikm[{i}] uses symbols that are not pose symbols: "
                                      f"{sorted(s.name for s in e.free_symbols - set(pose))}")
+        drawing = self._drawing(pose, name) if self.drawing is not None else None
+        object.__setattr__(self, "drawing", drawing)
         for attr, value in [("pose", pose), ("joints", joints), ("equations", equations),
                             ("joint_limits", limits), ("pose_box", MappingProxyType(box)),
                             ("periodic", MappingProxyType(periodic)), ("ikm", ikm)]:
             object.__setattr__(self, attr, value)
+
+    def _drawing(self, pose, name) -> MappingProxyType:
+        d = self.drawing
+        if not isinstance(d, Mapping) or not {"base", "platform"} <= set(d):
+            raise RobotError(f"robot {name!r}: drawing must be a mapping with 'base' and 'platform' points")
+        base = tuple(tuple(float(v) for v in p) for p in d["base"])
+        platform = tuple(tuple(sp.sympify(v) for v in p) for p in d["platform"])
+        dims = {len(p) for p in base + platform}
+        if not dims <= {2, 3} or len(dims) != 1:
+            raise RobotError(f"robot {name!r}: drawing points must all be 2-D or all 3-D")
+        for p in platform:
+            for v in p:
+                if v.free_symbols - set(pose):
+                    raise RobotError(f"robot {name!r}: a platform drawing point uses symbols that are not pose "
+                                     f"symbols: {sorted(s.name for s in v.free_symbols - set(pose))}")
+        legs = tuple((int(a), int(b)) for a, b in d.get("legs", ()))
+        edges = tuple((int(a), int(b)) for a, b in d.get("platform_edges", ()))
+        if any(not (0 <= a < len(base) and 0 <= b < len(platform)) for a, b in legs):
+            raise RobotError(f"robot {name!r}: a drawing leg names a base or platform point that does not exist")
+        if any(not (0 <= a < len(platform) and 0 <= b < len(platform)) for a, b in edges):
+            raise RobotError(f"robot {name!r}: a platform edge names a point that does not exist")
+        return MappingProxyType({"base": base, "platform": platform, "legs": legs, "platform_edges": edges})
 
     def _periodic(self, pose, name) -> dict:
         if not isinstance(self.periodic, Mapping):

@@ -31,4 +31,5 @@ def make(d: float = 10.0, rho_min: float = 4.0, rho_max: float = 12.0) -> Robot:
         pose_box={x: (-rho_max, d + rho_max), y: (-rho_max, rho_max)},
         ikm=tuple(sp.sqrt(leg) for leg in legs),
         description="planar 2-DOF robot with two legs to one point, base length d",
+        drawing={"base": [(0.0, 0.0), (d, 0.0)], "platform": [(x, y)], "legs": [(0, 0), (1, 0)]},
     )

@@ -54,4 +54,6 @@ def make(c2: float = 15.91, c3: float = 0.0, d3: float = 10.0,
         periodic={phi: 2 * math.pi},
         ikm=tuple(sp.sqrt(leg) for leg in legs),
         description="planar 3-RPR of Wenger & Chablat (1997), joint limits 10..32",
+        drawing={"base": [(0.0, 0.0), (c2, 0.0), (c3, d3)], "platform": [(x, y), b2, b3],
+                 "legs": [(0, 0), (1, 1), (2, 2)], "platform_edges": [(0, 1), (1, 2), (2, 0)]},
     )

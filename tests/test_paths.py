@@ -52,6 +52,7 @@ def test_cli_path_json(rpr3_default, capsys, monkeypatch, tmp_path):
                  "--plot", str(figure)]) == 0
     data = json.loads(capsys.readouterr().out)
     assert figure.stat().st_size > 10_000
+    assert (tmp_path / "path_frames.png").stat().st_size > 10_000      # the manipulator along the path
     assert data["found"] and data["tracked"] and len(data["waypoints"]) >= 2
     assert {"min_abs_det_A", "q_min", "q_max", "domains", "domain_solutions"} <= set(data)
     assert min(data["q_min"]) >= 10 and max(data["q_max"]) <= 32
