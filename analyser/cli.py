@@ -5,6 +5,7 @@
     analyser dkm ROBOT --q-file FILE [--json]         one joint vector per line
     analyser analyse ROBOT [--depth D] [--out DIR]    the whole analysis
     analyser path ROBOT --q Q... --from I --to J      an assembly-mode changing trajectory
+    analyser cusps ROBOT --section rho1=14.98         cusp points of g(S) in a section
 
 Errors in the input (a malformed robot file, a wrong number of joints, NaN) print one
 line on stderr and exit with code 2.
@@ -175,6 +176,35 @@ def _cmd_path(args) -> int:
     return 0 if path.found else 1
 
 
+def _cmd_cusps(args) -> int:
+    from .cache import atomic_write_text
+    from .cusps import cusp_points, section_curve
+    from .kinematics import compile_robot
+
+    robot = load_robot(args.robot, **_geometry(args.param))
+    section = _assignments(args.section, "--section")
+    result = _analysis(robot, args)
+    kin = compile_robot(robot)
+    cusps = cusp_points(result, kin, section)
+    if args.csv:
+        atomic_write_text(Path(args.csv), cusps.to_csv([s.name for s in robot.pose], [s.name for s in robot.joints]))
+    if args.plot:
+        from .plot import cusp_figure
+        _, curve_q = section_curve(result, kin, section)
+        cusp_figure(result, curve_q, cusps, args.plot)
+    if args.json:
+        json.dump(cusps.to_json(), sys.stdout, indent=1)
+        print()
+        return 0
+    print(f"{len(cusps.poses)} cusp points of g(S) in the section "
+          + ", ".join(f"{k} = {v:g}" for k, v in cusps.section.items()))
+    names = [s.name for s in robot.joints] + [s.name for s in robot.pose]
+    print("  #  " + "".join(f"{nm:>11}" for nm in names) + "   residual")
+    for i, (X, q, r) in enumerate(zip(cusps.poses, cusps.q, cusps.residual), 1):
+        print(f"  {i:<2} " + "".join(f"{v:11.5f}" for v in [*q, *X]) + f"   {r:.1e}")
+    return 0
+
+
 def _cmd_analyse(args) -> int:
     from .cache import atomic_write_json, atomic_write_text
 
@@ -245,12 +275,26 @@ def _parser() -> argparse.ArgumentParser:
     pa.add_argument("--margin", type=float, default=0.0, help="distance kept from the joint limits")
     pa.add_argument("--json", action="store_true", help="print JSON on stdout")
     pa.add_argument("--plot", metavar="FILE", help="a figure of the path in W and of q(t) in Q (PNG)")
+    _analysis_flags(pa)
+    pa.set_defaults(run=_cmd_path)
+    cu = sub.add_parser("cusps", help="cusp points of the image of the singular surface in a joint section")
+    cu.add_argument("robot")
+    cu.add_argument("--section", action="append", required=True, metavar="JOINT=VALUE",
+                    help="the fixed joints of the 2-D section, e.g. rho1=14.98")
+    cu.add_argument("--json", action="store_true", help="print JSON on stdout")
+    cu.add_argument("--csv", metavar="FILE", help="write the cusps as CSV")
+    cu.add_argument("--plot", metavar="FILE", help="the section with g(S) and its cusps (PNG)")
+    _analysis_flags(cu)
+    cu.set_defaults(run=_cmd_cusps)
+    return p
+
+
+def _analysis_flags(parser) -> None:
+    """The options that choose the analysis a command works on (as for analyse)."""
     for flag, kw in (("--preset", dict(default="default")), ("--depth", dict(type=int)),
                      ("--joint-depth", dict(type=int)), ("--seed", dict(type=int)),
                      ("--param", dict(action="append")), ("--no-cache", dict(action="store_true"))):
-        pa.add_argument(flag, **kw, help="as for analyse")
-    pa.set_defaults(run=_cmd_path)
-    return p
+        parser.add_argument(flag, **kw, help="as for analyse")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -21,7 +21,7 @@ from .workspace import CLASS_NAMES, INSIDE_NEG, INSIDE_POS, LIMIT, SINGULAR  # n
 from .graph import lookup  # noqa: E402
 from .kinematics import wrap_pose  # noqa: E402
 
-__all__ = ["figures", "domain_figures", "path_figure", "scatter", "section"]
+__all__ = ["figures", "domain_figures", "path_figure", "cusp_figure", "scatter", "section"]
 
 MAX_POINTS = 60_000
 CLASS_COLOURS = ["#ffffff", "#3b75af", "#ef8636", "#202020", "#9ecae1"]
@@ -300,6 +300,29 @@ def path_figure(analysis, path, file: str | Path) -> Path:
         if three:
             ax.set_zlabel(names[2])
         ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(file, dpi=110)
+    plt.close(fig)
+    return Path(file)
+
+
+def cusp_figure(analysis, curve_q: np.ndarray, cusps, file: str | Path) -> Path:
+    """The section's joint-space domains, the image of the singular surface as points, and the cusps."""
+    robot, js = analysis.robot, analysis.joint_space
+    joint_names = [s.name for s in robot.joints]
+    axes, at, text = _axes_and_at(robot.joints, cusps.section, robot.joint_limits, 0)
+    counts = lookup(js.counts, js.component)
+    img, extent = section(js.tree, counts, axes, at)
+    fig, ax = plt.subplots(figsize=(6.5, 6))
+    ax.imshow(np.where(img < 0, np.nan, img), origin="lower", extent=extent, cmap="Pastel1", aspect="auto",
+              interpolation="nearest")
+    ax.scatter(curve_q[:, axes[0]], curve_q[:, axes[1]], s=0.5, c="#202020", label="g(S)")
+    ax.scatter(cusps.q[:, axes[0]], cusps.q[:, axes[1]], s=60, facecolors="none", edgecolors="#d62728",
+               linewidths=2, label=f"{len(cusps.q)} cusp points")
+    ax.set_xlabel(joint_names[axes[0]])
+    ax.set_ylabel(joint_names[axes[1]])
+    ax.set_title(f"section {text}: the singular curve and its cusps")
+    ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     fig.savefig(file, dpi=110)
     plt.close(fig)

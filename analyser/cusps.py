@@ -1,0 +1,147 @@
+"""Cusp points of the image of the singular surface in a joint-space section.
+
+Fix n - 2 joints (the section, e.g. rho1 = 14.98). The singular surface S meets the
+section's preimage in a curve C; its image g(C) is the section's singular curve. Since
+dg = -B^-1 A, the image of C stops (a cusp) exactly where the tangent of C lies in the
+kernel of A, i.e. where the kernel of A is tangent to S. With k = adj(A) e spanning that
+kernel (e a fixed generic vector), the cusps solve the square system
+
+    det A(X) = 0,    g_j(X) = c_j  (the fixed joints),    grad det A(X) . k(X) = 0,
+
+built from the robot's symbolic model and solved by Newton from points of C (the centres
+of the workspace tree's singular leaves, pulled onto C). Three DKM solutions meet at a
+cusp: two of one aspect and one of the other.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from .errors import InputError
+from .kinematics import wrap_pose
+from .workspace import workspace_expressions
+
+__all__ = ["CuspPoints", "cusp_points", "section_curve"]
+
+
+@dataclass(frozen=True)
+class CuspPoints:
+    """Cusp points of one section: poses X (K, n), joint vectors q (K, n), residuals (K,)."""
+    section: dict
+    poses: np.ndarray
+    q: np.ndarray
+    residual: np.ndarray
+
+    def to_json(self) -> dict:
+        return {"section": self.section, "count": len(self.poses),
+                "cusps": [{"pose": X.tolist(), "q": q.tolist(), "residual": float(r)}
+                          for X, q, r in zip(self.poses, self.q, self.residual)]}
+
+    def to_csv(self, names_pose, names_joints) -> str:
+        head = ",".join([*names_pose, *names_joints, "residual"])
+        rows = [",".join(f"{v:.12g}" for v in [*X, *q, r]) for X, q, r in zip(self.poses, self.q, self.residual)]
+        return "\n".join([head, *rows]) + "\n"
+
+
+def _section(robot, section: dict) -> dict[int, float]:
+    names = [s.name for s in robot.joints]
+    fixed = {}
+    for key, value in section.items():
+        name = key.name if hasattr(key, "name") else str(key)
+        if name not in names:
+            raise InputError(f"section: {name!r} is not a joint of {robot.name!r} ({names})")
+        fixed[names.index(name)] = float(value)
+    if len(fixed) != robot.n - 2:
+        raise InputError(f"section: fix {robot.n - 2} of the joints {names} (a 2-D section), got {len(fixed)}")
+    return fixed
+
+
+def _systems(robot, fixed: dict[int, float]):
+    """The curve system (det A = 0, fixed joints) and, for each i, the cusp system whose last
+    equation is component i of grad det A . adj(A); and that whole row vector."""
+    g, det_A, _ = workspace_expressions(robot)
+    X = sp.Matrix(robot.pose)
+    F = sp.Matrix(robot.equations)
+    A = F.jacobian(robot.pose).xreplace(dict(zip(robot.joints, g)))
+    # on S, adj(A) = k w^T with k spanning ker A and w its left kernel, so grad . adj(A) =
+    # (grad . k) w^T: each component vanishes where grad . k does, or where w_i = 0 (a
+    # spurious root, rejected below by requiring the whole vector to vanish)
+    tangency = list(sp.Matrix([det_A]).jacobian(X) * A.adjugate())
+    curve = [det_A] + [g[j] - c for j, c in fixed.items()]
+    lam = lambda exprs: (sp.lambdify([robot.pose], exprs, "numpy"),
+                         sp.lambdify([robot.pose], sp.Matrix(exprs).jacobian(X), "numpy"))
+    return lam(curve), [lam(curve + [t]) for t in tangency], sp.lambdify([robot.pose], tangency, "numpy")
+
+
+def _newton(f, J, X, steps=30, tol=1e-12):
+    """Newton (least-norm steps for under-determined systems) from each row of X."""
+    X = X.copy()
+    ok = np.zeros(len(X), dtype=bool)
+    for _ in range(steps):
+        for i in np.flatnonzero(~ok):
+            r = np.array(f(X[i]), dtype=float).ravel()
+            Jm = np.array(J(X[i]), dtype=float)
+            if not np.all(np.isfinite(r)) or not np.all(np.isfinite(Jm)):
+                continue
+            dx = np.linalg.lstsq(Jm, -r, rcond=None)[0]
+            X[i] += dx
+            if np.abs(dx).max() < tol * (1 + np.abs(X[i]).max()):
+                ok[i] = True
+    res = np.array([np.abs(np.array(f(x), dtype=float)).max() for x in X])
+    return X, res
+
+
+def section_curve(analysis, kinematics, section: dict, max_points: int = 4000) -> tuple[np.ndarray, np.ndarray]:
+    """Points of the curve C = S and the section's preimage, and their images: (poses, q)."""
+    robot, ws = analysis.robot, analysis.workspace
+    fixed = _section(robot, section)
+    (cf, cJ), _, _ = _systems(robot, fixed)
+    seeds = ws.tree.centres(ws.singular)
+    if len(seeds) > max_points:
+        seeds = seeds[np.random.default_rng(analysis.options.seed).choice(len(seeds), max_points, replace=False)]
+    X, res = _newton(cf, cJ, seeds, steps=12, tol=1e-10)
+    X = X[res < 1e-8]
+    q = kinematics.g(X) if len(X) else np.empty((0, robot.n))
+    lo, hi = np.array(robot.joint_limits).T
+    inside = np.all((q >= lo) & (q <= hi), axis=1)
+    return wrap_pose(robot, X[inside]), q[inside]
+
+
+def cusp_points(analysis, kinematics, section: dict, max_seeds: int = 1500) -> CuspPoints:
+    """The cusp points of the image of S in a 2-D joint-space section (see the module docstring)."""
+    robot = analysis.robot
+    fixed = _section(robot, section)
+    _, systems, tangency = _systems(robot, fixed)
+    curve, _ = section_curve(analysis, kinematics, section, max_points=max_seeds)
+    found, resid = [], []
+    for f, J in systems:
+        X, res = _newton(f, J, curve, steps=40)
+        X = X[res < 1e-9]
+        if len(X):  # the whole tangency vector must vanish, relative to its size on the curve
+            t = np.array([np.abs(np.array(tangency(x), dtype=float)).max() for x in X])
+            scale = np.median([np.abs(np.array(tangency(x), dtype=float)).max() for x in curve[:200]]) or 1.0
+            keep = t <= 1e-8 * scale
+            found.append(X[keep])
+            resid.append(res[res < 1e-9][keep])
+    X = wrap_pose(robot, np.concatenate(found)) if found else np.empty((0, robot.n))
+    res = np.concatenate(resid) if resid else np.empty(0)
+    q = kinematics.g(X) if len(X) else np.empty((0, robot.n))
+    lo, hi = np.array(robot.joint_limits).T
+    keep = np.all((q >= lo) & (q <= hi), axis=1)
+    X, q, res = X[keep], q[keep], res[keep]
+    # distinct cusps: poses closer than 1e-6 (periodic axes wrapped) are one
+    periods = np.array([p if p is not None else np.inf for p in robot.periods])
+    out = []
+    for i in np.argsort(q[:, -1] if len(q) else []):
+        d = np.abs(X[out] - X[i]) if out else np.empty((0, robot.n))
+        d = np.where(np.isfinite(periods), np.minimum(d, periods - d), d)
+        if not len(out) or d.max(axis=1).min() > 1e-6:
+            out.append(i)
+    out = np.array(out, dtype=int)
+    name = {robot.joints[j].name: c for j, c in fixed.items()}
+    return CuspPoints(section=name, poses=X[out] if len(out) else np.empty((0, robot.n)),
+                      q=q[out] if len(out) else np.empty((0, robot.n)),
+                      residual=res[out] if len(out) else np.empty(0))
