@@ -141,6 +141,24 @@ def _analysis(robot, args):
     return result
 
 
+def _solution_index(kin, q, index, pose, flag) -> int:
+    """The 1-based DKM solution index given directly, or the solution nearest to a given pose."""
+    if pose is None:
+        if index is None:
+            raise InputError(f"give {flag.replace('-pose', '')} INDEX or {flag} POSE")
+        return index
+    from .dkm import solve_dkm
+    from .kinematics import wrap_pose
+    robot = kin.robot
+    if len(pose) != robot.n:
+        raise InputError(f"{flag} has {len(pose)} values, the pose has {robot.n} ({', '.join(s.name for s in robot.pose)})")
+    sols = solve_dkm(kin, q)
+    if len(sols) == 0:
+        raise InputError(f"the joint vector has no real DKM solution (it lies outside Q)")
+    d = wrap_pose(robot, sols.poses - np.asarray(pose))
+    return int(np.argmin(np.abs(d).max(axis=1))) + 1
+
+
 def _cmd_path(args) -> int:
     from .kinematics import compile_robot
     from .paths import find_path
@@ -148,8 +166,13 @@ def _cmd_path(args) -> int:
     robot = load_robot(args.robot, **_geometry(args.param))
     if len(args.q) != robot.n:
         raise InputError(f"--q has {len(args.q)} values, robot {robot.name!r} has {robot.n} joints")
+    kin = compile_robot(robot)
+    start, goal = (_solution_index(kin, args.q, idx, pose, flag)
+                   for idx, pose, flag in ((args.from_, args.from_pose, "--from-pose"),
+                                           (args.to, args.to_pose, "--to-pose")))
     result = _analysis(robot, args)
-    path = find_path(result, compile_robot(robot), args.q, args.from_, args.to, margin=args.margin)
+    path = find_path(result, kin, args.q, start, goal, margin=args.margin)
+    args.from_, args.to = start, goal
     counts = {d.id: d.solutions for d in result.domains.joint_domains}
     data = path.to_json()
     data["domain_solutions"] = [counts.get(d) for d in path.domains]
@@ -270,8 +293,10 @@ def _parser() -> argparse.ArgumentParser:
     pa = sub.add_parser("path", help="a non-singular trajectory between two DKM solutions of one aspect")
     pa.add_argument("robot")
     pa.add_argument("--q", type=float, nargs="+", required=True, metavar="Q", help="the joint vector")
-    pa.add_argument("--from", dest="from_", type=int, required=True, help="solution index, as analyser dkm lists")
-    pa.add_argument("--to", type=int, required=True, help="solution index, as analyser dkm lists")
+    pa.add_argument("--from", dest="from_", type=int, help="solution index, as analyser dkm lists")
+    pa.add_argument("--to", type=int, help="solution index, as analyser dkm lists")
+    pa.add_argument("--from-pose", type=float, nargs="+", metavar="X", help="or the pose nearest the start")
+    pa.add_argument("--to-pose", type=float, nargs="+", metavar="X", help="or the pose nearest the goal")
     pa.add_argument("--margin", type=float, default=0.0, help="distance kept from the joint limits")
     pa.add_argument("--json", action="store_true", help="print JSON on stdout")
     pa.add_argument("--plot", metavar="FILE", help="a figure of the path in W and of q(t) in Q (PNG)")

@@ -110,8 +110,8 @@ def find_path(analysis, kinematics: Kinematics, q, start: int, goal: int, margin
         return TrajectoryResult(False, f"the solutions lie in different aspects (WA{a_s + 1}, WA{a_g + 1})", **base)
     nodes = (asp == a_s) & np.isin(ws.cls, (INSIDE_POS, INSIDE_NEG))
     nodes[[leaf_s, leaf_g]] = True
-    i, j, _ = ws.tree.adjacency()
-    keep = nodes[i] & nodes[j]
+    i, j, _ = ws.tree.adjacency_within(nodes)
+    keep = np.ones(len(i), dtype=bool)
     span = np.array([hi - lo for lo, hi in robot.pose_bounds])
     c = ws.tree.centres()
     w = np.linalg.norm(_periodic_delta(robot, c[i[keep]], c[j[keep]]) / span, axis=1) + 1e-12

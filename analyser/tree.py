@@ -156,12 +156,23 @@ class Tree:
             object.__setattr__(self, "_adjacency", cached)
         return cached
 
-    def _adjacency_pairs(self):
+    def adjacency_within(self, members: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The face-adjacent pairs of leaves that both lie in ``members`` (N,) bool; not cached.
+
+        Only the members look for neighbours (the finer leaf of a pair always finds the
+        coarser), so this costs in proportion to the members, not to the tree.
+        """
+        i, j, ax = self._adjacency_pairs(np.flatnonzero(members))
+        keep = members[i] & members[j]
+        return i[keep], j[keep], ax[keep]
+
+    def _adjacency_pairs(self, sources: np.ndarray | None = None):
         pairs, axes = [], []
-        level = self.level.astype(np.int64)
+        sources = np.arange(len(self)) if sources is None else sources
+        level = self.level[sources].astype(np.int64)
         for axis in range(self.n):
             for step in (-1, 1):
-                c = self.coords.copy()
+                c = self.coords[sources].copy()
                 c[:, axis] += step
                 size = np.int64(1) << level
                 if self.periodic[axis]:
@@ -169,8 +180,9 @@ class Tree:
                     ok = level > 0
                 else:
                     ok = (c[:, axis] >= 0) & (c[:, axis] < size)
-                src = np.flatnonzero(ok)
-                nb = self._containing(level[src], c[src])
+                local = np.flatnonzero(ok)
+                src = sources[local]
+                nb = self._containing(level[local], c[local])
                 hit = (nb >= 0) & (nb != src)
                 pairs.append(np.stack([src[hit], nb[hit]], axis=1))
                 axes.append(np.full(hit.sum(), axis, dtype=np.int8))

@@ -58,3 +58,14 @@ def test_cli_path_json(rpr3_default, capsys, monkeypatch, tmp_path):
     assert min(data["q_min"]) >= 10 and max(data["q_max"]) <= 32
     assert main(["path", "rpr3", "--q", "14.98", "15.38", "12.0", "--from", "1", "--to", "2"]) == 1
     assert "different aspects" in capsys.readouterr().out
+
+
+def test_cli_path_from_poses(rpr3_default, capsys, monkeypatch):
+    from analyser import cli
+    monkeypatch.setattr(cli, "_analysis", lambda robot, args: rpr3_default)
+    assert main(["path", "rpr3", "--q", "14.98", "15.38", "12.0", "--from-pose", "-5.495", "-13.935", "-0.047",
+                 "--to-pose", "-14.894", "1.596", "0.244", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["found"] and abs(data["start"][0] + 5.4957) < 1e-3 and abs(data["goal"][0] + 14.8961) < 1e-3
+    assert main(["path", "rpr3", "--q", "14.98", "15.38", "12.0", "--to", "3"]) == 2
+    assert "give --from INDEX or --from-pose POSE" in capsys.readouterr().err

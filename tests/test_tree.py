@@ -134,3 +134,12 @@ def test_leaf_graph_as_networkx():
     assert G.number_of_nodes() == len(tree) and G.number_of_edges() == len(i)
     assert {d["cls"] for _, d in G.nodes(data=True)} == set(labels["cls"].tolist())
     assert abs(sum(d["volume"] for _, d in G.nodes(data=True)) - 1.0) < 1e-12
+
+
+def test_adjacency_within_a_subset():
+    tree, labels = build_tree([0, 0, 0], [1, 1, 1], (True, False, False), ball_classifier([0.1, 0.5, 0.5], 0.35), 5)
+    members = labels["cls"] != 0
+    i, j, _ = tree.adjacency()
+    full = {(a, b) for a, b in zip(i.tolist(), j.tolist()) if members[a] and members[b]}
+    si, sj, _ = tree.adjacency_within(members)
+    assert set(zip(si.tolist(), sj.tolist())) == full
