@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
-from .homotopy import CONSERVATIVE_TRACKER, DEFAULT_TRACKER
+from .homotopy import CONSERVATIVE_TRACKER, DEFAULT_TRACKER, TrackerOptions
 from .kinematics import Kinematics, as_points, wrap_pose
 
 __all__ = ["solve_dkm", "DKMResult", "DKMBatch", "track", "Track"]
@@ -170,13 +170,16 @@ def _poses_of(kin: Kinematics, z: np.ndarray) -> np.ndarray:
     return X
 
 
-def solve_dkm(kinematics: Kinematics, q) -> DKMResult | DKMBatch:
+def solve_dkm(kinematics: Kinematics, q, tracker: TrackerOptions = DEFAULT_TRACKER) -> DKMResult | DKMBatch:
     """All real direct-kinematic solutions of one joint vector (n,) or of many (N, n).
 
     Parameters
     ----------
     kinematics : from `compile_robot`.
     q : a joint vector (n,) or an (N, n) array of joint vectors.
+    tracker : step control of the path tracker: DEFAULT_TRACKER, FAST_TRACKER or
+        CONSERVATIVE_TRACKER (`analyser.homotopy`); colliding paths are always tracked again
+        with CONSERVATIVE_TRACKER.
 
     Returns
     -------
@@ -189,7 +192,7 @@ def solve_dkm(kinematics: Kinematics, q) -> DKMResult | DKMBatch:
     """
     robot = kinematics.robot
     qa, single = as_points(q, robot.n, "q")
-    z, status = _paths(kinematics, qa, DEFAULT_TRACKER)
+    z, status = _paths(kinematics, qa, tracker)
     retry = np.flatnonzero(_collisions(z, status))
     if retry.size:
         z[retry], status[retry] = _paths(kinematics, qa[retry], CONSERVATIVE_TRACKER)
@@ -310,7 +313,7 @@ def track(kinematics: Kinematics, X0, q_path, max_halvings: int = 20) -> Track:
         raise InputError(f"X0 does not solve F(q_path[0], X0) = 0 (residual {r0:.3g})")
     X, ok0 = _correct(kinematics, qs[0], X)
     out_q, out_X = [qs[0]], [X]
-    prev_X = None
+    prev_X, prev_dq = None, 1.0
     ok = ok0
     for k in range(1, len(qs)):
         q_from, q_to = out_q[-1], qs[k]
@@ -319,12 +322,14 @@ def track(kinematics: Kinematics, X0, q_path, max_halvings: int = 20) -> Track:
         while s < 1.0 and ok:
             s1 = min(1.0, s + ds)
             qt = q_from + s1 * (q_to - q_from)
-            guess = X if prev_X is None else X + (X - prev_X) * min(1.0, ds / max(ds, 1e-300))
+            # a linear predictor from the last step, scaled to this step's length in q
+            dq = np.abs(qt - (q_from + s * (q_to - q_from))).max()
+            guess = X if prev_X is None else X + (X - prev_X) * (dq / prev_dq)
             Xn, conv = _correct(kinematics, qt, guess)
             if not conv or np.abs(Xn - X).max() > 0.1 * (1 + np.abs(X).max()):
                 Xn, conv = _correct(kinematics, qt, X)
             if conv and np.abs(Xn - X).max() <= 0.1 * (1 + np.abs(X).max()):
-                prev_X, X, s = X, Xn, s1
+                prev_X, X, s, prev_dq = X, Xn, s1, max(dq, 1e-300)
                 if s < 1.0:
                     out_q.append(qt)
                     out_X.append(X)

@@ -47,15 +47,6 @@ class JointGrid:
     def width(self) -> np.ndarray:
         return (self.hi - self.lo) / (1 << self.depth)
 
-    def cell_of(self, q: np.ndarray) -> np.ndarray:
-        """Flat index of the cell holding each joint vector (M, n); -1 outside the box."""
-        q = np.asarray(q, dtype=float).reshape(-1, len(self.lo))
-        c = np.floor((q - self.lo) / self.width).astype(np.int64)
-        res = 1 << self.depth
-        inside = np.all((q >= self.lo) & (q <= self.hi), axis=1)
-        c = np.clip(c, 0, res - 1)
-        return np.where(inside, np.ravel_multi_index(c.T, self.shape), -1)
-
     def rasterize(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The cells met by each box (M, n): (flat cell index, box index) pairs, boxes clipped to the grid."""
         n = len(self.lo)

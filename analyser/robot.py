@@ -23,7 +23,7 @@ import hashlib
 import math
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Mapping, Sequence
+from typing import Mapping
 
 import sympy as sp
 
@@ -214,11 +214,6 @@ class Robot:
         return len(self.pose)
 
     @property
-    def joint_box(self) -> tuple[tuple[float, float], ...]:
-        """The joint limits, one (low, high) per joint."""
-        return self.joint_limits
-
-    @property
     def pose_bounds(self) -> tuple[tuple[float, float], ...]:
         """One (low, high) per pose axis; a periodic axis spans one period centred on 0."""
         return tuple((-self.periodic[s] / 2, self.periodic[s] / 2) if s in self.periodic
@@ -240,20 +235,3 @@ class Robot:
     def __repr__(self) -> str:
         return (f"Robot({self.name!r}, pose={[s.name for s in self.pose]}, "
                 f"joints={[s.name for s in self.joints]})")
-
-    def pose_index(self, symbol: sp.Symbol | str) -> int:
-        """The column of a pose symbol (or its name) in an (N, n) array of poses."""
-        return _index(self.pose, symbol, "pose", self.name)
-
-    def joint_index(self, symbol: sp.Symbol | str) -> int:
-        """The column of a joint symbol (or its name) in an (N, n) array of joint vectors."""
-        return _index(self.joints, symbol, "joint", self.name)
-
-
-def _index(symbols: Sequence[sp.Symbol], symbol, what: str, name: str) -> int:
-    key = symbol.name if isinstance(symbol, sp.Symbol) else str(symbol)
-    for i, s in enumerate(symbols):
-        if s.name == key:
-            return i
-    raise RobotError(f"robot {name!r} has no {what} symbol {key!r} "
-                     f"(it has {[s.name for s in symbols]})")

@@ -193,14 +193,6 @@ class Tree:
         key, first = np.unique(key, return_index=True)
         return p[first, 0], p[first, 1], ax[first]
 
-    def adjacency_matrix(self):
-        """The leaf adjacency as a symmetric scipy.sparse CSR matrix (N, N)."""
-        from scipy.sparse import coo_matrix
-        i, j, _ = self.adjacency()
-        data = np.ones(2 * len(i), dtype=np.int8)
-        return coo_matrix((data, (np.concatenate([i, j]), np.concatenate([j, i]))),
-                          shape=(len(self), len(self))).tocsr()
-
     # --- storage ------------------------------------------------------------------------
     def arrays(self, prefix: str) -> dict[str, np.ndarray]:
         return {f"{prefix}lo": self.lo, f"{prefix}hi": self.hi, f"{prefix}periodic": np.array(self.periodic),

@@ -92,11 +92,6 @@ class Workspace:
                                                           & self.centre_inside))
 
     @property
-    def boundary(self) -> np.ndarray:
-        """Indices of the joint-limit boundary leaves."""
-        return np.flatnonzero(self.cls == LIMIT)
-
-    @property
     def type1_singular(self) -> np.ndarray:
         """Indices of the type-1 singular leaves (det B not certified nonzero, in W)."""
         return np.flatnonzero(self.type1 & self.in_w)

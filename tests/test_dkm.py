@@ -112,6 +112,15 @@ def test_start_solutions_are_cached_and_reused(rpr3):
     again = Homotopy(rpr3.robot)
     np.testing.assert_array_equal(again.start, rpr3.dkm.start)
     assert len(again.start) == 6
+    assert again.residual(again.start, again.q_start, again.e_start).max() < 1e-9
+
+
+def test_tracker_presets_agree(rpr3):
+    from analyser.homotopy import CONSERVATIVE_TRACKER, FAST_TRACKER
+    q = np.random.default_rng(9).uniform(10, 32, size=(300, 3))
+    counts = [solve_dkm(rpr3, q, tracker=t).counts for t in (FAST_TRACKER, CONSERVATIVE_TRACKER)]
+    np.testing.assert_array_equal(counts[0], solve_dkm(rpr3, q).counts)
+    np.testing.assert_array_equal(counts[1], counts[0])
 
 
 def test_dkm_without_compiler(monkeypatch, rpr3):
