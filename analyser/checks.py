@@ -63,6 +63,8 @@ def check_domains(kinematics: Kinematics, ws: Workspace, js: JointSpace, domains
               "margin": float(margin * js.grid.width.max()), "solutions": 0}
     report.update({k: 0 for k in KINDS})
     report["examples"] = {k: [] for k in KINDS}
+    report["by_domain"] = {k: {} for k in KINDS}
+    report["double_covered_leaves"] = []
     if len(q) == 0:
         return report
     batch = solve_dkm(kinematics, q)
@@ -97,6 +99,9 @@ def check_domains(kinematics: Kinematics, ws: Workspace, js: JointSpace, domains
                 same = valid[key[valid] == uniq[k]]
                 pairs.append((int(leaf[same[0]]), int(leaf[same[1]])))
     report["double_covered_leaves"] = pairs[:50]
+    # where the violations are: the joint-space domain of each sampled joint vector concerned
+    report["by_domain"] = {k: {str(int(d)): int(c) for d, c in zip(*np.unique(comp[flags[k]], return_counts=True))}
+                           for k in KINDS}
     for k in KINDS:
         report[k] = int(flags[k].sum())
         report["examples"][k] = [{"q": [round(float(v), 6) for v in q[i]], "domain": int(comp[i]),

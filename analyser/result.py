@@ -133,6 +133,10 @@ class Analysis:
                      + ", ".join(f"{k.replace('_', ' ')} {c[k]}" for k in
                                  ("count_mismatch", "wrong_domain", "two_in_one_region",
                                   "two_in_one_uniqueness_domain", "unresolved")))
+        where = c.get("by_domain", {}).get("count_mismatch", {})
+        if where:
+            lines.append("  count mismatches by joint-space domain: "
+                         + ", ".join(f"D{d}: {n}" for d, n in sorted(where.items(), key=lambda kv: int(kv[0]))))
         return "\n".join(lines)
 
     def __repr__(self) -> str:

@@ -91,6 +91,7 @@ def test_rpr3_sampled_checks(rpr3, rpr3_default):
     assert rep["two_in_one_uniqueness_domain"] == 0
     under = {jd.id for jd in a.domains.joint_domains if jd.solutions != jd.dkm_solutions}
     assert all(e["domain"] in under for e in rep["examples"]["count_mismatch"])
+    assert {int(d) for d in rep["by_domain"]["count_mismatch"]} <= under
     assert rep["count_mismatch"] < 0.01 * rep["samples"]
     assert rep["unresolved"] < 0.3 * rep["samples"]                      # solutions inside the S_c band
 
