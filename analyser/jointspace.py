@@ -6,8 +6,9 @@ direct-kinematic solutions can only change across the image g(S) of the singular
 (the joint-limit surfaces map onto the faces of the box). So
 
 1. every singular leaf of W is cut into boxes small enough that the interval enclosure of
-   g over each is at most ``spread`` joint cells wide; every joint cell meeting one of
-   them is marked: the marked band covers g(S), whatever the sampling;
+   g over each is at most ``spread`` joint cells wide, keeping only the boxes on which
+   det A may vanish; every joint cell meeting one of them is marked: the marked band
+   covers g(S), whatever the sampling, and is a few cells thick;
 2. the unmarked cells split into connected components, on each of which the number of
    DKM solutions is constant; it is counted with `solve_dkm` at a few cells of each;
 3. Q is the marked band (g(S) lies in Q) and the components with at least one solution.
