@@ -91,3 +91,11 @@ def test_cli_analyse_writes_summary_figures_and_exports(tmp_path, capsys, rpr2):
 def test_cli_analyse_bad_section(capsys):
     assert main(["analyse", "rpr2", "--depth", "5", "--q-section", "theta=3", "--out", "/tmp/analyser-bad"]) == 2
     assert "section: 'theta' is not one of" in capsys.readouterr().err
+
+
+def test_progress_on_request(capsys, rpr2):
+    analyse(rpr2.robot, Options(depth=5, check_samples=50), progress=True)
+    err = capsys.readouterr().err
+    assert "workspace: level 3" in err and "joint space:" in err and "checks:" in err
+    analyse(rpr2.robot, Options(depth=5, check_samples=50), progress=False)
+    assert capsys.readouterr().err == ""
