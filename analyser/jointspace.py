@@ -30,7 +30,7 @@ from functools import cached_property
 from .tree import Tree, tree_from_grid, tree_to_grid
 from .graph import lookup
 
-__all__ = ["JointSpace", "JointGrid", "image_cells", "build_joint_space"]
+__all__ = ["JointSpace", "JointGrid", "mark_image", "build_joint_space"]
 
 
 @dataclass(frozen=True)
@@ -77,52 +77,51 @@ class JointGrid:
         return np.concatenate(cells), np.concatenate(owners)
 
 
-def image_cells(g_bounds: IntervalFunction, kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray,
-                grid: JointGrid, spread: float = 2.0, max_splits: int = 30,
-                surface: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """The joint cells met by the image g(box) of each pose box (M, n), conservatively.
+def mark_image(g_bounds: IntervalFunction, kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray,
+               grid: JointGrid, marked: np.ndarray, spread: float = 2.0, max_splits: int = 30,
+               surface: bool = False, max_pieces: int = 4_000_000) -> int:
+    """Mark in ``marked`` (flat bool, one per joint cell) every cell met by the image g(box) of
+    each pose box (M, n), conservatively.
 
     Each box is halved, along the axis that moves g the most (from dg/dX at its centre),
     until the enclosure of g over each piece is at most ``spread`` cells wide. With
     ``surface=True``, ``g_bounds`` also encloses one more expression (det A) after g, and
     pieces on which it is certified nonzero are dropped: only the image of the surface
     det A = 0 is marked, a band ``spread`` cells thick, not the image of whole leaves.
-
-    Returns
-    -------
-    cells, owner : flat indices of the joint cells met and the box each comes from (a pair
-        may repeat).
+    When more than ``max_pieces`` pieces would remain (the singular set is (n-1)-dimensional,
+    so their number grows fast with n), the remaining pieces are marked as they are: still
+    conservative, with a thicker band. Returns how many pieces were marked that way.
     """
     target = spread * grid.width
-    owner = np.arange(len(lo))
     lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
-    out_cells, out_owner = [], []
+    coarse = 0
     for it in range(max_splits + 1):
         if len(lo) == 0:
             break
         L, H = g_bounds(lo, hi)
         if surface:
             on = (L[:, -1] <= 0) & (H[:, -1] >= 0)
-            lo, hi, owner, L, H = lo[on], hi[on], owner[on], L[on, :-1], H[on, :-1]
+            lo, hi, L, H = lo[on], hi[on], L[on, :-1], H[on, :-1]
         done = np.all(H - L <= target, axis=1) | (it == max_splits)
-        if done.any():
-            c, b = grid.rasterize(L[done], H[done])
-            out_cells.append(c)
-            out_owner.append(owner[done][b])
-        lo, hi, owner = lo[~done], hi[~done], owner[~done]
+        if 2 * (~done).sum() > max_pieces:
+            coarse = int((~done).sum())
+            done[:] = True
+        for start in range(0, int(done.sum()), 200_000):  # in chunks: boxes may span many cells
+            sel = np.flatnonzero(done)[start:start + 200_000]
+            cells, _ = grid.rasterize(L[sel], H[sel])
+            marked[cells] = True
+        lo, hi = lo[~done], hi[~done]
         if len(lo) == 0:
             break
         J = np.abs(kinematics.g_jacobian((lo + hi) / 2))         # (M, n, n): dg_i / dX_j
         axis = np.argmax(J.max(axis=1) * (hi - lo), axis=1)
-        mid = (lo[np.arange(len(lo)), axis] + hi[np.arange(len(lo)), axis]) / 2
+        rows = np.arange(len(lo))
+        mid = (lo[rows, axis] + hi[rows, axis]) / 2
         lo2, hi2 = lo.copy(), hi.copy()
-        hi[np.arange(len(lo)), axis] = mid
-        lo2[np.arange(len(lo)), axis] = mid
+        hi[rows, axis] = mid
+        lo2[rows, axis] = mid
         lo, hi = np.concatenate([lo, lo2]), np.concatenate([hi, hi2])
-        owner = np.concatenate([owner, owner])
-    if not out_cells:
-        return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
-    return np.concatenate(out_cells), np.concatenate(out_owner)
+    return coarse
 
 
 @dataclass(frozen=True, eq=False)
@@ -210,9 +209,8 @@ def build_joint_space(kinematics: Kinematics, g_bounds: IntervalFunction, lo: np
     rng = np.random.default_rng(0) if rng is None else rng
     jlo, jhi = np.array(robot.joint_limits, dtype=float).T
     grid = JointGrid(lo=jlo, hi=jhi, depth=depth)
-    cells, _ = image_cells(g_bounds, kinematics, lo, hi, grid, spread, surface=True)
     marked = np.zeros(int(np.prod(grid.shape)), dtype=bool)
-    marked[cells] = True
+    mark_image(g_bounds, kinematics, lo, hi, grid, marked, spread, surface=True)
     comp, count = ndimage.label(~marked.reshape(grid.shape))   # face connectivity
     comp = comp.ravel().astype(np.int32) - 1                       # -1: marked
     # a few random cells of each component, solved in one batch

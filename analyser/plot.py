@@ -106,9 +106,12 @@ def _axes_and_at(symbols, at: dict, bounds, default_axis: int) -> tuple[tuple[in
         if name not in names:
             raise InputError(f"section: {name!r} is not one of {names}")
         fixed[names.index(name)] = float(value)
-    if len(symbols) > 2 and not fixed:
-        lo, hi = bounds[default_axis]
-        fixed[default_axis] = (lo + hi) / 2
+    if not fixed:  # by default the middle of the default axis, then of its neighbours, until two are free
+        n = len(symbols)
+        order = list(range(n - 1, -1, -1)) if default_axis == n - 1 else list(range(n))
+        for k in order[:max(n - 2, 0)]:
+            lo, hi = bounds[k]
+            fixed[k] = (lo + hi) / 2
     free = [k for k in range(len(symbols)) if k not in fixed]
     if len(free) != 2:
         raise InputError(f"section: fix {len(symbols) - 2} of {names}, leaving two free axes")
