@@ -133,12 +133,9 @@ def cusp_points(analysis, kinematics, section: dict, max_seeds: int = 1500) -> C
     keep = np.all((q >= lo) & (q <= hi), axis=1)
     X, q, res = X[keep], q[keep], res[keep]
     # distinct cusps: poses closer than 1e-6 (periodic axes wrapped) are one
-    periods = np.array([p if p is not None else np.inf for p in robot.periods])
     out = []
     for i in np.argsort(q[:, -1] if len(q) else []):
-        d = np.abs(X[out] - X[i]) if out else np.empty((0, robot.n))
-        d = np.where(np.isfinite(periods), np.minimum(d, periods - d), d)
-        if not len(out) or d.max(axis=1).min() > 1e-6:
+        if not out or np.abs(wrap_pose(robot, X[out] - X[i])).max(axis=1).min() > 1e-6:
             out.append(i)
     out = np.array(out, dtype=int)
     name = {robot.joints[j].name: c for j, c in fixed.items()}

@@ -255,15 +255,13 @@ def _sort_keys(robot, X, owner):
 def _unique(robot, X, owner, N):
     """Which polished candidates to keep: not those that landed on the pose of an earlier one of
     the same joint vector (a near-singular pair that Newton merged); and which q had such merges."""
-    periods = np.array([p if p is not None else np.inf for p in robot.periods])
     keep = np.ones(len(X), dtype=bool)
     order = np.lexsort((X[:, 0], owner))
     Xs, os_ = X[order], owner[order]
     k = int(np.bincount(owner, minlength=N).max(initial=0))
     for lag in range(1, k):  # compare each candidate with the next ones of the same owner
         a, b = np.arange(len(Xs) - lag), np.arange(lag, len(Xs))
-        d = np.abs(Xs[a] - Xs[b])
-        d = np.where(np.isfinite(periods), np.minimum(d, periods - d), d).max(axis=1)
+        d = np.abs(wrap_pose(robot, Xs[a] - Xs[b])).max(axis=1)
         dup = (os_[a] == os_[b]) & (d <= 1e-7 * (1 + np.abs(Xs[a]).max(axis=1))) & keep[order[a]]
         keep[order[b[dup]]] = False
     return keep, np.bincount(owner[~keep], minlength=N) > 0

@@ -60,14 +60,6 @@ class TrajectoryResult:
                 "domains": list(self.domains), "tracked": self.tracked}
 
 
-def _periodic_delta(robot, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    d = b - a
-    for i, p in enumerate(robot.periods):
-        if p is not None:
-            d[..., i] = (d[..., i] + p / 2) % p - p / 2
-    return d
-
-
 def _dense(robot, waypoints: np.ndarray, step: np.ndarray) -> np.ndarray:
     """Points along the polyline through ``waypoints`` every ``step`` (per axis scale) at most."""
     pts = [waypoints[:1]]
@@ -114,7 +106,7 @@ def find_path(analysis, kinematics: Kinematics, q, start: int, goal: int, margin
     keep = np.ones(len(i), dtype=bool)
     span = np.array([hi - lo for lo, hi in robot.pose_bounds])
     c = ws.tree.centres()
-    w = np.linalg.norm(_periodic_delta(robot, c[i[keep]], c[j[keep]]) / span, axis=1) + 1e-12
+    w = np.linalg.norm(wrap_pose(robot, c[j[keep]] - c[i[keep]]) / span, axis=1) + 1e-12
     G = coo_matrix((w, (i[keep], j[keep])), shape=(len(ws.tree),) * 2).tocsr()
     dist, pred = dijkstra(G, directed=False, indices=leaf_s, return_predecessors=True)
     if not np.isfinite(dist[leaf_g]):
@@ -123,7 +115,7 @@ def find_path(analysis, kinematics: Kinematics, q, start: int, goal: int, margin
     while chain[-1] != leaf_s:
         chain.append(pred[chain[-1]])
     pts = np.vstack([Xs, c[chain[::-1][1:-1]], Xg]) if len(chain) > 2 else np.stack([Xs, Xg])
-    pts = Xs + np.concatenate([[np.zeros(robot.n)], np.cumsum(_periodic_delta(robot, pts[:-1], pts[1:]), axis=0)])
+    pts = Xs + np.concatenate([[np.zeros(robot.n)], np.cumsum(wrap_pose(robot, pts[1:] - pts[:-1]), axis=0)])
     step = span / resolution
     sign = int(sign_s)
     # shortcuts: from each kept waypoint, jump to the farthest one the dense check accepts
@@ -143,7 +135,7 @@ def find_path(analysis, kinematics: Kinematics, q, start: int, goal: int, margin
     qt = kinematics.g(X)
     det = np.abs(kinematics.det_A(qt, X))
     tr = track(kinematics, Xs, qt)
-    arrived = tr.ok and np.abs(_periodic_delta(robot, tr.poses[-1], Xg)).max() < 1e-6
+    arrived = tr.ok and np.abs(wrap_pose(robot, Xg - tr.poses[-1])).max() < 1e-6
     # the joint-space domains crossed, in order: the band around g(S) between them is left out
     comp = lookup(analysis.joint_space.component, analysis.joint_space.tree.locate(qt))
     comp = comp[comp >= 0]
