@@ -2,23 +2,28 @@
 
 A robot is declared symbolically (`Robot`, one file per robot in robots/); `compile_robot`
 turns it into compiled kinematics; `solve_dkm` finds every direct-kinematic solution of a
-joint vector and `track` follows one along a joint-space path.
+joint vector and `track` follows one along a joint-space path; `analyse` runs the paper's
+whole method and returns an `Analysis`.
+
+The package's folders are the stages of the data flow:
+
+    model/     the robot: its declaration, validation, loading, symbolic derivations
+    numerics/  compiled kinematics, interval enclosures, the DKM homotopy, caches
+    sets/      trees and the paper's sets: W, Q, aspects, S_c, regions, domains, checks
+    io/        figures, drawings, exports, progress, the command line
+    options.py, analysis.py, result.py   the analysis: its options, its steps, its result
+    paths.py, cusps.py                   assembly-mode changing trajectories, cusp points
 """
 
-from .errors import AnalyserError, InputError, RobotError
-from .robot import Robot
-from .loader import list_robots, load_robot
+from .analysis import analyse
+from .model.errors import AnalyserError, InputError, RobotError
+from .model.loader import list_robots, load_robot
+from .model.robot import Robot
+from .numerics.dkm import DKMBatch, DKMResult, Track, solve_dkm, track
+from .numerics.kinematics import Kinematics, compile_robot
+from .options import Options, PRESETS
+from .result import Analysis
 
 __all__ = ["AnalyserError", "InputError", "RobotError", "Robot", "list_robots", "load_robot",
-           "compile_robot", "Kinematics", "solve_dkm", "track", "DKMResult", "DKMBatch", "Track"]
-
-
-def __getattr__(name):
-    # The numerical modules import casadi; keep `import analyser` (and robot files) light.
-    if name in ("compile_robot", "Kinematics"):
-        from . import kinematics
-        return getattr(kinematics, name)
-    if name in ("solve_dkm", "track", "DKMResult", "DKMBatch", "Track"):
-        from . import dkm
-        return getattr(dkm, name)
-    raise AttributeError(f"module 'analyser' has no attribute {name!r}")
+           "compile_robot", "Kinematics", "solve_dkm", "track", "DKMResult", "DKMBatch", "Track",
+           "analyse", "Options", "PRESETS", "Analysis"]

@@ -20,9 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from .errors import InputError
-from .kinematics import wrap_pose
-from .workspace import workspace_expressions
+from .model.errors import InputError
+from .numerics.kinematics import wrap_pose
 
 __all__ = ["CuspPoints", "cusp_points", "section_curve"]
 
@@ -59,13 +58,12 @@ def _section(robot, section: dict) -> dict[int, float]:
     return fixed
 
 
-def _systems(robot, fixed: dict[int, float]):
+def _systems(kinematics, fixed: dict[int, float]):
     """The curve system (det A = 0, fixed joints) and, for each i, the cusp system whose last
     equation is component i of grad det A . adj(A); and that whole row vector."""
-    g, det_A, _ = workspace_expressions(robot)
+    robot, sym = kinematics.robot, kinematics.symbolic
+    g, det_A, A = sym.require_ikm("the cusp points"), sym.det_A, sym.A
     X = sp.Matrix(robot.pose)
-    F = sp.Matrix(robot.equations)
-    A = F.jacobian(robot.pose).xreplace(dict(zip(robot.joints, g)))
     # on S, adj(A) = k w^T with k spanning ker A and w its left kernel, so grad . adj(A) =
     # (grad . k) w^T: each component vanishes where grad . k does, or where w_i = 0 (a
     # spurious root, rejected below by requiring the whole vector to vanish)
@@ -98,7 +96,7 @@ def section_curve(analysis, kinematics, section: dict, max_points: int = 4000) -
     """Points of the curve C = S and the section's preimage, and their images: (poses, q)."""
     robot, ws = analysis.robot, analysis.workspace
     fixed = _section(robot, section)
-    (cf, cJ), _, _ = _systems(robot, fixed)
+    (cf, cJ), _, _ = _systems(kinematics, fixed)
     seeds = ws.tree.centres(ws.singular)
     if len(seeds) > max_points:
         seeds = seeds[np.random.default_rng(analysis.options.seed).choice(len(seeds), max_points, replace=False)]
@@ -114,7 +112,7 @@ def cusp_points(analysis, kinematics, section: dict, max_seeds: int = 1500) -> C
     """The cusp points of the image of S in a 2-D joint-space section (see the module docstring)."""
     robot = analysis.robot
     fixed = _section(robot, section)
-    _, systems, tangency = _systems(robot, fixed)
+    _, systems, tangency = _systems(kinematics, fixed)
     curve, _ = section_curve(analysis, kinematics, section, max_points=max_seeds)
     found, resid = [], []
     for f, J in systems:

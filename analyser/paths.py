@@ -16,11 +16,11 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from .dkm import solve_dkm, track
-from .errors import InputError
-from .graph import lookup
-from .kinematics import Kinematics, wrap_pose
-from .workspace import INSIDE_NEG, INSIDE_POS
+from .model.errors import InputError
+from .numerics.dkm import solve_dkm, track
+from .numerics.kinematics import Kinematics, wrap_pose
+from .sets.graph import lookup
+from .sets.workspace import INSIDE_NEG, INSIDE_POS
 
 __all__ = ["TrajectoryResult", "find_path"]
 
@@ -137,7 +137,7 @@ def find_path(analysis, kinematics: Kinematics, q, start: int, goal: int, margin
     tr = track(kinematics, Xs, qt)
     arrived = tr.ok and np.abs(wrap_pose(robot, Xg - tr.poses[-1])).max() < 1e-6
     # the joint-space domains crossed, in order: the band around g(S) between them is left out
-    comp = lookup(analysis.joint_space.component, analysis.joint_space.tree.locate(qt))
+    comp = lookup(analysis.joint_space.domain, analysis.joint_space.tree.locate(qt))
     comp = comp[comp >= 0]
     domains = tuple(int(v) for k_, v in enumerate(comp) if k_ == 0 or v != comp[k_ - 1])
     return TrajectoryResult(found=bool(arrived), reason="" if arrived else "continuation did not arrive at the goal",

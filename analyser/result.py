@@ -13,17 +13,19 @@ from pathlib import Path
 
 import numpy as np
 
-from .aspects import Aspect, Aspects
-from .cache import atomic_write_json, save_npz_atomic
-from .domains import BasicRegion, Domains, JointDomain, UniquenessDomain
-from .errors import InputError
-from .jointspace import JointSpace
-from .robot import Robot
-from .workspace import CLASS_NAMES, Workspace
+from .model.errors import InputError
+from .model.loader import load_robot
+from .model.robot import Robot
+from .numerics.cache import atomic_write_json, save_npz_atomic
+from .options import Options
+from .sets.aspects import Aspect, Aspects
+from .sets.domains import Domains
+from .sets.jointspace import JointSpace
+from .sets.workspace import CLASS_NAMES, Workspace
 
 __all__ = ["Analysis", "FORMAT_VERSION"]
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 
 
 def _r(v: float) -> float:
@@ -35,11 +37,11 @@ def _r(v: float) -> float:
 class Analysis:
     """Everything `analyse` computed for one robot and one set of options."""
     robot: Robot
-    options: "object"
+    options: Options
     workspace: Workspace
     aspects: Aspects
     joint_space: JointSpace
-    component: np.ndarray
+    image_domain: np.ndarray   # (N,) per W leaf: the domain of its image; -1 S_c, -2 not in an aspect
     domains: Domains
     checks: dict
     timings: dict = field(default_factory=dict)
@@ -49,7 +51,7 @@ class Analysis:
         """The summary as a JSON-ready dict (``summary.json``)."""
         ws, js = self.workspace, self.joint_space
         lo, hi = ws.volume_bounds()
-        comp_vol = np.bincount(np.maximum(js.component, 0), weights=js.tree.volumes() * (js.component >= 0),
+        comp_vol = np.bincount(np.maximum(js.domain, 0), weights=js.tree.volumes() * (js.domain >= 0),
                                minlength=len(js.counts))
         return {
             "robot": self.robot.name,
@@ -73,7 +75,7 @@ class Analysis:
             },
             "aspects": [_aspect_json(a) for a in self.aspects.aspects],
             "specks": [_aspect_json(a) for a in self.aspects.specks],
-            "characteristic_leaves": int(((self.component == -1) & (self.aspects.label >= 0)).sum()),
+            "characteristic_leaves": int(((self.image_domain == -1) & (self.aspects.label >= 0)).sum()),
             **_domains_json(self.domains),
             "checks": self.checks,
             "timings": dict(self.timings),
@@ -85,7 +87,7 @@ class Analysis:
         s = self.summary()
         w, q = s["workspace"], s["joint_space"]
         lines = [f"robot {r.name}: {r.n} DOF, pose ({', '.join(s['pose'])}), joints ({', '.join(s['joints'])})",
-                 f"options: depth {o.depth} ({1 << o.depth} cells per axis) + {o.extra} around S_c, "
+                 f"options: depth {o.depth} ({1 << o.depth} cells per axis) + {o.characteristic_levels} around S_c, "
                  f"joint depth {o.q_depth(r.n)}, seed {o.seed}",
                  f"workspace W: volume {w['volume']:.6g} (certified {w['volume_bounds'][0]:.6g} .. "
                  f"{w['volume_bounds'][1]:.6g}), {w['leaves']:,} leaves",
@@ -123,11 +125,11 @@ class Analysis:
             lines.append(f"  D{jd.id}: {jd.solutions} solutions ({' + '.join(map(str, jd.solutions_per_aspect))}"
                          f" by aspect), volume {jd.volume:.4g}{mark}")
         for a in self.aspects.aspects:
-            groups = [u for u in d.uniqueness if u.aspect == a.id]
+            groups = [u for u in d.uniqueness_domains if u.aspect == a.id]
             lines.append(f"uniqueness domains in WA{a.id + 1}: {len(groups)} (lower bound {d.lower_bound[a.id]}, "
                          f"{'met' if len(groups) == d.lower_bound[a.id] else 'not met'}; "
-                         f"{'exact minimum' if d.exact[a.id] else 'heuristic'})")
-        lines.append(f"uniqueness domains: {len(d.uniqueness)}")
+                         f"{'exact minimum' if d.exact[a.id] else 'heuristic: the greedy fallback'})")
+        lines.append(f"uniqueness domains: {len(d.uniqueness_domains)}")
         c = self.checks
         lines.append(f"checks on {c['samples']} joint vectors {c['margin_cells']} joint cell(s) clear of g(S): "
                      + ", ".join(f"{k.replace('_', ' ')} {c[k]}" for k in
@@ -144,17 +146,15 @@ class Analysis:
 
     # --- storage --------------------------------------------------------------------------
     def save(self, folder: str | Path) -> None:
-        """Write ``analysis.npz`` and ``analysis.json`` into ``folder`` (atomically)."""
+        """Write ``analysis.npz`` and ``analysis.json`` into ``folder`` (atomically); each part
+        writes its own arrays and JSON."""
         folder = Path(folder)
-        d = self.domains
-        arrays = {**self.workspace.arrays(), **self.joint_space.arrays(), "aspect_label": self.aspects.label,
-                  "component": self.component, "region": d.region, "territory": d.territory, "unique": d.unique}
+        arrays = {**self.workspace.arrays(), **self.joint_space.arrays(), **self.aspects.arrays(),
+                  **self.domains.arrays(), "image_domain": self.image_domain}
         save_npz_atomic(folder / "analysis.npz", **arrays)
         meta = {"format": FORMAT_VERSION, "robot": self.robot.name, "robot_fingerprint": self.robot.fingerprint(),
-                "options": asdict(self.options),
-                "aspects": [_aspect_json(a) for a in self.aspects.aspects],
-                "specks": [_aspect_json(a) for a in self.aspects.specks],
-                "domains": _domains_json(d, full=True), "checks": self.checks, "timings": self.timings}
+                "options": asdict(self.options), **self.aspects.to_json(), "domains": self.domains.to_json(),
+                "checks": self.checks, "timings": self.timings}
         atomic_write_json(folder / "analysis.json", meta)
 
     @classmethod
@@ -166,8 +166,6 @@ class Analysis:
         InputError
             If the files are missing or were written by another robot than ``robot``.
         """
-        from .analysis import Options
-        from .loader import load_robot
         folder = Path(folder)
         try:
             meta = json.loads((folder / "analysis.json").read_text())
@@ -181,57 +179,30 @@ class Analysis:
             raise InputError(f"{folder}: saved for another robot (or geometry) than {robot.name!r}; "
                              "pass the robot it was computed for")
         with data:
-            ws = Workspace.from_arrays(data)
-            js = JointSpace.from_arrays(data)
-            label = np.asarray(data["aspect_label"])
-            arr = {k: np.asarray(data[k]) for k in ("component", "region", "territory", "unique")}
-        dm = meta["domains"]
-        domains = Domains(region=arr["region"], territory=arr["territory"], unique=arr["unique"],
-                          regions=tuple(BasicRegion(**r) for r in dm["basic_regions"]),
-                          slivers=tuple(BasicRegion(**r) for r in dm["slivers"]),
-                          joint_domains=tuple(JointDomain(**{**j, "solutions_per_aspect": tuple(j["solutions_per_aspect"]),
-                                                             "regions": tuple(j["regions"])})
-                                              for j in dm["joint_space_domains"]),
-                          adjacency=tuple(tuple(p) for p in dm["adjacency"]),
-                          uniqueness=tuple(UniquenessDomain(**{**u, "regions": tuple(u["regions"])})
-                                           for u in dm["uniqueness_domains"]),
-                          exact=tuple(dm["exact"]), lower_bound=tuple(dm["lower_bound"]),
-                          merged_fragments=dm["merged_fragments"], split_regions=dm["split_regions"])
-        aspects = Aspects(label=label, aspects=tuple(Aspect(**a) for a in meta["aspects"]),
-                          specks=tuple(Aspect(**a) for a in meta["specks"]))
-        return cls(robot=robot, options=Options(**meta["options"]), workspace=ws, aspects=aspects,
-                   joint_space=js, component=arr["component"], domains=domains, checks=meta["checks"],
-                   timings=meta.get("timings", {}))
+            return cls(robot=robot, options=Options(**meta["options"]), workspace=Workspace.from_arrays(data),
+                       aspects=Aspects.from_saved(data, meta), joint_space=JointSpace.from_arrays(data),
+                       image_domain=np.asarray(data["image_domain"]), domains=Domains.from_saved(data, meta["domains"]),
+                       checks=meta["checks"], timings=meta.get("timings", {}))
 
 
 def _aspect_json(a: Aspect) -> dict:
     return {"id": a.id, "sign": a.sign, "volume": _r(a.volume), "leaves": a.leaves}
 
 
-def _domains_json(d: Domains, full: bool = False) -> dict:
-    """The regions and domains as JSON; ``full`` adds what reloading needs (as saved, unrounded)."""
-    rnd = (lambda v: v) if full else _r
-    out = {
-        "basic_regions": [{"id": r.id, "aspect": r.aspect, "volume": rnd(r.volume), "domain": r.domain,
+def _domains_json(d: Domains) -> dict:
+    """The regions and domains in the summary (volumes rounded)."""
+    return {
+        "basic_regions": [{"id": r.id, "aspect": r.aspect, "volume": _r(r.volume), "domain": r.domain,
                            "leaves": r.leaves} for r in d.regions],
         "joint_space_domains": [{"id": j.id, "solutions": j.solutions,
                                  "solutions_per_aspect": list(j.solutions_per_aspect),
-                                 "dkm_solutions": j.dkm_solutions, "volume": rnd(j.volume),
+                                 "dkm_solutions": j.dkm_solutions, "volume": _r(j.volume),
                                  "regions": list(j.regions)} for j in d.joint_domains],
         "uniqueness_domains": [{"id": u.id, "aspect": u.aspect, "regions": list(u.regions),
-                                "volume": rnd(u.volume)} for u in d.uniqueness],
+                                "volume": _r(u.volume)} for u in d.uniqueness_domains],
+        "sliver_regions": len(d.slivers),
+        "merged_fragments": d.merged_fragments,
+        "split_regions": d.split_regions,
+        "uniqueness_lower_bound": list(d.lower_bound),
+        "uniqueness_exact": list(d.exact),
     }
-    extra = {"slivers": [{"id": r.id, "aspect": r.aspect, "volume": rnd(r.volume), "domain": r.domain,
-                          "leaves": r.leaves} for r in d.slivers],
-             "adjacency": [list(p) for p in d.adjacency], "exact": list(d.exact),
-             "lower_bound": list(d.lower_bound), "merged_fragments": d.merged_fragments,
-             "split_regions": d.split_regions}
-    if full:
-        out.update(extra)
-    else:
-        out["sliver_regions"] = len(d.slivers)
-        out["merged_fragments"] = d.merged_fragments
-        out["split_regions"] = d.split_regions
-        out["uniqueness_lower_bound"] = list(d.lower_bound)
-        out["uniqueness_exact"] = list(d.exact)
-    return out

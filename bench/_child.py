@@ -14,7 +14,7 @@ def peak_mb():
 """
 
 ANALYSE = HEADER + r"""
-from analyser.analysis import analyse, Options
+from analyser import analyse, Options
 t = time.perf_counter()
 a = analyse(robot, Options(depth=depth), progress=False)
 total = time.perf_counter() - t

@@ -23,8 +23,7 @@ import numpy as np  # noqa: E402
 
 import oracle_rpr3  # noqa: E402
 from analyser import load_robot, solve_dkm  # noqa: E402
-from analyser.homotopy import Homotopy  # noqa: E402
-from analyser.kinematics import Kinematics  # noqa: E402
+from analyser.numerics.kinematics import Kinematics  # noqa: E402
 
 
 def main():
@@ -38,7 +37,7 @@ def main():
     kin = Kinematics(robot)
     t_kin = time.perf_counter() - t
     t = time.perf_counter()
-    kin.__dict__["dkm"] = Homotopy(robot)
+    kin.start_system()
     t_hom = time.perf_counter() - t
     print(f"compile kinematics (F, A, B, det A, det B, g, Newton): {t_kin:.2f} s "
           f"({'C' if kin.compiled else 'casadi VM'})")

@@ -16,20 +16,18 @@ from _child import HEADER, run, warm_up
 # the steps of the trees-and-aspects issue only: W, its aspects, and Q at the same depth
 CODE = HEADER + r"""
 import numpy as np
-from analyser.aspects import find_aspects
-from analyser.interval import IntervalFunction
-from analyser.jointspace import build_joint_space
-from analyser.workspace import OUTSIDE, build_workspace, workspace_expressions
+from analyser.sets.aspects import find_aspects
+from analyser.sets.jointspace import build_joint_space
+from analyser.sets.workspace import build_workspace
 kin = compile_robot(robot)
-g, det_A, _ = workspace_expressions(robot)
-bounds = IntervalFunction([*g, det_A], robot.pose, mean_value=True)
+kin.enclosure(centred=False), kin.enclosure(centred=True)
 t0 = time.perf_counter()
-ws = build_workspace(robot, kin, depth)
+ws = build_workspace(kin, depth)
 t1 = time.perf_counter()
 asp = find_aspects(ws)
 t2 = time.perf_counter()
-lo, hi = ws.tree.bounds(np.flatnonzero((ws.sign == 0) & (ws.cls != OUTSIDE)))
-js = build_joint_space(kin, bounds, lo, hi, depth, rng=np.random.default_rng(0))
+lo, hi = ws.tree.bounds(ws.may_meet_singular)
+js = build_joint_space(kin, lo, hi, depth, rng=np.random.default_rng(0))
 t3 = time.perf_counter()
 print(json.dumps({"timings": {"workspace": t1 - t0, "aspects": t2 - t1, "joint space": t3 - t2},
                   "total": t3 - t0, "w_leaves": len(ws.tree), "q_leaves": len(js.tree),

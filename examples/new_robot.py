@@ -7,7 +7,7 @@
 import sympy as sp
 
 from analyser import Robot, compile_robot, solve_dkm
-from analyser.analysis import Options, analyse
+from analyser import Options, analyse
 
 u, v, a, b = sp.symbols("u v a b")
 robot = Robot(name="legs2", pose=(u, v), joints=(a, b),

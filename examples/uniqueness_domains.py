@@ -13,8 +13,8 @@ from pathlib import Path
 import networkx as nx
 
 from analyser import compile_robot, load_robot
-from analyser.analysis import Options, analyse
-from analyser.export import write_graphs
+from analyser import Options, analyse
+from analyser.io.export import write_graphs
 from analyser.paths import find_path
 
 depth = int(sys.argv[1]) if len(sys.argv) > 1 else 7
@@ -25,7 +25,7 @@ print(result.summary_text())
 d = result.domains
 for jd in d.joint_domains:
     print(f"D{jd.id}: {jd.solutions} solutions, regions {jd.regions}, volume {jd.volume:.1f}")
-for u in d.uniqueness:
+for u in d.uniqueness_domains:
     print(f"uniqueness domain {u.id} in WA{u.aspect + 1}: regions {u.regions}, volume {u.volume:.1f}")
 
 out = Path("out") / "example"

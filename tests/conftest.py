@@ -35,5 +35,5 @@ def rpr2():
 @pytest.fixture(scope="session")
 def rpr3_default(rpr3):
     """The full analysis of the 3-RPR at the default depth (about half a minute)."""
-    from analyser.analysis import Options, analyse
+    from analyser import Options, analyse
     return analyse(rpr3.robot, Options(depth=7), progress=False)

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from analyser import InputError, load_robot, solve_dkm
-from analyser.analysis import Options, analyse, with_options
-from analyser.cli import main
+from analyser import Options, analyse
+from analyser.options import with_options
+from analyser.io.cli import main
 from analyser.result import Analysis
 
 
@@ -45,7 +46,7 @@ def test_joint_space_has_no_holes(rpr3, rpr3_analysis):
     inside = js.contains(q)
     assert np.all(inside[counts > 0])
     leaf = js.tree.locate(q)
-    comp = js.component[leaf]
+    comp = js.domain[leaf]
     away = comp >= 0                    # not in the band around g(S)
     assert away.mean() > 0.6
     np.testing.assert_array_equal(js.counts[comp[away]], counts[away])

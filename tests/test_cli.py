@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from analyser.cli import main
+from analyser.io.cli import main
 
 
 def test_robots_lists_the_shipped_robots(capsys):
@@ -71,7 +71,7 @@ def test_dkm_plot_draws_the_assembly_modes(tmp_path, capsys, rpr3):
 
 def test_drawing_points_follow_the_pose():
     from analyser import load_robot
-    from analyser.drawing import platform_points
+    from analyser.io.drawing import platform_points
     robot = load_robot("rpr3")
     X = np.array([[1.0, 2.0, 0.5]])
     p = platform_points(robot, X)[0]

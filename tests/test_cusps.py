@@ -10,9 +10,8 @@ import pytest
 import sympy as sp
 
 from analyser import solve_dkm, track
-from analyser.cli import main
+from analyser.io.cli import main
 from analyser.cusps import cusp_points
-from analyser.workspace import workspace_expressions
 
 SECTION = {"rho1": 14.98}
 
@@ -29,7 +28,7 @@ def test_cusps_of_the_section(cusps):
 
 
 def test_each_cusp_is_on_s_with_the_kernel_tangent(rpr3, cusps):
-    g, det_A, _ = workspace_expressions(rpr3.robot)
+    det_A = rpr3.symbolic.det_A
     grad = sp.lambdify([rpr3.robot.pose], sp.Matrix([det_A]).jacobian(rpr3.robot.pose), "numpy")
     for X in cusps.poses:
         A = rpr3.A(rpr3.g(X), X)
@@ -99,7 +98,7 @@ def test_a_loop_around_a_cusp_changes_the_assembly_mode(rpr3, cusps):
 
 
 def test_cli_cusps(tmp_path, capsys, monkeypatch, rpr3_default):
-    from analyser import cli
+    from analyser.io import cli
     monkeypatch.setattr(cli, "_analysis", lambda robot, args: rpr3_default)
     csv, png = tmp_path / "c.csv", tmp_path / "c.png"
     assert main(["cusps", "rpr3", "--section", "rho1=14.98", "--json", "--csv", str(csv), "--plot", str(png)]) == 0

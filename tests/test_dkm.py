@@ -6,8 +6,8 @@ import pytest
 
 import oracle_rpr3
 from analyser import InputError, solve_dkm, track
-from analyser.homotopy import Homotopy
-from analyser.kinematics import Kinematics
+from analyser.numerics.homotopy import Homotopy
+from analyser.numerics.kinematics import Kinematics
 
 TABLE_1_Q = [14.98, 15.38, 12.0]
 TABLE_1 = np.array([[-8.715, 12.183, -0.987], [-5.495, -13.935, -0.047], [-14.894, 1.596, 0.244],
@@ -116,7 +116,7 @@ def test_start_solutions_are_cached_and_reused(rpr3):
 
 
 def test_tracker_presets_agree(rpr3):
-    from analyser.homotopy import CONSERVATIVE_TRACKER, FAST_TRACKER
+    from analyser.numerics.homotopy import CONSERVATIVE_TRACKER, FAST_TRACKER
     q = np.random.default_rng(9).uniform(10, 32, size=(300, 3))
     counts = [solve_dkm(rpr3, q, tracker=t).counts for t in (FAST_TRACKER, CONSERVATIVE_TRACKER)]
     np.testing.assert_array_equal(counts[0], solve_dkm(rpr3, q).counts)

@@ -6,10 +6,10 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from analyser.analysis import Options, analyse
-from analyser.checks import check_domains
-from analyser.partition import min_partition
-from analyser.export import write_graphs
+from analyser import Options, analyse
+from analyser.sets.checks import check_domains
+from analyser.sets.partition import min_partition
+from analyser.io.export import write_graphs
 
 
 @pytest.mark.parametrize("nodes, labels, edges, groups", [
@@ -51,11 +51,11 @@ def test_rpr2_one_region_per_aspect(rpr2):
     d = a.domains
     assert len(d.regions) == 2 and {r.aspect for r in d.regions} == {0, 1}
     assert len(d.joint_domains) == 1 and d.joint_domains[0].solutions == 2 == d.joint_domains[0].dkm_solutions
-    assert len(d.uniqueness) == 2 and all(len(u.regions) == 1 for u in d.uniqueness)
+    assert len(d.uniqueness_domains) == 2 and all(len(u.regions) == 1 for u in d.uniqueness_domains)
     # the uniqueness domains are the aspects
-    members = d.unique >= 0
-    aspect_of_ud = {u.id: u.aspect for u in d.uniqueness}
-    np.testing.assert_array_equal(np.vectorize(aspect_of_ud.get)(d.unique[members]), a.aspects.label[members])
+    members = d.uniqueness_domain >= 0
+    aspect_of_ud = {u.id: u.aspect for u in d.uniqueness_domains}
+    np.testing.assert_array_equal(np.vectorize(aspect_of_ud.get)(d.uniqueness_domain[members]), a.aspects.label[members])
     assert (a.aspects.label[~members] < 0).all()
     c = a.checks
     assert c["count_mismatch"] == c["wrong_domain"] == c["two_in_one_region"] == 0
@@ -70,10 +70,10 @@ def test_rpr3_domains_and_uniqueness_domains(rpr3_default):
         if jd.volume > 100:                                              # resolved domains
             assert jd.solutions == jd.dkm_solutions
             assert jd.solutions_per_aspect[0] == jd.solutions_per_aspect[1] == jd.solutions // 2
-    assert len(d.uniqueness) == 6                                        # the paper's six
+    assert len(d.uniqueness_domains) == 6                                        # the paper's six
     assert d.lower_bound == (3, 3) and d.exact == (True, True)
-    assert sum(1 for u in d.uniqueness if u.aspect == 0) == 3
-    total = sum(u.volume for u in d.uniqueness)
+    assert sum(1 for u in d.uniqueness_domains if u.aspect == 0) == 3
+    total = sum(u.volume for u in d.uniqueness_domains)
     assert total <= rpr3_default.workspace.volume()
 
 
@@ -110,14 +110,14 @@ def test_graph_exports(tmp_path, rpr3_default):
 def test_a_region_holding_two_solutions_is_split(rpr3):
     """Theorem 1 assumes simply connected domains: where a region holds two solutions of one
     joint vector, find_domains cuts it in two between them, and the partition stays one."""
-    from analyser.domains import find_domains
+    from analyser.sets.domains import find_domains
     a = analyse(rpr3.robot, Options(depth=6, check_samples=200), progress=False)
-    d = find_domains(a.workspace, a.aspects, a.component, a.joint_space)
+    d = find_domains(a.workspace, a.aspects, a.image_domain, a.joint_space)
     big = max(d.regions, key=lambda r: r.volume)
     leaves = np.flatnonzero(d.region == big.id)
     c = a.workspace.tree.centres(leaves)
     far = leaves[np.argmax(np.linalg.norm(c - c[0], axis=1))]
-    split = find_domains(a.workspace, a.aspects, a.component, a.joint_space, splits=[(leaves[0], far)])
+    split = find_domains(a.workspace, a.aspects, a.image_domain, a.joint_space, splits=[(leaves[0], far)])
     assert split.split_regions == 1
     assert len(split.regions) + len(split.slivers) == len(d.regions) + len(d.slivers) + 1
     r0, r1 = split.region[leaves[0]], split.region[far]
@@ -128,11 +128,12 @@ def test_a_region_holding_two_solutions_is_split(rpr3):
 
 
 def test_analyse_splits_the_regions_the_checks_find_double_covered(monkeypatch, rpr2):
-    from analyser import analysis, checks
+    from analyser import analysis
+    from analyser.sets import checks
     calls = []
 
-    def fake_checks(kin, ws, js, domains, *args):
-        report = checks.check_domains(kin, ws, js, domains, *args)
+    def fake_checks(kin, ws, js, domains, *args, **kwargs):
+        report = checks.check_domains(kin, ws, js, domains, *args, **kwargs)
         if not calls:  # pretend that the first check found two solutions in region 0
             leaves = np.flatnonzero(domains.region == 0)
             report["two_in_one_region"] = 1

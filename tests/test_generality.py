@@ -7,7 +7,7 @@ import textwrap
 import numpy as np
 
 from analyser import compile_robot, load_robot, solve_dkm
-from analyser.analysis import Options, analyse
+from analyser import Options, analyse
 
 TWIN = textwrap.dedent('''
     import sympy as sp
@@ -36,7 +36,7 @@ def test_four_dof_robot(tmp_path):
     d = a.domains
     assert len(d.regions) == 4 and sorted(r.aspect for r in d.regions) == [0, 1, 2, 3]
     assert [(j.solutions, j.dkm_solutions) for j in d.joint_domains] == [(4, 4)]
-    assert len(d.uniqueness) == 4
+    assert len(d.uniqueness_domains) == 4
     c = a.checks
     assert c["count_mismatch"] == c["wrong_domain"] == c["two_in_one_region"] == 0
     assert c["two_in_one_uniqueness_domain"] == 0

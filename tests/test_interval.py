@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from analyser import load_robot
-from analyser.interval import IntervalFunction
-from analyser.workspace import workspace_expressions
+from analyser.model.symbolic import SymbolicModel
+from analyser.numerics.enclosure import IntervalFunction
 
 x, y = sp.symbols("x y")
 
@@ -64,7 +64,8 @@ def test_trigonometric_extrema_and_even_powers():
 @given(st.data())
 def test_robot_expressions_are_enclosed(name, data):
     robot = load_robot(name)
-    g, det_A, det_B = workspace_expressions(robot)
+    sym = SymbolicModel(robot)
+    g, det_A, det_B = sym.g, sym.det_A, sym.det_B
     exprs = [*g, det_A, det_B]
     bounds = np.array(robot.pose_bounds)
     u = np.array([data.draw(st.floats(0, 1)) for _ in range(robot.n)])
@@ -79,7 +80,7 @@ def test_robot_expressions_are_enclosed(name, data):
 
 def test_centred_form_is_tighter_on_small_boxes():
     robot = load_robot("rpr3")
-    _, det_A, _ = workspace_expressions(robot)
+    det_A = SymbolicModel(robot).det_A
     rng = np.random.default_rng(3)
     c = rng.uniform([-20, -20, -3], [20, 20, 3], size=(500, 3))
     w = np.array([64, 64, 2 * np.pi]) / 256
@@ -91,7 +92,8 @@ def test_centred_form_is_tighter_on_small_boxes():
 
 def test_compiled_and_numpy_enclosures_agree():
     robot = load_robot("rpr3")
-    g, det_A, det_B = workspace_expressions(robot)
+    sym = SymbolicModel(robot)
+    g, det_A, det_B = sym.g, sym.det_A, sym.det_B
     rng = np.random.default_rng(5)
     c = rng.uniform([-30, -30, -3], [30, 30, 3], size=(3000, 3))
     w = np.array([64, 64, 2 * np.pi]) / 2.0 ** rng.integers(2, 9, size=(3000, 1))

@@ -7,7 +7,7 @@ import pytest
 import sympy as sp
 
 from analyser import InputError, load_robot
-from analyser.kinematics import Kinematics, wrap_pose
+from analyser.numerics.kinematics import Kinematics, wrap_pose
 
 
 def _random(robot, rng, N):

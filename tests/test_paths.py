@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import oracle_rpr3
-from analyser.cli import main
+from analyser.io.cli import main
 from analyser.paths import find_path
 
 TABLE_1_Q = [14.98, 15.38, 12.0]
@@ -45,7 +45,7 @@ def test_solutions_of_different_aspects_are_not_joined(rpr3, rpr3_default):
 
 
 def test_cli_path_json(rpr3_default, capsys, monkeypatch, tmp_path):
-    from analyser import cli
+    from analyser.io import cli
     monkeypatch.setattr(cli, "_analysis", lambda robot, args: rpr3_default)
     figure = tmp_path / "path.png"
     assert main(["path", "rpr3", "--q", "14.98", "15.38", "12.0", "--from", "2", "--to", "3", "--json",
@@ -61,7 +61,7 @@ def test_cli_path_json(rpr3_default, capsys, monkeypatch, tmp_path):
 
 
 def test_cli_path_from_poses(rpr3_default, capsys, monkeypatch):
-    from analyser import cli
+    from analyser.io import cli
     monkeypatch.setattr(cli, "_analysis", lambda robot, args: rpr3_default)
     assert main(["path", "rpr3", "--q", "14.98", "15.38", "12.0", "--from-pose", "-5.495", "-13.935", "-0.047",
                  "--to-pose", "-14.894", "1.596", "0.244", "--json"]) == 0

@@ -10,7 +10,7 @@ import pytest
 import sympy as sp
 
 from analyser import Robot, RobotError, list_robots, load_robot
-from analyser.cli import main
+from analyser.io.cli import main
 
 HEADER = "import sympy as sp\nfrom analyser import Robot\nx, y, r1, r2 = sp.symbols('x y rho1 rho2')\n"
 
@@ -85,7 +85,7 @@ def test_bad_file_from_the_command_line(tmp_path, kind):
     text, message = BAD_FILES[kind]
     path = tmp_path / "bad_robot.py"
     path.write_text(text)
-    proc = subprocess.run([sys.executable, "-m", "analyser.cli", "dkm", str(path), "--q", "5", "5"],
+    proc = subprocess.run([sys.executable, "-m", "analyser", "dkm", str(path), "--q", "5", "5"],
                           capture_output=True, text=True)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr

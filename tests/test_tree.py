@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from analyser import load_robot
-from analyser.tree import Tree, build_tree, tree_from_grid
-from analyser.workspace import build_workspace
+from analyser.sets.tree import Tree, build_tree, tree_from_grid
+from analyser.sets.workspace import build_workspace
 
 
 def ball_classifier(centre, radius):
@@ -78,10 +78,10 @@ def test_workspace_tree_equals_the_dense_grid():
     """rpr3's workspace classifier at depth 4 (natural enclosures: an isotone test), phi periodic."""
     from analyser import compile_robot
     robot = load_robot("rpr3")
-    ws = build_workspace(robot, compile_robot(robot), depth=4, min_depth=0, mean_value=False)
+    ws = build_workspace(compile_robot(robot), depth=4, min_depth=0, mean_value=False)
     owner = dense_cells(ws.tree)
     # the dense grid classified cell by cell with the same enclosures
-    dense = build_workspace(robot, compile_robot(robot), depth=4, min_depth=4, mean_value=False)
+    dense = build_workspace(compile_robot(robot), depth=4, min_depth=4, mean_value=False)
     dense_owner = dense_cells(dense.tree)
     np.testing.assert_array_equal(ws.cls[owner], dense.cls[dense_owner])
     i, j, _ = ws.tree.adjacency()
@@ -127,7 +127,7 @@ def test_save_and_reload():
 
 
 def test_leaf_graph_as_networkx():
-    from analyser.graph import leaf_graph
+    from analyser.sets.graph import leaf_graph
     tree, labels = build_tree([0, 0], [1, 1], (False, True), ball_classifier([0.5, 0.1], 0.3), 4)
     G = leaf_graph(tree, cls=labels["cls"])
     i, j, _ = tree.adjacency()

@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 
 from analyser import solve_dkm
-from analyser.aspects import find_aspects
-from analyser.workspace import INSIDE_NEG, INSIDE_POS, OUTSIDE, SINGULAR, build_workspace
+from analyser.sets.aspects import find_aspects
+from analyser.sets.workspace import INSIDE_NEG, INSIDE_POS, OUTSIDE, SINGULAR, build_workspace
 
 TABLE_1_Q = [14.98, 15.38, 12.0]
 
 
 @pytest.fixture(scope="module")
 def ws_rpr3(rpr3):
-    return build_workspace(rpr3.robot, rpr3, depth=6)
+    return build_workspace(rpr3, depth=6)
 
 
 def test_certified_leaves_hold_at_sampled_points(rpr3, ws_rpr3):
@@ -87,7 +87,7 @@ def test_rpr2_aspects_against_the_annuli(rpr2):
     area = _lens(R, R, d) - 2 * _lens(r, R, d) + _lens(r, r, d)
     errors = []
     for depth in (7, 9, 11):
-        ws = build_workspace(rpr2.robot, rpr2, depth=depth)
+        ws = build_workspace(rpr2, depth=depth)
         lo, hi = ws.volume_bounds()
         assert lo <= area <= hi
         asp = find_aspects(ws)

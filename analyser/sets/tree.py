@@ -14,7 +14,8 @@ lookups binary searches. Children of c are 2c + b for the 2^n bit vectors b; for
           |  +-----+-----+
           +-----------------> axis 0
 
-`build` subdivides from the root with any vectorised classifier; `adjacency` gives the
+`build_tree` subdivides from the root with any vectorised classifier, `refine_tree` some
+leaves of an existing tree; `adjacency` gives the
 face-adjacent pairs of leaves of any levels, across the seams of periodic axes; `locate`
 gives the leaf holding each of an array of points.
 """
@@ -26,7 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["Tree", "build_tree", "tree_from_grid", "tree_to_grid"]
+__all__ = ["Tree", "build_tree", "refine_tree", "tree_from_grid", "tree_to_grid"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -265,6 +266,43 @@ def build_tree(lo, hi, periodic, classify: Classifier, depth: int, min_depth: in
     names = out_labels[0].keys() if out_labels else []
     merged = {k: np.concatenate([lab[k] for lab in out_labels])[tree.build_order] for k in names}
     return tree, merged
+
+
+def refine_tree(tree: Tree, labels: dict[str, np.ndarray], split: np.ndarray, classify: Classifier, depth: int,
+                progress: Callable[[int, int, int], None] | None = None) -> tuple[Tree, dict[str, np.ndarray]]:
+    """Subdivide the leaves ``split`` (N,) bool of ``tree`` until the classifier decides each piece, or ``depth``.
+
+    The other leaves keep their ``labels`` (one array per name, as `build_tree` returns);
+    ``classify`` must return the same names. Returns the refined tree and its labels.
+    """
+    keep = ~np.asarray(split, dtype=bool)
+    out_level, out_coords = [tree.level[keep]], [tree.coords[keep]]
+    out_labels = [{k: v[keep] for k, v in labels.items()}]
+    pending_level = np.repeat(tree.level[~keep].astype(np.int64) + 1, 1 << tree.n)
+    pending = _children(tree.coords[~keep])
+    span = tree.hi - tree.lo
+    for level in range(int(pending_level.min(initial=depth + 1)), depth + 1):
+        at = pending_level == level
+        coords = pending[at]
+        if len(coords):
+            width = span / 2.0**level
+            cell_lo = tree.lo + coords * width
+            final = level == depth
+            lab, decided = classify(cell_lo, cell_lo + width, level, final)
+            lab = {**lab, "decided": decided}
+            done = np.ones(len(coords), dtype=bool) if final else decided
+            out_level.append(np.full(done.sum(), level, dtype=np.int8))
+            out_coords.append(coords[done])
+            out_labels.append({k: v[done] for k, v in lab.items()})
+            children = _children(coords[~done])
+            pending = np.concatenate([pending[~at], children])
+            pending_level = np.concatenate([pending_level[~at], np.full(len(children), level + 1)])
+        if progress is not None:
+            progress(level, len(coords), sum(len(c) for c in out_coords))
+    new = Tree(lo=tree.lo, hi=tree.hi, periodic=tree.periodic, depth=max(depth, tree.depth),
+               level=np.concatenate(out_level), coords=np.concatenate(out_coords))
+    merged = {k: np.concatenate([lab[k] for lab in out_labels])[new.build_order] for k in labels}
+    return new, merged
 
 
 def tree_from_grid(lo, hi, periodic, grid: np.ndarray) -> tuple[Tree, np.ndarray]:

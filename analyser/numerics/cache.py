@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import tempfile
@@ -50,7 +51,6 @@ def atomic_write_json(path: Path, value) -> None:
 
 def save_npz_atomic(path: Path, **arrays) -> None:
     """np.savez_compressed, written atomically."""
-    import io
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
     atomic_write_bytes(path, buf.getvalue())

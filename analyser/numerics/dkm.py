@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import InputError
-from .homotopy import CONSERVATIVE_TRACKER, DEFAULT_TRACKER, TrackerOptions
+from ..model.errors import InputError
+from .homotopy import CONSERVATIVE_TRACKER, DEFAULT_START_SEED, DEFAULT_TRACKER, TrackerOptions
 from .kinematics import Kinematics, as_points, wrap_pose
 
 __all__ = ["solve_dkm", "DKMResult", "DKMBatch", "track", "Track"]
@@ -130,9 +130,8 @@ class DKMBatch:
 CHUNK = 4096  # joint vectors tracked together: large enough to amortise numpy, small enough for the cache
 
 
-def _paths(kin: Kinematics, q: np.ndarray, options) -> tuple[np.ndarray, np.ndarray]:
-    """Endpoints (N, k, m) and statuses (N, k) of the start solutions tracked to each q."""
-    hom = kin.dkm
+def _paths(hom, q: np.ndarray, options) -> tuple[np.ndarray, np.ndarray]:
+    """Endpoints (N, k, m) and statuses (N, k) of the start solutions of ``hom`` tracked to each q."""
     N, k = len(q), len(hom.start)
     z = np.empty((N, k, hom.m), dtype=complex)
     status = np.empty((N, k), dtype=np.int8)
@@ -158,9 +157,8 @@ def _collisions(z: np.ndarray, status: np.ndarray) -> np.ndarray:
     return same.any(axis=(1, 2)) | (status == 2).any(axis=1)
 
 
-def _poses_of(kin: Kinematics, z: np.ndarray) -> np.ndarray:
-    hom = kin.dkm
-    robot = kin.robot
+def _poses_of(hom, z: np.ndarray) -> np.ndarray:
+    robot = hom.robot
     X = np.zeros((len(z), robot.n))
     for i, s in enumerate(robot.pose):
         if robot.periods[i] is None:
@@ -170,7 +168,8 @@ def _poses_of(kin: Kinematics, z: np.ndarray) -> np.ndarray:
     return X
 
 
-def solve_dkm(kinematics: Kinematics, q, tracker: TrackerOptions = DEFAULT_TRACKER) -> DKMResult | DKMBatch:
+def solve_dkm(kinematics: Kinematics, q, tracker: TrackerOptions = DEFAULT_TRACKER,
+              seed: int = DEFAULT_START_SEED) -> DKMResult | DKMBatch:
     """All real direct-kinematic solutions of one joint vector (n,) or of many (N, n).
 
     Parameters
@@ -178,8 +177,9 @@ def solve_dkm(kinematics: Kinematics, q, tracker: TrackerOptions = DEFAULT_TRACK
     kinematics : from `compile_robot`.
     q : a joint vector (n,) or an (N, n) array of joint vectors.
     tracker : step control of the path tracker: DEFAULT_TRACKER, FAST_TRACKER or
-        CONSERVATIVE_TRACKER (`analyser.homotopy`); colliding paths are always tracked again
-        with CONSERVATIVE_TRACKER.
+        CONSERVATIVE_TRACKER (`analyser.numerics.homotopy`); colliding paths are always tracked
+        again with CONSERVATIVE_TRACKER.
+    seed : the seed of the start system's monodromy loops (`Kinematics.start_system`).
 
     Returns
     -------
@@ -192,10 +192,11 @@ def solve_dkm(kinematics: Kinematics, q, tracker: TrackerOptions = DEFAULT_TRACK
     """
     robot = kinematics.robot
     qa, single = as_points(q, robot.n, "q")
-    z, status = _paths(kinematics, qa, tracker)
+    hom = kinematics.start_system(seed)
+    z, status = _paths(hom, qa, tracker)
     retry = np.flatnonzero(_collisions(z, status))
     if retry.size:
-        z[retry], status[retry] = _paths(kinematics, qa[retry], CONSERVATIVE_TRACKER)
+        z[retry], status[retry] = _paths(hom, qa[retry], CONSERVATIVE_TRACKER)
     failed = _collisions(z, status)
     N, k, m = z.shape
     z, status, owner = z.reshape(N * k, m), status.reshape(-1), np.repeat(np.arange(N), k)
@@ -206,7 +207,7 @@ def solve_dkm(kinematics: Kinematics, q, tracker: TrackerOptions = DEFAULT_TRACK
     nearly_real = np.bincount(owner, weights=(status == 0) & (imag > REAL_TOL) & (imag < 1e-3),
                               minlength=N) > 0
     stalled, owner = status[realish] == 3, owner[realish]
-    X = _poses_of(kinematics, z[realish])
+    X = _poses_of(hom, z[realish])
     qc = qa[owner]
     # F is in the robot's own units (squared lengths for leg equations): scale by |q|^2
     tol = RESIDUAL_TOL * (1 + (qc ** 2).max(axis=1))

@@ -16,10 +16,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 
-from .errors import InputError  # noqa: E402
-from .workspace import CLASS_NAMES, INSIDE_NEG, INSIDE_POS, LIMIT, SINGULAR  # noqa: E402
-from .graph import lookup  # noqa: E402
-from .kinematics import wrap_pose  # noqa: E402
+from ..model.errors import InputError  # noqa: E402
+from ..numerics.kinematics import wrap_pose  # noqa: E402
+from ..sets.graph import lookup  # noqa: E402
+from ..sets.workspace import CLASS_NAMES, INSIDE_NEG, INSIDE_POS, LIMIT, SINGULAR  # noqa: E402
 
 __all__ = ["figures", "domain_figures", "path_figure", "cusp_figure", "scatter", "section"]
 
@@ -135,7 +135,7 @@ def figures(analysis, folder: str | Path, w_section: dict | None = None, q_secti
     seed = analysis.options.seed
 
     # Figure 2: the joint space, coloured by the number of DKM solutions
-    counts = lookup(js.counts, js.component)
+    counts = lookup(js.counts, js.domain)
     max_count = int(max(js.counts.max(initial=0), 1))
     sol_cmap = plt.get_cmap("viridis", max_count + 1)
     path = folder / "joint_space.png"
@@ -211,7 +211,7 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
     asp = analysis.aspects.label
 
     # Figure 9: the singular surface and the characteristic surface of the first aspect
-    sc = np.flatnonzero((analysis.component == -1) & (asp == 0))
+    sc = np.flatnonzero((analysis.image_domain == -1) & (asp == 0))
     sing = _subsample(ws.singular, rng())
     sc = _subsample(sc, rng())
     idx = np.concatenate([sing, sc])
@@ -222,9 +222,9 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
     out.append(path)
 
     # Figure 10: basic regions; Figure 12: uniqueness domains
-    pal = _palette(max(len(d.regions), len(d.uniqueness)))
+    pal = _palette(max(len(d.regions), len(d.uniqueness_domains)))
     for name, labels, title in (("basic_regions", d.region, f"{len(d.regions)} basic regions"),
-                                ("uniqueness_domains", d.unique, f"{len(d.uniqueness)} uniqueness domains")):
+                                ("uniqueness_domains", d.uniqueness_domain, f"{len(d.uniqueness_domains)} uniqueness domains")):
         idx = _subsample(np.flatnonzero(labels >= 0), rng())
         path = folder / f"{name}.png"
         scatter(ws.tree, idx, pal[labels[idx] % len(pal)], pose_names, title, path, seed=seed)
@@ -234,9 +234,9 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
     dom_ids = [jd.id for jd in d.joint_domains]
     dpal = _palette(len(dom_ids))
     colour_of = {k: dpal[n] for n, k in enumerate(dom_ids)}
-    idx = _subsample(np.flatnonzero(np.isin(js.component, dom_ids)), rng())
+    idx = _subsample(np.flatnonzero(np.isin(js.domain, dom_ids)), rng())
     path = folder / "basic_components.png"
-    scatter(js.tree, idx, np.array([colour_of[int(k)] for k in js.component[idx]]), joint_names,
+    scatter(js.tree, idx, np.array([colour_of[int(k)] for k in js.domain[idx]]), joint_names,
             f"{len(dom_ids)} joint-space domains (coincident basic components)", path,
             labels=[(f"D{jd.id}: {jd.solutions} solutions", colour_of[jd.id]) for jd in d.joint_domains], seed=seed)
     out.append(path)
@@ -253,7 +253,7 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
 
     # sections
     axes, at, text = _axes_and_at(robot.pose, w_section, robot.pose_bounds, robot.n - 1)
-    for name, labels in (("uniqueness_section", d.unique), ("regions_section", d.region)):
+    for name, labels in (("uniqueness_section", d.uniqueness_domain), ("regions_section", d.region)):
         img, extent = section(ws.tree, np.where(labels >= 0, labels % len(pal), len(pal)), axes, at)
         img = np.where(img < 0, len(pal) + 1, img)
         cmap = ListedColormap(list(pal) + ["#202020", "#ffffff"])
@@ -265,7 +265,7 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
     axes, at, text = _axes_and_at(robot.joints, q_section, robot.joint_limits, 0)
     # domains in colour, the band around g(S) black, components outside Q (no solution) white
     value = np.array([dom_ids.index(k) if k in dom_ids else len(dom_ids) + 1 for k in range(len(js.counts))])
-    img, extent = section(js.tree, np.where(js.component >= 0, value[np.maximum(js.component, 0)], len(dom_ids)),
+    img, extent = section(js.tree, np.where(js.domain >= 0, value[np.maximum(js.domain, 0)], len(dom_ids)),
                           axes, at)
     img = np.where(img < 0, len(dom_ids) + 1, img)
     path = folder / "domains_section.png"
@@ -314,7 +314,7 @@ def cusp_figure(analysis, curve_q: np.ndarray, cusps, file: str | Path) -> Path:
     robot, js = analysis.robot, analysis.joint_space
     joint_names = [s.name for s in robot.joints]
     axes, at, text = _axes_and_at(robot.joints, cusps.section, robot.joint_limits, 0)
-    counts = lookup(js.counts, js.component)
+    counts = lookup(js.counts, js.domain)
     img, extent = section(js.tree, counts, axes, at)
     fig, ax = plt.subplots(figsize=(6.5, 6))
     ax.imshow(np.where(img < 0, np.nan, img), origin="lower", extent=extent, cmap="Pastel1", aspect="auto",

@@ -33,14 +33,17 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..model.robot import Robot
+from ..model.symbolic import SymbolicModel
 from .cache import cache_dir, save_npz_atomic
 from .codegen import BatchFunction, build_library
-from .robot import Robot
-from .symbolic import Complex, polynomial_form, to_casadi_complex
+from .translate import Complex, to_casadi_complex
 
-__all__ = ["Homotopy", "TrackerOptions", "DEFAULT_TRACKER", "FAST_TRACKER", "CONSERVATIVE_TRACKER"]
+__all__ = ["Homotopy", "TrackerOptions", "DEFAULT_TRACKER", "FAST_TRACKER", "CONSERVATIVE_TRACKER",
+           "DEFAULT_START_SEED"]
 
 HOMOTOPY_VERSION = "1"
+DEFAULT_START_SEED = 20260613  # the seed of the monodromy loops that find the start solutions
 
 
 @dataclass(frozen=True)
@@ -112,11 +115,13 @@ def _csolve(Jr, Ji, br, bi):
 class Homotopy:
     """The compiled homotopy of one robot and its start system (see the module docstring)."""
 
-    def __init__(self, robot: Robot, seed: int = 20260613, stable_loops: int = 10):
+    def __init__(self, robot: Robot, symbolic: SymbolicModel | None = None, seed: int = DEFAULT_START_SEED,
+                 stable_loops: int = 10, key: str | None = None):
         self.robot = robot
         self.seed = seed
         n = robot.n
-        self.unknowns, system, self.angles = polynomial_form(robot.equations, robot.pose, robot.periods)
+        symbolic = SymbolicModel(robot) if symbolic is None else symbolic
+        self.unknowns, system, self.angles = symbolic.polynomial
         m = self.m = len(self.unknowns)
         zr, zi, z = _split("z", m)
         qr, qi, q = _split("q", n)
@@ -129,7 +134,8 @@ class Homotopy:
                              ca.jacobian(Gr, qr), ca.jacobian(Gi, qr)])
         step = self._step_function(g_fun, m, n)
         gen = ca.Function("G_eval", [zr, zi, qr, qi], [ca.densify(Gr), ca.densify(Gi)])
-        lib = build_library([step, gen], f"dkm_{robot.name.replace('-', '_')}")
+        lib = build_library([step, gen], f"dkm_{robot.name.replace('-', '_')}",
+                            key=None if key is None else f"{key}-homotopy")
         self._step = BatchFunction(step, lib)
         self._G = BatchFunction(gen, lib)
         self.compiled = lib is not None

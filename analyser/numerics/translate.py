@@ -8,14 +8,12 @@ the smallest graphs.
 
 from __future__ import annotations
 
-import math
 from typing import Callable, Mapping
 
 import casadi as ca
-import numpy as np
 import sympy as sp
 
-from .errors import RobotError
+from ..model.errors import RobotError
 
 __all__ = ["to_casadi", "to_casadi_complex", "Complex"]
 
@@ -158,77 +156,3 @@ def to_casadi_complex(expr: sp.Expr, env: Mapping[sp.Symbol, Complex]) -> Comple
     return walk(sp.sympify(expr))
 
 
-def polynomial_form(equations, pose, periods):
-    """Rewrite F(q, X) as a polynomial system in the non-periodic pose axes and (cos, sin) pairs.
-
-    Each periodic axis phi of period T becomes the pair (c, s) = (cos u, sin u), u = 2 pi phi / T,
-    tied by c^2 + s^2 = 1, so that F is polynomial in the unknowns z.
-
-    Returns
-    -------
-    unknowns : tuple of the m sympy symbols z (the non-periodic pose axes, then c and s per periodic axis)
-    system : tuple of m sympy expressions in z and the joints
-    angle_of : list of (pose index, c index, s index, period) for rebuilding X from z
-
-    Raises
-    ------
-    RobotError
-        When an equation is not polynomial in z after the rewrite.
-    """
-    unknowns, angle_of, subs = [], [], {}
-    circles = []
-    for i, (s, period) in enumerate(zip(pose, periods)):
-        if period is None:
-            unknowns.append(s)
-            continue
-        u = sp.Dummy(f"u_{s.name}")
-        c, si = sp.symbols(f"c_{s.name} s_{s.name}")
-        subs[s] = u * period / (2 * math.pi) if period != 2 * math.pi else u
-        angle_of.append((i, len(unknowns), len(unknowns) + 1, period))
-        unknowns += [c, si]
-        circles.append((u, c, si))
-    system = []
-    for k, e in enumerate(equations):
-        e = sp.expand(sp.expand_trig(sp.expand(e.subs(subs))))
-        for u, c, si in circles:
-            e = e.subs({sp.cos(u): c, sp.sin(u): si})
-        e = sp.expand(e)
-        bad = [u for u, _, _ in circles if e.has(u)]
-        non_poly = [s for s in unknowns if not e.is_polynomial(s)]
-        if bad or non_poly:
-            raise RobotError(f"equations[{k}] is not polynomial in the non-periodic pose axes and in "
-                             f"(cos, sin) of the periodic ones, as the direct-kinematics solver needs")
-        system.append(e)
-    system += [c**2 + si**2 - 1 for _, c, si in circles]
-    return tuple(unknowns), tuple(system), angle_of
-
-
-def ikm_expressions(robot) -> tuple[sp.Expr, ...] | None:
-    """The IKM q = g(X) as sympy expressions: the robot's own, or solved from F when each
-    equation involves one joint (choosing the branch that lands in the joint limits), else None."""
-    if robot.ikm is not None:
-        return robot.ikm
-    joints = set(robot.joints)
-    used = [e.free_symbols & joints for e in robot.equations]
-    if any(len(u) != 1 for u in used) or len({next(iter(u)) for u in used}) != robot.n:
-        return None
-    rng = np.random.default_rng(0)
-    lo, hi = np.array(robot.pose_bounds).T
-    samples = rng.uniform(lo, hi, size=(200, robot.n))
-    by_joint = {}
-    for e, u in zip(robot.equations, used):
-        qj = next(iter(u))
-        k = robot.joints.index(qj)
-        jlo, jhi = robot.joint_limits[k]
-        best, best_hits = None, 0
-        for branch in sp.solve(e, qj):
-            f = sp.lambdify(robot.pose, branch, "numpy")
-            with np.errstate(all="ignore"):
-                v = np.asarray(f(*samples.T), dtype=complex) * np.ones(len(samples))
-            hits = int(np.sum((np.abs(v.imag) < 1e-12) & (v.real >= jlo) & (v.real <= jhi)))
-            if hits > best_hits:
-                best, best_hits = branch, hits
-        if best is None:
-            return None
-        by_joint[k] = best
-    return tuple(by_joint[k] for k in range(robot.n))

@@ -15,10 +15,7 @@ input to an (N, r) array per output.
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
-import shutil
-import subprocess
 import tempfile
 from pathlib import Path
 from typing import Sequence
@@ -26,23 +23,9 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
-from .cache import cache_dir
+from .ccompile import compile_c, compiler, threads
 
-__all__ = ["BatchFunction", "build_library", "compile_c", "compiler"]
-
-CODEGEN_VERSION = "1"
-
-
-def compiler() -> str | None:
-    """The C compiler to use, or None (ANALYSER_NO_COMPILER=1 forces the fallback)."""
-    if os.environ.get("ANALYSER_NO_COMPILER", "") not in ("", "0"):
-        return None
-    return shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
-
-
-def threads() -> int:
-    return max(1, int(os.environ.get("ANALYSER_THREADS", os.cpu_count() or 1)))
-
+__all__ = ["BatchFunction", "build_library"]
 
 _WRAPPER = """
 #ifdef _OPENMP
@@ -81,45 +64,25 @@ def _wrapper(f: ca.Function) -> str:
                            sz_arg=max(1, f.sz_arg()), sz_res=max(1, f.sz_res()))
 
 
-def compile_c(source: str, label: str) -> ctypes.CDLL | None:
-    """Compile C ``source`` into a shared library, cached on disk by a hash of the source.
+def build_library(functions: Sequence[ca.Function], label: str, key: str | None = None) -> ctypes.CDLL | None:
+    """Generate C for casadi ``functions``, each with a batch wrapper, and compile it (cached).
 
-    Returns None where no compiler is available or compilation fails (callers fall back
-    to a slower path). OpenMP is used where the compiler has it.
+    With a ``key`` (the robot's fingerprint and the generator's version), a cached library
+    is loaded without generating its source again.
     """
-    cc = compiler()
-    if cc is None:
-        return None
-    folder = cache_dir() / "lib"
-    folder.mkdir(parents=True, exist_ok=True)
-    key = hashlib.sha256(f"{CODEGEN_VERSION} {cc}\n{source}".encode()).hexdigest()[:24]
-    lib_path = folder / f"{label}-{key}.so"
-    if not lib_path.exists():
-        with tempfile.TemporaryDirectory(dir=folder) as tmp:
-            src = Path(tmp) / f"{label}.c"
-            src.write_text(source)
-            tmp_lib = Path(tmp) / "lib.so"
-            for flags in (["-fopenmp"], []):  # without libgomp, one thread
-                cmd = [cc, "-O3", "-fPIC", "-shared", *flags, str(src), "-o", str(tmp_lib), "-lm"]
-                if subprocess.run(cmd, capture_output=True).returncode == 0:
-                    break
-            else:
-                return None
-            os.replace(tmp_lib, lib_path)  # atomic: a reader never sees half a library
-    return ctypes.CDLL(str(lib_path))
-
-
-def build_library(functions: Sequence[ca.Function], label: str) -> ctypes.CDLL | None:
-    """Generate C for casadi ``functions``, each with a batch wrapper, and compile it (cached)."""
     if compiler() is None:
         return None
-    with tempfile.TemporaryDirectory() as tmp:
-        gen = ca.CodeGenerator(f"{label}.c", {"with_header": False, "casadi_int": "long long"})
-        for f in functions:
-            gen.add(f)
-        gen.generate(tmp + os.sep)
-        source = (Path(tmp) / f"{label}.c").read_text()
-    return compile_c(source + "".join(_wrapper(f) for f in functions), label)
+
+    def source() -> str:
+        with tempfile.TemporaryDirectory() as tmp:
+            gen = ca.CodeGenerator(f"{label}.c", {"with_header": False, "casadi_int": "long long"})
+            for f in functions:
+                gen.add(f)
+            gen.generate(tmp + os.sep)
+            text = (Path(tmp) / f"{label}.c").read_text()
+        return text + "".join(_wrapper(f) for f in functions)
+
+    return compile_c(source, label, key)
 
 
 class BatchFunction:

@@ -20,43 +20,21 @@ reported.
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
 
-from .dkm import solve_dkm
+from ..numerics.kinematics import Kinematics
 from .domains import Domains
-from .jointspace import JointSpace
-from .kinematics import Kinematics
-from .workspace import Workspace
 from .graph import lookup
+from .jointspace import JointSpace
+from .sampling import dkm_solutions, sample_away_from_singular_image
+from .workspace import Workspace
 
-__all__ = ["check_domains", "sample_away_from_singular_image"]
+__all__ = ["check_domains"]
 
 KINDS = ("count_mismatch", "wrong_domain", "two_in_one_region", "two_in_one_uniqueness_domain", "unresolved")
 
 
-def sample_away_from_singular_image(js: JointSpace, count: int, margin: int, rng: np.random.Generator):
-    """``count`` random joint vectors in components with solutions, ``margin`` cells clear of g(S).
-
-    Returns the joint vectors (count, n) and their component.
-    """
-    shape = js.grid.shape
-    comp = js.cell_component.reshape(shape)
-    band = comp < 0
-    if margin > 0:
-        band = ndimage.binary_dilation(band, structure=np.ones((3,) * len(shape), dtype=bool), iterations=margin)
-    ok = ~band & (comp >= 0)
-    ok &= lookup(js.counts, comp, 0) > 0
-    cells = np.flatnonzero(ok.ravel())
-    if cells.size == 0:
-        return np.empty((0, len(shape))), np.empty(0, dtype=np.int64)
-    pick = rng.choice(cells, size=count, replace=True)
-    idx = np.stack(np.unravel_index(pick, shape), axis=1)
-    q = js.grid.lo + (idx + rng.random(idx.shape)) * js.grid.width
-    return q, js.cell_component[pick].astype(np.int64)
-
-
 def check_domains(kinematics: Kinematics, ws: Workspace, js: JointSpace, domains: Domains, samples: int,
-                  margin: int, rng: np.random.Generator, examples: int = 5) -> dict:
+                  margin: int, rng: np.random.Generator, examples: int = 5, dkm_seed: int | None = None) -> dict:
     """Run the sampled checks (see the module docstring); returns the JSON-ready report."""
     q, comp = sample_away_from_singular_image(js, samples, margin, rng)
     report = {"samples": int(len(q)), "margin_cells": margin,
@@ -67,13 +45,13 @@ def check_domains(kinematics: Kinematics, ws: Workspace, js: JointSpace, domains
     report["double_covered_leaves"] = []
     if len(q) == 0:
         return report
-    batch = solve_dkm(kinematics, q)
+    batch = dkm_solutions(kinematics, q, dkm_seed)
     report["solutions"] = int(len(batch.poses))
     leaf = ws.tree.locate(batch.poses)
     region = lookup(domains.region, leaf)
     # the uniqueness domain of a solution inside a basic region (those in S_c are unresolved)
     group = np.full(len(domains.regions) + 1, -1, dtype=np.int64)
-    for u in domains.uniqueness:
+    for u in domains.uniqueness_domains:
         group[list(u.regions)] = u.id
     unique = np.where(region >= 0, group[region], -1)
     n_regions = {d.id: d.solutions for d in domains.joint_domains}
@@ -89,10 +67,10 @@ def check_domains(kinematics: Kinematics, ws: Workspace, js: JointSpace, domains
     flags["wrong_domain"] = np.bincount(owner[wrong], minlength=len(q)) > 0
     pairs = []
     for kind, labels in (("two_in_one_region", region), ("two_in_one_uniqueness_domain", unique)):
-        key = owner * (len(domains.regions) + len(domains.uniqueness) + 2) + labels
+        key = owner * (len(domains.regions) + len(domains.uniqueness_domains) + 2) + labels
         valid = np.flatnonzero(labels >= 0)
         uniq, first, cnt = np.unique(key[valid], return_index=True, return_counts=True)
-        dup_owner = uniq[cnt > 1] // (len(domains.regions) + len(domains.uniqueness) + 2)
+        dup_owner = uniq[cnt > 1] // (len(domains.regions) + len(domains.uniqueness_domains) + 2)
         flags[kind][dup_owner] = True
         if kind == "two_in_one_region":  # the leaves of two solutions sharing a region, to split it
             for k in np.flatnonzero(cnt > 1):

@@ -2,19 +2,20 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
+import meshio
+import networkx as nx
 import numpy as np
+
+from ..numerics.cache import atomic_write_bytes, atomic_write_text
 
 __all__ = ["write_vtu", "write_graphs"]
 
 
 def write_vtu(tree, path: str | Path, **cell_data: np.ndarray) -> Path:
     """Write the leaves of a 2- or 3-D tree as quads or hexahedra, with per-leaf data."""
-    import meshio
-
-    from .cache import atomic_write_bytes
-
     n = tree.n
     if n not in (2, 3):
         raise ValueError(f"VTU export draws 2-D and 3-D trees, this one is {n}-D")
@@ -43,12 +44,6 @@ def write_vtu(tree, path: str | Path, **cell_data: np.ndarray) -> Path:
 
 def write_graphs(domains, folder: str | Path) -> list[Path]:
     """The region adjacency graph and the region/domain bijection graph, as GraphML and JSON."""
-    import json
-
-    import networkx as nx
-
-    from .cache import atomic_write_text
-
     folder = Path(folder)
     out = []
     for name, G in (("region_graph", domains.region_graph()), ("bijection_graph", domains.bijection_graph())):

@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import sympy as sp  # noqa: E402
 
-from .errors import InputError  # noqa: E402
+from ..model.errors import InputError  # noqa: E402
 
 __all__ = ["platform_points", "draw_assembly_modes", "draw_frames"]
 

@@ -6,7 +6,7 @@ direct-kinematic solutions can only change across the image g(S) of the singular
 (the joint-limit surfaces map onto the faces of the box). So
 
 1. every singular leaf of W is cut into boxes small enough that the interval enclosure of
-   g over each is at most ``spread`` joint cells wide, keeping only the boxes on which
+   g over each is at most ``band_cells`` joint cells wide, keeping only the boxes on which
    det A may vanish; every joint cell meeting one of them is marked: the marked band
    covers g(S), whatever the sampling, and is a few cells thick;
 2. the unmarked cells split into connected components, on each of which the number of
@@ -20,15 +20,16 @@ with their solution counts, are the raw material of the joint-space domains.
 from __future__ import annotations
 
 from dataclasses import dataclass
-
-import numpy as np
-
-from .interval import IntervalFunction
-from .kinematics import Kinematics
 from functools import cached_property
 
-from .tree import Tree, tree_from_grid, tree_to_grid
+import numpy as np
+from scipy import ndimage
+
+from ..numerics.enclosure import IntervalFunction
+from ..numerics.kinematics import Kinematics
 from .graph import lookup
+from .sampling import dkm_solutions, pick_cells
+from .tree import Tree, tree_from_grid, tree_to_grid
 
 __all__ = ["JointSpace", "JointGrid", "mark_image", "build_joint_space"]
 
@@ -78,21 +79,23 @@ class JointGrid:
 
 
 def mark_image(g_bounds: IntervalFunction, kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray,
-               grid: JointGrid, marked: np.ndarray, spread: float = 2.0, max_splits: int = 30,
+               grid: JointGrid, marked: np.ndarray, band_cells: float = 2.0, max_splits: int = 30,
                surface: bool = False, max_pieces: int = 4_000_000) -> int:
     """Mark in ``marked`` (flat bool, one per joint cell) every cell met by the image g(box) of
     each pose box (M, n), conservatively.
 
+    ``g_bounds`` encloses g_1..g_n (its first n outputs) and det A (output n) over pose boxes.
     Each box is halved, along the axis that moves g the most (from dg/dX at its centre),
-    until the enclosure of g over each piece is at most ``spread`` cells wide. With
-    ``surface=True``, ``g_bounds`` also encloses one more expression (det A) after g, and
-    pieces on which it is certified nonzero are dropped: only the image of the surface
-    det A = 0 is marked, a band ``spread`` cells thick, not the image of whole leaves.
+    until the enclosure of g over each piece is at most ``band_cells`` cells wide. With
+    ``surface=True``, pieces on which det A is certified nonzero are dropped: only the image
+    of the surface det A = 0 is marked, a band ``band_cells`` cells thick, not the image of
+    whole leaves.
     When more than ``max_pieces`` pieces would remain (the singular set is (n-1)-dimensional,
     so their number grows fast with n), the remaining pieces are marked as they are: still
     conservative, with a thicker band. Returns how many pieces were marked that way.
     """
-    target = spread * grid.width
+    target = band_cells * grid.width
+    n = len(grid.lo)
     lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
     coarse = 0
     for it in range(max_splits + 1):
@@ -100,8 +103,9 @@ def mark_image(g_bounds: IntervalFunction, kinematics: Kinematics, lo: np.ndarra
             break
         L, H = g_bounds(lo, hi)
         if surface:
-            on = (L[:, -1] <= 0) & (H[:, -1] >= 0)
-            lo, hi, L, H = lo[on], hi[on], L[on, :-1], H[on, :-1]
+            on = (L[:, n] <= 0) & (H[:, n] >= 0)
+            lo, hi, L, H = lo[on], hi[on], L[on], H[on]
+        L, H = L[:, :n], H[:, :n]
         done = np.all(H - L <= target, axis=1) | (it == max_splits)
         if 2 * (~done).sum() > max_pieces:
             coarse = int((~done).sum())
@@ -126,37 +130,39 @@ def mark_image(g_bounds: IntervalFunction, kinematics: Kinematics, lo: np.ndarra
 
 @dataclass(frozen=True, eq=False)
 class JointSpace:
-    """The joint-space tree: leaves over the joint box with their component of Q - g(S).
+    """The joint-space tree: leaves over the joint box with the joint-space domain of each.
+
+    A joint-space domain here is a connected component of the joint box minus the band
+    around g(S) (the paper's coincident basic components lie in one of them).
 
     Attributes
     ----------
     tree : the leaves (uniform blocks of the marking grid).
-    component : (N,) int32, the component of the unmarked cells that holds the leaf, -1 for
-        leaves of the marked band around g(S).
-    counts : (C,) the number of DKM solutions (in the pose box) in each component.
-    count_disagreements : (C,) how many sampled cells of the component gave another count.
+    domain : (N,) int32, the domain holding the leaf, -1 for leaves of the band around g(S).
+    counts : (C,) the DKM count (solutions in the pose box) of each domain.
+    count_disagreements : (C,) how many sampled cells of the domain gave another count.
     grid : the marking grid at the tree's depth.
     """
     tree: Tree
-    component: np.ndarray
+    domain: np.ndarray
     counts: np.ndarray
     count_disagreements: np.ndarray
     grid: JointGrid
 
     @cached_property
-    def cell_component(self) -> np.ndarray:
-        """(cells,) the component of each cell of the marking grid, flat; -1 in the band."""
-        return tree_to_grid(self.tree, self.component).ravel()
+    def cell_domain(self) -> np.ndarray:
+        """(cells,) the domain of each cell of the marking grid, flat; -1 in the band."""
+        return tree_to_grid(self.tree, self.domain).ravel()
 
     @property
     def singular_image(self) -> np.ndarray:
         """(N,) bool: leaves of the marked band around g(S)."""
-        return self.component < 0
+        return self.domain < 0
 
     @property
     def reachable(self) -> np.ndarray:
-        """(N,) bool: leaves in Q (the band around g(S), or a component with solutions)."""
-        c = self.component
+        """(N,) bool: leaves in Q (the band around g(S), or a domain with solutions)."""
+        c = self.domain
         return (c < 0) | (lookup(self.counts, c, 0) > 0)
 
     def volume(self) -> float:
@@ -171,58 +177,39 @@ class JointSpace:
         return lookup(self.reachable, leaf, False)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {**self.tree.arrays("q_"), "q_component": self.component, "q_counts": self.counts,
+        return {**self.tree.arrays("q_"), "q_domain": self.domain, "q_counts": self.counts,
                 "q_count_disagreements": self.count_disagreements}
 
     @classmethod
     def from_arrays(cls, data) -> "JointSpace":
         tree = Tree.from_arrays(data, "q_")
-        return cls(tree=tree, component=np.asarray(data["q_component"]), counts=np.asarray(data["q_counts"]),
+        return cls(tree=tree, domain=np.asarray(data["q_domain"]), counts=np.asarray(data["q_counts"]),
                    count_disagreements=np.asarray(data["q_count_disagreements"]),
                    grid=JointGrid(lo=tree.lo, hi=tree.hi, depth=tree.depth))
 
 
-def count_solutions(kinematics: Kinematics, q: np.ndarray) -> np.ndarray:
-    """The number of real DKM solutions of each joint vector that lie in the pose box."""
-    from .dkm import solve_dkm
-    batch = solve_dkm(kinematics, q)
-    robot = kinematics.robot
-    ok = np.ones(len(batch.poses), dtype=bool)
-    for i, (lo, hi) in enumerate(robot.pose_bounds):
-        if robot.periods[i] is None:
-            ok &= (batch.poses[:, i] >= lo) & (batch.poses[:, i] <= hi)
-    return np.bincount(batch.owner[ok], minlength=len(q))
+def build_joint_space(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray, depth: int,
+                      band_cells: float = 2.0, count_samples: int = 3, rng: np.random.Generator | None = None,
+                      mean_value: bool = True, dkm_seed: int | None = None) -> JointSpace:
+    """Q at ``depth`` from the pose boxes [lo, hi] that may meet S (see the module docstring).
 
-
-def build_joint_space(kinematics: Kinematics, g_bounds: IntervalFunction, lo: np.ndarray, hi: np.ndarray,
-                      depth: int, spread: float = 2.0, samples: int = 3,
-                      rng: np.random.Generator | None = None) -> JointSpace:
-    """Q at ``depth`` from the singular leaves [lo, hi] of W (see the module docstring).
-
-    ``g_bounds`` encloses g and then det A (with q = g(X)) over pose boxes.
-
-    ``samples`` cells of each component (chosen with ``rng``) are solved to count its solutions;
-    the count is their majority, and disagreements are recorded.
+    ``count_samples`` cells of each domain (chosen with ``rng``) are solved to count its
+    solutions; the count is their majority, and disagreements are recorded.
     """
-    from scipy import ndimage
     robot = kinematics.robot
     rng = np.random.default_rng(0) if rng is None else rng
     jlo, jhi = np.array(robot.joint_limits, dtype=float).T
     grid = JointGrid(lo=jlo, hi=jhi, depth=depth)
     marked = np.zeros(int(np.prod(grid.shape)), dtype=bool)
-    mark_image(g_bounds, kinematics, lo, hi, grid, marked, spread, surface=True)
-    comp, count = ndimage.label(~marked.reshape(grid.shape))   # face connectivity
-    comp = comp.ravel().astype(np.int32) - 1                       # -1: marked
-    # a few random cells of each component, solved in one batch
-    order = np.argsort(comp, kind="stable")
-    starts = np.searchsorted(comp[order], np.arange(count))
-    sizes = np.bincount(comp[comp >= 0], minlength=count)
-    picks = (starts[:, None] + (rng.random((count, samples)) * sizes[:, None]).astype(np.int64))
-    cells_q = order[picks.ravel()]
-    centre = grid.lo + (np.stack(np.unravel_index(cells_q, grid.shape), axis=1) + 0.5) * grid.width
-    found = count_solutions(kinematics, centre).reshape(count, samples)
+    mark_image(kinematics.enclosure(centred=mean_value), kinematics, lo, hi, grid, marked, band_cells,
+               surface=True)
+    label, count = ndimage.label(~marked.reshape(grid.shape))   # face connectivity
+    label = label.ravel().astype(np.int32) - 1                     # -1: marked
+    cells = pick_cells(label, np.arange(count), count_samples, rng)
+    centre = grid.lo + (np.stack(np.unravel_index(cells.ravel(), grid.shape), axis=1) + 0.5) * grid.width
+    found = dkm_solutions(kinematics, centre, dkm_seed).counts.reshape(count, count_samples)
     counts = np.array([np.bincount(row).argmax() for row in found], dtype=np.int64)
     disagreements = (found != counts[:, None]).sum(axis=1)
-    tree, label = tree_from_grid(jlo, jhi, [False] * robot.n, comp.reshape(grid.shape))
-    return JointSpace(tree=tree, component=label.astype(np.int32), counts=counts,
+    tree, leaf_label = tree_from_grid(jlo, jhi, [False] * robot.n, label.reshape(grid.shape))
+    return JointSpace(tree=tree, domain=leaf_label.astype(np.int32), counts=counts,
                       count_disagreements=disagreements, grid=grid)

@@ -21,8 +21,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import AnalyserError, InputError
-from .loader import list_robots, load_robot, robot_summary
+from ..analysis import analyse
+from ..cusps import cusp_points, section_curve
+from ..model.errors import AnalyserError, InputError
+from ..model.loader import list_robots, load_robot, robot_summary
+from ..numerics.cache import atomic_write_json, atomic_write_text, cache_dir
+from ..numerics.dkm import solve_dkm
+from ..numerics.kinematics import compile_robot, wrap_pose
+from ..options import with_options
+from ..paths import find_path
+from ..result import FORMAT_VERSION, Analysis
+from .export import write_graphs, write_vtu
 
 __all__ = ["main"]
 
@@ -76,8 +85,6 @@ def _cmd_robots(args) -> int:
 
 
 def _cmd_dkm(args) -> int:
-    from .dkm import solve_dkm
-    from .kinematics import compile_robot
 
     robot = load_robot(args.robot, **_geometry(args.param))
     if args.q is not None:
@@ -125,11 +132,9 @@ def _assignments(items: list[str] | None, what: str) -> dict[str, float]:
 
 def _analysis(robot, args):
     """The analysis the options ask for: from the cache (keyed by robot, options and format), or computed."""
-    from .analysis import analyse, with_options
-    from .cache import cache_dir
-    from .result import FORMAT_VERSION, Analysis
 
-    options = with_options(args.preset, depth=args.depth, joint_depth=args.joint_depth, seed=args.seed)
+    options = with_options(args.preset, depth=args.depth, joint_depth=args.joint_depth, seed=args.seed,
+                           dkm_seed=args.dkm_seed)
     cached = cache_dir() / "analysis" / f"{robot.name}-{robot.fingerprint()}-{options.key()}-v{FORMAT_VERSION}"
     if not args.no_cache and (cached / "analysis.json").exists():
         try:
@@ -147,8 +152,6 @@ def _solution_index(kin, q, index, pose, flag) -> int:
         if index is None:
             raise InputError(f"give {flag.replace('-pose', '')} INDEX or {flag} POSE")
         return index
-    from .dkm import solve_dkm
-    from .kinematics import wrap_pose
     robot = kin.robot
     if len(pose) != robot.n:
         raise InputError(f"{flag} has {len(pose)} values, the pose has {robot.n} ({', '.join(s.name for s in robot.pose)})")
@@ -160,8 +163,6 @@ def _solution_index(kin, q, index, pose, flag) -> int:
 
 
 def _cmd_path(args) -> int:
-    from .kinematics import compile_robot
-    from .paths import find_path
 
     robot = load_robot(args.robot, **_geometry(args.param))
     if len(args.q) != robot.n:
@@ -200,9 +201,6 @@ def _cmd_path(args) -> int:
 
 
 def _cmd_cusps(args) -> int:
-    from .cache import atomic_write_text
-    from .cusps import cusp_points, section_curve
-    from .kinematics import compile_robot
 
     robot = load_robot(args.robot, **_geometry(args.param))
     section = _assignments(args.section, "--section")
@@ -229,7 +227,6 @@ def _cmd_cusps(args) -> int:
 
 
 def _cmd_analyse(args) -> int:
-    from .cache import atomic_write_json, atomic_write_text
 
     robot = load_robot(args.robot, **_geometry(args.param))
     result = _analysis(robot, args)
@@ -245,15 +242,13 @@ def _cmd_analyse(args) -> int:
         paths = figures(result, out / "figures", _assignments(args.w_section, "--w-section"),
                         _assignments(args.q_section, "--q-section"))
         print(f"figures: {', '.join(str(p) for p in paths)}")
-    from .export import write_graphs
     graphs = write_graphs(result.domains, out)
     print(f"graphs: {', '.join(str(p) for p in graphs)}")
     if args.vtu:
-        from .export import write_vtu
         write_vtu(result.workspace.tree, out / "workspace.vtu", cls=result.workspace.cls,
                   aspect=result.aspects.label.astype("int32"), region=result.domains.region.astype("int32"),
-                  uniqueness_domain=result.domains.unique.astype("int32"))
-        write_vtu(result.joint_space.tree, out / "joint_space.vtu", component=result.joint_space.component)
+                  uniqueness_domain=result.domains.uniqueness_domain.astype("int32"))
+        write_vtu(result.joint_space.tree, out / "joint_space.vtu", domain=result.joint_space.domain)
     print(f"written to {out}/ (summary.json, summary.txt, analysis.npz, analysis.json, graphs"
           f"{', figures/' if not args.no_figures else ''}{', *.vtu' if args.vtu else ''})")
     return 0
@@ -278,8 +273,9 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("robot", help="a shipped robot's name or the path of a robot file")
     a.add_argument("--preset", default="default", help="fast, default or fine")
     a.add_argument("--depth", type=int, help="workspace tree depth (2^depth cells per axis)")
-    a.add_argument("--joint-depth", type=int, help="joint-space grid depth (default: --depth)")
-    a.add_argument("--seed", type=int, help="seed of every random choice (default 0)")
+    a.add_argument("--joint-depth", type=int, help="joint-space grid depth (default: --depth + 1)")
+    a.add_argument("--seed", type=int, help="seed of the sampled joint vectors (default 0)")
+    a.add_argument("--dkm-seed", type=int, help="seed of the monodromy loops of the DKM start system")
     a.add_argument("--out", metavar="DIR", help="output folder (default out/ROBOT)")
     a.add_argument("--param", action="append", metavar="NAME=VALUE", help="a geometry argument of make()")
     a.add_argument("--w-section", action="append", metavar="SYMBOL=VALUE",
@@ -317,7 +313,7 @@ def _parser() -> argparse.ArgumentParser:
 def _analysis_flags(parser) -> None:
     """The options that choose the analysis a command works on (as for analyse)."""
     for flag, kw in (("--preset", dict(default="default")), ("--depth", dict(type=int)),
-                     ("--joint-depth", dict(type=int)), ("--seed", dict(type=int)),
+                     ("--joint-depth", dict(type=int)), ("--seed", dict(type=int)), ("--dkm-seed", dict(type=int)),
                      ("--param", dict(action="append")), ("--no-cache", dict(action="store_true"))):
         parser.add_argument(flag, **kw, help="as for analyse")
 

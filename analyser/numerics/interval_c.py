@@ -13,7 +13,8 @@ import ctypes
 
 import numpy as np
 
-from .codegen import compile_c, threads
+from .ccompile import compile_c, threads
+from .interval import walk
 
 __all__ = ["compile_intervals"]
 
@@ -123,7 +124,6 @@ class COps:
 
 
 def _emit_plan(ops: COps, plan, env: dict) -> list[str]:
-    from .interval import walk
     replacements, reduced = plan
     env = dict(env)
     memo: dict = {}
@@ -160,15 +160,18 @@ def source(f) -> str:
             f"  for (r = 0; r < n; ++r) {{\n{body}\n  }}\n  return 0;\n}}\n")
 
 
-def compile_intervals(f):
-    """A callable (lo, hi) -> (out_lo, out_hi) running ``f`` compiled, or None without a compiler."""
-    lib = compile_c(source(f), "intervals")
+def compile_intervals(f, key: str | None = None):
+    """A callable (lo, hi) -> (out_lo, out_hi) running ``f`` compiled, or None without a compiler.
+
+    With a ``key``, a cached library is loaded without writing the source (no symbolic work).
+    """
+    lib = compile_c(lambda: source(f), "intervals", key)
     if lib is None:
         return None
     fn = lib.enclose
     fn.restype = ctypes.c_int
     fn.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_longlong, ctypes.c_int]
-    m = len(f.exprs)
+    m = f.n_out
 
     def call(lo: np.ndarray, hi: np.ndarray):
         n = len(lo)

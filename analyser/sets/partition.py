@@ -17,7 +17,8 @@ def min_partition(nodes, label: dict, edges, exact_limit: int = 40) -> tuple[lis
 
     Exact (branch and bound over the connected label-distinct subsets) for at most
     ``exact_limit`` nodes and 200,000 candidate groups; otherwise greedy growth from the
-    node with the rarest label. Returns the groups and whether the result is proven minimal.
+    node with the rarest label (the fallback). Returns the groups and whether the result is
+    proven minimal (False: the greedy fallback was used).
 
     Examples
     --------
@@ -40,28 +41,36 @@ def min_partition(nodes, label: dict, edges, exact_limit: int = 40) -> tuple[lis
 
 
 def _connected_distinct_subsets(nodes, adj, label, limit):
-    """All connected subsets with distinct labels (each found once, from its smallest node)."""
+    """All connected subsets whose labels are pairwise distinct, each enumerated exactly once.
+
+    Wernicke's ESU enumeration (2006): a subset is grown from its first node (in the order of
+    ``nodes``), the root; a node taken from the extension set leaves it for the branches after
+    its own, and only its exclusive neighbours (neither in the subset nor next to it) that come
+    after the root join the extension set. A node whose label the subset already has is skipped:
+    no superset can take it. Returns None if there are more than ``limit`` subsets.
+    """
     rank = {v: k for k, v in enumerate(nodes)}
     out = []
 
-    def extend(sub, labels, frontier, root):
+    def extend(sub, labels, ext, near, root):
         out.append(frozenset(sub))
         if len(out) > limit:
             raise OverflowError
-        frontier = sorted(frontier, key=rank.get)
-        for k, v in enumerate(frontier):
-            if label[v] in labels:
+        ext = list(ext)
+        while ext:
+            w = ext.pop()
+            if label[w] in labels:
                 continue
-            rest = set(frontier[k + 1:]) | {w for w in adj[v] if rank[w] > rank[root] and w not in sub}
-            rest -= set(frontier[:k + 1])
-            extend(sub | {v}, labels | {label[v]}, rest, root)
+            grown = ext + [u for u in adj[w] if rank[u] > rank[root] and u not in near]
+            extend(sub | {w}, labels | {label[w]}, grown, near | adj[w], root)
 
     try:
         for v in nodes:
-            extend({v}, {label[v]}, {w for w in adj[v] if rank[w] > rank[v]}, v)
+            extend({v}, {label[v]}, sorted((u for u in adj[v] if rank[u] > rank[v]), key=rank.get),
+                   {v} | adj[v], v)
     except OverflowError:
         return None
-    return list(set(out))
+    return out
 
 
 def _exact_cover(nodes, cands, label):

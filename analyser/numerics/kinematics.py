@@ -12,17 +12,27 @@ returns a `Kinematics` whose methods evaluate on whole numpy arrays:
 
 from __future__ import annotations
 
-from functools import cached_property
+import sys
 
 import casadi as ca
 import numpy as np
 
+from ..model.errors import InputError
+from ..model.robot import Robot
+from ..model.symbolic import SymbolicModel
+from . import ccompile, codegen, enclosure, homotopy, interval, interval_c, translate
 from .codegen import BatchFunction, build_library
-from .errors import InputError
-from .robot import Robot
-from .symbolic import ikm_expressions, to_casadi
+from .enclosure import IntervalFunction
+from .homotopy import DEFAULT_START_SEED, Homotopy
+from .translate import to_casadi
 
 __all__ = ["Kinematics", "compile_robot", "as_points", "wrap_pose"]
+
+
+def generator_version() -> str:
+    """Changes whenever the code that writes compiled functions changes (a cache key part)."""
+    return ccompile.code_version(codegen, translate, interval, interval_c, enclosure, homotopy,
+                                 sys.modules[__name__])
 
 
 def as_points(value, n: int, what: str) -> tuple[np.ndarray, bool]:
@@ -64,11 +74,15 @@ class Kinematics:
     Attributes
     ----------
     robot : the Robot it was built from.
+    symbolic : its `SymbolicModel` (g, det A, det B as expressions of the pose), built once.
     compiled : True when the functions run as compiled C, False on casadi's virtual machine.
     """
 
     def __init__(self, robot: Robot):
         self.robot = robot
+        self.symbolic = SymbolicModel(robot)
+        self.key = f"{robot.fingerprint()}-{generator_version()}"
+        self._homotopies: dict[int, Homotopy] = {}
         n = robot.n
         q = ca.SX.sym("q", n)
         X = ca.SX.sym("X", n)
@@ -91,12 +105,12 @@ class Kinematics:
                         ["q", "X"], ["X_next", "F"]),
             ca.Function("newton_q", [q, X], [ca.densify(q - ca.solve(B, F))], ["q", "X"], ["q_next"]),
         ]
-        ikm = ikm_expressions(robot)
+        ikm = self.symbolic.g
         if ikm is not None:
             g = ca.vertcat(*[to_casadi(e, env) for e in ikm])
             functions.append(ca.Function("g", [X], [ca.densify(g)], ["X"], ["q"]))
             functions.append(ca.Function("g_jacobian", [X], [flat(ca.jacobian(g, X))], ["X"], ["dg"]))
-        lib = build_library(functions, f"kin_{robot.name.replace('-', '_')}")
+        lib = build_library(functions, f"kin_{robot.name.replace('-', '_')}", key=self.key)
         self._f = {f.name(): BatchFunction(f, lib) for f in functions}
         self.compiled = lib is not None
 
@@ -178,11 +192,29 @@ class Kinematics:
         ok = ((qa >= lo) & (qa <= hi)).all(axis=1)
         return ok[0] if single else ok
 
-    @cached_property
-    def dkm(self):
-        """The all-solutions direct-kinematics solver of this robot (built on first use)."""
-        from .homotopy import Homotopy
-        return Homotopy(self.robot)
+    # --- what is built once per robot, on first use ---------------------------------------
+    def start_system(self, seed: int = DEFAULT_START_SEED) -> Homotopy:
+        """The homotopy of the direct kinematics and its start solutions for ``seed`` (cached on disk)."""
+        if seed not in self._homotopies:
+            self._homotopies[seed] = Homotopy(self.robot, self.symbolic, seed=seed, key=self.key)
+        return self._homotopies[seed]
+
+    @property
+    def dkm(self) -> Homotopy:
+        """The direct-kinematics homotopy with the default start-system seed."""
+        return self.start_system()
+
+    def enclosure(self, centred: bool) -> IntervalFunction:
+        """Sound enclosures over pose boxes of (g_1..g_n, det A, det B), with q = g(X): the natural
+        interval form, or the centred (mean-value) form intersected with it. Built once."""
+        name = "_enclosure_centred" if centred else "_enclosure_natural"
+        if name not in self.__dict__:
+            sym = self.symbolic
+            g = sym.require_ikm("the workspace tree")
+            exprs = [*g, sym.det_A, sym.det_B]
+            self.__dict__[name] = IntervalFunction(exprs, self.robot.pose, mean_value=centred,
+                                                   key=f"{self.key}-pose-{int(centred)}")
+        return self.__dict__[name]
 
 
 _COMPILED: dict[str, Kinematics] = {}

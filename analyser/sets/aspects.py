@@ -9,7 +9,7 @@ adjacency in the tree, across the seams of periodic axes. Components smaller tha
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -27,8 +27,6 @@ class Aspect:
     volume: float
     leaves: int
 
-    def to_json(self) -> dict:
-        return {"id": self.id, "sign": self.sign, "volume": self.volume, "leaves": self.leaves}
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,6 +49,18 @@ class Aspects:
         leaves = np.asarray(leaves)
         out = lookup(self.label, leaves)
         return np.where(out >= 0, out, -1)
+
+    # --- storage --------------------------------------------------------------------------
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {"aspect_label": self.label}
+
+    def to_json(self) -> dict:
+        return {"aspects": [asdict(a) for a in self.aspects], "specks": [asdict(a) for a in self.specks]}
+
+    @classmethod
+    def from_saved(cls, data, meta: dict) -> "Aspects":
+        return cls(label=np.asarray(data["aspect_label"]), aspects=tuple(Aspect(**a) for a in meta["aspects"]),
+                   specks=tuple(Aspect(**a) for a in meta["specks"]))
 
 
 def aspect_nodes(ws: Workspace) -> np.ndarray:

@@ -1,21 +1,11 @@
-"""Sound interval evaluation of sympy expressions over many boxes at once.
+"""Sound interval arithmetic on numpy arrays, driven from sympy trees.
 
-`IntervalFunction(exprs, symbols)` reads the (common-subexpression-eliminated) sympy trees
-once; calling it on boxes lo, hi of shape (N, k) returns enclosures lo, hi of shape (N, m):
-for every point of each box, each expression's value lies in its enclosure. Every
-operation rounds outward (one ulp for +, -, *, /, sqrt, which IEEE rounds correctly; four
-for sin, cos, exp, log, which libm does not), so the enclosures hold in floating point too.
-
-`mean_value=True` adds the centred (mean-value) form f(c) + grad f(box) . (box - c),
-intersected with the natural enclosure: its overestimation shrinks quadratically with the
-box, which keeps the band of undecided cells along a surface thin.
-
-Examples
---------
->>> x, y = sp.symbols("x y")
->>> f = IntervalFunction([x * y - x], [x, y])
->>> f(np.array([[0.0, 1.0]]), np.array([[1.0, 2.0]]))   # x in [0, 1], y in [1, 2]
-(array([[-0...]]), array([[1...]]))
+An interval is a pair (lo, hi) of arrays; every operation rounds outward (one ulp for
++, -, *, /, sqrt, which IEEE rounds correctly; four for sin, cos, exp, log, which libm
+does not), so enclosures hold in floating point too. `walk` evaluates a sympy tree with
+any operation set: `NumpyOps` here, or the C-writing operations of
+`analyser.numerics.interval_c`, so that both apply exactly the same operations.
+`analyser.numerics.enclosure.IntervalFunction` is what the analysis calls.
 """
 
 from __future__ import annotations
@@ -25,9 +15,9 @@ import math
 import numpy as np
 import sympy as sp
 
-from .errors import RobotError
+from ..model.errors import RobotError
 
-__all__ = ["IntervalFunction"]
+__all__ = ["NumpyOps", "walk", "evaluate_plan", "SUPPORTED_FUNCTIONS"]
 
 _INF = np.inf
 
@@ -121,7 +111,7 @@ def _monotone(f, ulps=4):
 
 _FUNCS = {"sin": _sin, "cos": _cos, "exp": _monotone(np.exp),
           "log": _monotone(lambda v: np.log(np.maximum(v, 0.0))), "atan": _monotone(np.arctan)}
-_SYMPY_FUNCS = {sp.sin: "sin", sp.cos: "cos", sp.exp: "exp", sp.log: "log", sp.atan: "atan"}
+SUPPORTED_FUNCTIONS = _SYMPY_FUNCS = {sp.sin: "sin", sp.cos: "cos", sp.exp: "exp", sp.log: "log", sp.atan: "atan"}
 
 
 class NumpyOps:
@@ -184,62 +174,8 @@ def walk(e, env: dict, memo: dict, ops):
     return out
 
 
-class IntervalFunction:
-    """Enclosures of ``exprs`` over boxes of ``symbols``: call with lo, hi of shape (N, k).
-
-    The enclosures are computed by compiled C (`analyser.interval_c`) where a compiler is
-    found, else by numpy; both apply the same operations with the same outward rounding.
-    ``backend`` says which ("c" or "numpy"); ``compiled=False`` forces numpy.
-    """
-
-    CHUNK = 8192  # boxes per numpy pass: the temporaries stay in cache
-
-    def __init__(self, exprs, symbols, mean_value: bool = False, compiled: bool = True):
-        self.symbols = tuple(symbols)
-        self.exprs = tuple(sp.sympify(e) for e in exprs)
-        for e in self.exprs:
-            for node in sp.preorder_traversal(e):
-                if node.is_Function and type(node) not in _SYMPY_FUNCS:
-                    raise RobotError(f"interval evaluation does not support {type(node).__name__} (in {e})")
-        self.mean_value = mean_value
-        self.gradients = tuple(sp.diff(e, s) for e in self.exprs for s in self.symbols) if mean_value else ()
-        self.plan = sp.cse(self.exprs, optimizations="basic")
-        self.gradient_plan = sp.cse(self.gradients, optimizations="basic") if mean_value else None
-        self._c = None
-        if compiled:
-            from .interval_c import compile_intervals
-            self._c = compile_intervals(self)
-        self.backend = "numpy" if self._c is None else "c"
-
-    def __call__(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        lo = np.ascontiguousarray(lo, dtype=float)
-        hi = np.ascontiguousarray(hi, dtype=float)
-        if self._c is not None:
-            return self._c(lo, hi)
-        if len(lo) > self.CHUNK:
-            parts = [self(lo[i:i + self.CHUNK], hi[i:i + self.CHUNK]) for i in range(0, len(lo), self.CHUNK)]
-            return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # infinities are valid bounds
-            out_lo, out_hi = _evaluate(self.plan, self.symbols, lo, hi)
-            if not self.mean_value:
-                return out_lo, out_hi
-            mlo, mhi = self._centred(lo, hi)
-            return np.maximum(out_lo, mlo), np.minimum(out_hi, mhi)
-
-    def _centred(self, lo, hi):
-        c = (lo + hi) / 2
-        f_lo, f_hi = _evaluate(self.plan, self.symbols, c, c)
-        g_lo, g_hi = _evaluate(self.gradient_plan, self.symbols, lo, hi)
-        k = len(self.symbols)
-        d = (_down(lo - c), _up(hi - c))
-        for j in range(len(self.exprs)):
-            for i in range(k):
-                t = _mul((g_lo[:, j * k + i], g_hi[:, j * k + i]), (d[0][:, i], d[1][:, i]))
-                f_lo[:, j], f_hi[:, j] = _add((f_lo[:, j], f_hi[:, j]), t)
-        return f_lo, f_hi
-
-
-def _evaluate(plan, symbols, lo, hi):
+def evaluate_plan(plan, symbols, lo, hi):
+    """Enclosures (N, m) of the expressions of a cse ``plan`` over the boxes lo, hi (N, k)."""
     replacements, reduced = plan
     env = {s: (lo[:, i], hi[:, i]) for i, s in enumerate(symbols)}
     memo: dict = {}

@@ -18,33 +18,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import sympy as sp
 
-from .errors import RobotError
-from .interval import IntervalFunction
-from .kinematics import Kinematics
-from .robot import Robot
-from .symbolic import ikm_expressions
+from ..numerics.kinematics import Kinematics
 from .tree import Tree, build_tree
 
 __all__ = ["OUTSIDE", "INSIDE_POS", "INSIDE_NEG", "SINGULAR", "LIMIT", "CLASS_NAMES",
-           "Workspace", "workspace_expressions", "workspace_classifier", "build_workspace"]
+           "Workspace", "workspace_classifier", "build_workspace"]
 
 OUTSIDE, INSIDE_POS, INSIDE_NEG, SINGULAR, LIMIT = range(5)
 CLASS_NAMES = ("outside", "inside, det A > 0", "inside, det A < 0", "type-2 singular", "joint-limit boundary")
-
-
-def workspace_expressions(robot: Robot) -> tuple[tuple[sp.Expr, ...], sp.Expr, sp.Expr]:
-    """g(X), det A(g(X), X) and det B(g(X), X) as sympy expressions of the pose alone."""
-    g = ikm_expressions(robot)
-    if g is None:
-        raise RobotError(f"robot {robot.name!r}: the workspace tree needs the IKM g(X); give ikm=... "
-                         "in the robot file (it cannot be solved from F one joint per equation)")
-    F = sp.Matrix(robot.equations)
-    on_g = dict(zip(robot.joints, g))
-    det_A = sp.expand(F.jacobian(robot.pose).det().xreplace(on_g))
-    det_B = F.jacobian(robot.joints).det().xreplace(on_g)
-    return g, det_A, det_B
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,9 +69,17 @@ class Workspace:
 
     @property
     def singular(self) -> np.ndarray:
-        """Indices of the type-2 singular leaves (det A not certified of one sign, inside W)."""
+        """Indices of the type-2 singular leaves counted in W (det A not certified of one sign;
+        boundary leaves by their centre): the leaves drawn and counted as S."""
         return np.flatnonzero((self.cls == SINGULAR) | ((self.cls == LIMIT) & (self.sign == 0)
                                                           & self.centre_inside))
+
+    @property
+    def may_meet_singular(self) -> np.ndarray:
+        """Indices of every leaf that the type-2 singular surface may cross inside W: det A not
+        certified of one sign and not certified outside W. A sound cover of S (a superset of
+        `singular`, which judges boundary leaves by their centre)."""
+        return np.flatnonzero((self.sign == 0) & (self.cls != OUTSIDE))
 
     @property
     def type1_singular(self) -> np.ndarray:
@@ -113,16 +103,16 @@ def _sign(lo, hi) -> np.ndarray:
     return np.where(lo > 0, 1, np.where(hi < 0, -1, 0)).astype(np.int8)
 
 
-def workspace_classifier(robot: Robot, kinematics: Kinematics, depth: int, mean_value: bool = True):
+def workspace_classifier(kinematics: Kinematics, depth: int, mean_value: bool = True):
     """The vectorised classifier of pose cells (see the module docstring).
 
     Returns classify(lo, hi, level, final) -> (labels, decided) for `build_tree`; cells at
     ``depth`` or deeper get their centre classified, as leaves that may stay undecided.
     """
-    g, det_A, det_B = workspace_expressions(robot)
+    robot = kinematics.robot
     n = robot.n
-    natural = IntervalFunction([*g, det_A, det_B], robot.pose)
-    centred = IntervalFunction([*g, det_A, det_B], robot.pose, mean_value=True) if mean_value else None
+    natural = kinematics.enclosure(centred=False)
+    centred = kinematics.enclosure(centred=True) if mean_value else None
     qlo, qhi = np.array(robot.joint_limits).T
 
     def classify(lo, hi, level, final):
@@ -155,10 +145,11 @@ def workspace_classifier(robot: Robot, kinematics: Kinematics, depth: int, mean_
     return classify
 
 
-def build_workspace(robot: Robot, kinematics: Kinematics, depth: int, min_depth: int = 2,
+def build_workspace(kinematics: Kinematics, depth: int, min_depth: int = 2,
                     mean_value: bool = True, progress=None) -> Workspace:
-    """Build the workspace tree W of ``robot`` down to ``depth`` (2^depth cells per axis at most)."""
-    classify = workspace_classifier(robot, kinematics, depth, mean_value)
+    """The workspace tree W of the robot down to ``depth`` (2^depth cells per axis at most)."""
+    robot = kinematics.robot
+    classify = workspace_classifier(kinematics, depth, mean_value)
     lo, hi = np.array(robot.pose_bounds).T
     periodic = [p is not None for p in robot.periods]
     tree, labels = build_tree(lo, hi, periodic, classify, depth, min_depth=min(min_depth, depth),

@@ -12,6 +12,7 @@ import inspect
 import sys
 from pathlib import Path
 
+from .. import robots
 from .errors import AnalyserError, RobotError
 from .robot import Robot
 
@@ -20,7 +21,6 @@ __all__ = ["load_robot", "list_robots", "robots_dir"]
 
 def robots_dir() -> Path:
     """The folder of the robot files shipped with analyser."""
-    from . import robots
     return Path(robots.__file__).parent
 
 

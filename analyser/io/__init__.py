@@ -1,0 +1,1 @@
+"""What touches files or the screen: figures, drawings of the manipulator, exports, progress, the CLI."""

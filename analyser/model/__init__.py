@@ -1,0 +1,1 @@
+"""The robot: its symbolic declaration (`Robot`), validation, robot files, symbolic derivations."""

@@ -1,0 +1,82 @@
+"""The system C compiler, used to build shared libraries once and cache them on disk.
+
+Both the casadi-generated kinematics (`analyser.numerics.codegen`) and the interval
+enclosures (`analyser.numerics.interval_c`) are C compiled here. Where no compiler is
+found (or ANALYSER_NO_COMPILER=1), `compile_c` returns None and callers fall back to a
+slower path that computes the same numbers.
+
+A library is cached under a key: the hash of its source, or, where computing the source
+is itself costly (symbolic work), a key the caller derives from what the source is made
+of (the robot's fingerprint and the generator's code), so that a warm cache skips the
+symbolic work entirely.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Callable
+
+from .cache import cache_dir
+
+__all__ = ["compiler", "threads", "compile_c", "code_version"]
+
+CODEGEN_VERSION = "2"
+
+
+def compiler() -> str | None:
+    """The C compiler to use, or None (ANALYSER_NO_COMPILER=1 forces the fallback)."""
+    if os.environ.get("ANALYSER_NO_COMPILER", "") not in ("", "0"):
+        return None
+    return shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+
+
+def threads() -> int:
+    """Threads for batch loops: ANALYSER_THREADS, else the machine's cores."""
+    return max(1, int(os.environ.get("ANALYSER_THREADS", os.cpu_count() or 1)))
+
+
+def code_version(*modules) -> str:
+    """A hash of the source files of ``modules``: a cache key part that changes with the generator's code."""
+    h = hashlib.sha256(CODEGEN_VERSION.encode())
+    for m in modules:
+        h.update(Path(m.__file__).read_bytes())
+    return h.hexdigest()[:12]
+
+
+def compile_c(source: str | Callable[[], str], label: str, key: str | None = None) -> ctypes.CDLL | None:
+    """Compile C ``source`` into a shared library, cached on disk; None without a compiler.
+
+    ``source`` may be a callable producing the source: with a ``key``, it is only called
+    when the library for that key is not cached yet. Without a key, the key is the hash
+    of the source. OpenMP is used where the compiler has it.
+    """
+    cc = compiler()
+    if cc is None:
+        return None
+    if key is None:
+        source = source() if callable(source) else source
+        key = hashlib.sha256(source.encode()).hexdigest()[:24]
+    folder = cache_dir() / "lib"
+    folder.mkdir(parents=True, exist_ok=True)
+    key = hashlib.sha256(f"{CODEGEN_VERSION} {cc} {key}".encode()).hexdigest()[:24]
+    lib_path = folder / f"{label}-{key}.so"
+    if not lib_path.exists():
+        text = source() if callable(source) else source
+        with tempfile.TemporaryDirectory(dir=folder) as tmp:
+            src = Path(tmp) / f"{label}.c"
+            src.write_text(text)
+            tmp_lib = Path(tmp) / "lib.so"
+            for flags in (["-fopenmp"], []):  # without libgomp, one thread
+                cmd = [cc, "-O3", "-fPIC", "-shared", *flags, str(src), "-o", str(tmp_lib), "-lm"]
+                if subprocess.run(cmd, capture_output=True).returncode == 0:
+                    break
+            else:
+                return None
+            os.replace(tmp_lib, lib_path)  # atomic: a reader never sees half a library
+    return ctypes.CDLL(str(lib_path))

@@ -1,0 +1,102 @@
+"""Sound enclosures of sympy expressions over many boxes at once: `IntervalFunction`.
+
+`IntervalFunction(exprs, symbols)` reads the (common-subexpression-eliminated) sympy trees
+once; calling it on boxes lo, hi of shape (N, k) returns enclosures lo, hi of shape (N, m):
+for every point of each box, each expression's value lies in its enclosure. The
+enclosures are computed by compiled C (`analyser.numerics.interval_c`) where a compiler is
+found, else by numpy (`analyser.numerics.interval`); both apply the same operations with
+the same outward rounding.
+
+`mean_value=True` adds the centred (mean-value) form f(c) + grad f(box) . (box - c),
+intersected with the natural enclosure: its overestimation shrinks quadratically with the
+box, which keeps the band of undecided cells along a surface thin.
+
+Examples
+--------
+>>> x, y = sp.symbols("x y")
+>>> f = IntervalFunction([x * y - x], [x, y])
+>>> f(np.array([[0.0, 1.0]]), np.array([[1.0, 2.0]]))   # x in [0, 1], y in [1, 2]
+(array([[-0...]]), array([[1...]]))
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+import sympy as sp
+
+from ..model.errors import RobotError
+from .interval import SUPPORTED_FUNCTIONS, _add, _down, _mul, _up, evaluate_plan
+from .interval_c import compile_intervals
+
+__all__ = ["IntervalFunction"]
+
+
+class IntervalFunction:
+    """Enclosures of ``exprs`` over boxes of ``symbols``: call with lo, hi of shape (N, k).
+
+    ``backend`` says which evaluates ("c" or "numpy"); ``compiled=False`` forces numpy.
+    ``key`` (the robot's fingerprint, the expressions' role, the generator's version) lets
+    a cached compiled library be loaded without the symbolic work of writing its source.
+    """
+
+    CHUNK = 8192  # boxes per numpy pass: the temporaries stay in cache
+
+    def __init__(self, exprs, symbols, mean_value: bool = False, compiled: bool = True, key: str | None = None):
+        self.symbols = tuple(symbols)
+        self.exprs = tuple(sp.sympify(e) for e in exprs)
+        for e in self.exprs:
+            for node in sp.preorder_traversal(e):
+                if node.is_Function and type(node) not in SUPPORTED_FUNCTIONS:
+                    raise RobotError(f"interval evaluation does not support {type(node).__name__} (in {e})")
+        self.mean_value = mean_value
+        self._c = compile_intervals(self, key) if compiled else None
+        self.backend = "numpy" if self._c is None else "c"
+
+    @property
+    def n_out(self) -> int:
+        return len(self.exprs)
+
+    @cached_property
+    def gradients(self) -> tuple:
+        """d expr_j / d symbol_i, row-major (j, i), for the centred form."""
+        return tuple(sp.diff(e, s) for e in self.exprs for s in self.symbols) if self.mean_value else ()
+
+    @cached_property
+    def plan(self):
+        """The common-subexpression-eliminated expressions: (replacements, reduced)."""
+        return sp.cse(self.exprs, optimizations="basic")
+
+    @cached_property
+    def gradient_plan(self):
+        return sp.cse(self.gradients, optimizations="basic") if self.mean_value else None
+
+    def __call__(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        lo = np.ascontiguousarray(lo, dtype=float)
+        hi = np.ascontiguousarray(hi, dtype=float)
+        if self._c is not None:
+            return self._c(lo, hi)
+        if len(lo) > self.CHUNK:
+            parts = [self(lo[i:i + self.CHUNK], hi[i:i + self.CHUNK]) for i in range(0, len(lo), self.CHUNK)]
+            return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # infinities are valid bounds
+            out_lo, out_hi = evaluate_plan(self.plan, self.symbols, lo, hi)
+            if not self.mean_value:
+                return out_lo, out_hi
+            mlo, mhi = self._centred(lo, hi)
+            return np.maximum(out_lo, mlo), np.minimum(out_hi, mhi)
+
+    def _centred(self, lo, hi):
+        c = (lo + hi) / 2
+        f_lo, f_hi = evaluate_plan(self.plan, self.symbols, c, c)
+        g_lo, g_hi = evaluate_plan(self.gradient_plan, self.symbols, lo, hi)
+        k = len(self.symbols)
+        d = (_down(lo - c), _up(hi - c))
+        for j in range(len(self.exprs)):
+            for i in range(k):
+                t = _mul((g_lo[:, j * k + i], g_hi[:, j * k + i]), (d[0][:, i], d[1][:, i]))
+                f_lo[:, j], f_hi[:, j] = _add((f_lo[:, j], f_hi[:, j]), t)
+        return f_lo, f_hi
+
+
