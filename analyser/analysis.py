@@ -2,23 +2,17 @@
 
     2.2   the workspace tree W over the pose box (octree model)
     2.3   the type-1 and type-2 singular sets, as leaf sets of W
-    3.1   the reachable joint space Q = g(W), from the image of the singular surface
+    3.1   the reachable joint space Q: the band covering g(S), and the joint-space domains
     4     the characteristic surfaces S_c, with W refined around them
     3.1   the aspects: components of W minus the singular surface
-    5.1   the basic regions, basic components and joint-space domains
+    5.1   the DKM count of every domain, measured; the sheets of solutions over each domain
+          (Q side) and the fragments of WA - S_c (W side): the basic regions and components
     5.2   the uniqueness domains
-    5     sampled checks of Proposition 1 and Theorem 1
+    5     sampled checks of Proposition 1 and Theorems 1 and 2
 
 This is the only module that sequences the steps. Each step takes values and returns
-values, and is a function of its own module, callable alone from a research script:
-
->>> kin = compile_robot(load_robot("rpr3"))
->>> ws = build_workspace(kin, depth=6)                          # 2.2, 2.3
->>> lo, hi = ws.tree.bounds(ws.may_meet_singular)
->>> js = build_joint_space(kin, lo, hi, depth=7)                 # 3.1
->>> ws_c, image_domain = characteristic_surfaces(kin, ws, js)    # 4
->>> aspects = find_aspects(ws_c)                                 # 3.1
->>> domains = find_domains(ws_c, aspects, image_domain, js)      # 5
+values, and is a function of its own module, callable alone from a research script
+(`examples/steps.py` runs them one by one).
 """
 
 from __future__ import annotations
@@ -33,8 +27,11 @@ from .result import Analysis
 from .sets.aspects import find_aspects
 from .sets.characteristic import characteristic_surfaces
 from .sets.checks import check_domains
-from .sets.domains import find_domains, solutions_per_aspect
-from .sets.jointspace import build_joint_space
+from .sets.domains import find_domains, kept_domains
+from .sets.jointspace import build_domains
+from .sets.sampling import dkm_solutions, measure_domains
+from .sets.sheets import carry_sheets
+from .sets.singular_image import mark_singular_image, singular_pieces
 from .sets.workspace import build_workspace
 
 __all__ = ["analyse"]
@@ -52,33 +49,43 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | None 
     o = PRESETS["default"] if options is None else options
     rng = np.random.default_rng(o.seed)
     log = Progress(progress)
+    n = robot.n
     with log.step("compile"):
         kin = compile_robot(robot)
-        kin.enclosure(centred=False), kin.enclosure(centred=o.mean_value)
+        kin.enclosure(centred=False), kin.enclosure(centred=o.mean_value), kin.g_jacobian_enclosure()
     with log.step("workspace"):
-        ws = build_workspace(kin, o.depth, o.min_depth, o.mean_value, progress=log.levels("workspace"))
+        ws = build_workspace(kin, o.depth, o.min_depth, o.mean_value, progress=log.levels("workspace"),
+                             singular_depth=o.w_singular_depth())
     with log.step("joint space"):
+        lo_q, hi_q = np.array(robot.joint_limits, dtype=float).T
+        fine = o.q_depth(n)
         lo, hi = ws.tree.bounds(ws.may_meet_singular)
-        js = build_joint_space(kin, lo, hi, o.q_depth(robot.n), o.band_cells, o.count_samples, rng,
-                               o.mean_value, o.dkm_seed)
+        pieces = singular_pieces(kin, lo, hi, o.band_remainder * (hi_q - lo_q) / (1 << fine), mean_value=o.mean_value)
+        band = mark_singular_image(pieces, lo_q, hi_q, fine)
+        js = build_domains(band, lo_q, hi_q, fine)
     with log.step("characteristic surfaces"):
-        ws, image_domain = characteristic_surfaces(kin, ws, js, o.characteristic_levels, o.mean_value,
+        ws, image_domain = characteristic_surfaces(kin, ws, js, o.depth, o.sc_depth(), o.mean_value,
                                                    progress=log.levels("workspace refined around S_c"))
     with log.step("aspects"):
         aspects = find_aspects(ws, o.speck_fraction)
+        aspect_of = lambda X: aspects.of_leaves(ws.tree.locate(X))
+    with log.step("domain counts"):
+        kept = kept_domains(js, o.speck_fraction / 2)   # below half the threshold of the box: specks
+        counts = measure_domains(kin, js, kept, aspect_of, len(aspects.aspects), o.count_samples, rng, o.dkm_seed)
+        js = js.with_counts(counts)
+    with log.step("sheets"):
+        seeds = lambda q: _solutions_per_point(kin, q, o.dkm_seed)
+        sheets = carry_sheets(kin, js, seeds, kept, aspect_of, o.crossings_per_pair, rng)
     with log.step("basic regions and domains"):
-        expected = solutions_per_aspect(kin, ws, aspects, js, rng, o.count_samples, o.dkm_seed)
-        domains = find_domains(ws, aspects, image_domain, js, o.region_fraction, expected=expected)
+        domains = find_domains(kin, ws, aspects, image_domain, js, counts, sheets, o.speck_fraction)
     with log.step("checks"):
-        checks = check_domains(kin, ws, js, domains, o.check_samples, o.check_margin, rng, dkm_seed=o.dkm_seed)
-        splits: list = []
-        for _ in range(3):  # Theorem 1 fails where a region holds two solutions: cut it, check again
-            if not checks["double_covered_leaves"]:
-                break
-            splits += [tuple(p) for p in checks["double_covered_leaves"]]
-            domains = find_domains(ws, aspects, image_domain, js, o.region_fraction, expected=expected,
-                                   splits=splits)
-            checks = check_domains(kin, ws, js, domains, o.check_samples, o.check_margin, rng,
-                                   dkm_seed=o.dkm_seed)
+        checks = check_domains(kin, ws, js, domains, sheets, o.check_samples, rng, dkm_seed=o.dkm_seed)
     return Analysis(robot=robot, options=o, workspace=ws, aspects=aspects, joint_space=js,
-                    image_domain=image_domain, domains=domains, checks=checks, timings=dict(log.timings))
+                    image_domain=image_domain, domains=domains, sheets_summary=sheets.summary(),
+                    checks=checks, timings=dict(log.timings), pieces=len(pieces))
+
+
+def _solutions_per_point(kin, q, dkm_seed):
+    sols = dkm_solutions(kin, q, dkm_seed)
+    split = np.searchsorted(sols.owner, np.arange(1, len(q)))
+    return np.split(sols.poses, split)

@@ -21,47 +21,59 @@ __all__ = ["Options", "PRESETS", "with_options"]
 class Options:
     """What an analysis computes, and how finely.
 
-    depth : the workspace tree's depth (at most 2^depth cells per axis).
-    joint_depth : the joint-space grid's depth (None: depth + 1, at most 2^24 cells).
-    characteristic_levels : levels of refinement beyond depth around the characteristic surfaces.
+    depth : the workspace tree's depth (2^depth cells per axis at most), where W is classified.
+    singular_depth : the depth of W's leaves where the singular surface may pass (None: depth + 2),
+        so that the aspects' boundary is thin.
+    joint_depth : the fine joint grid's depth, where the band covering g(S) lies (None: depth + 3,
+        at most 33 // n).
+    band_remainder : the second-order remainder of the affine image of a singular piece, in fine
+        joint cells: the band's thickness beyond the cells g(S) crosses.
+    characteristic_depth : the depth to which leaves straddling S_c are refined (None: depth).
     min_depth : levels subdivided before any classification.
     mean_value : add the centred interval form where the natural one does not decide.
-    band_cells : the width, in joint cells, of the image enclosures that mark the band covering g(S).
-    speck_fraction : components below this fraction of vol W are specks, not aspects.
+    speck_fraction : aspects below this fraction of vol W, and joint-space domains below this
+        fraction of vol Q, are specks: reported apart.
     count_samples : joint vectors solved per joint-space domain to measure its DKM count.
-    region_fraction : basic regions below this fraction of their aspect are slivers.
-    check_samples : joint vectors drawn for the checks of Proposition 1 and Theorem 1.
-    check_margin : their distance to the band around g(S), in joint cells.
-    seed : seeds the samples (domain counts, checks).
+    crossings_per_pair : lines tracked across g(S) per pair of neighbouring domains.
+    check_samples : joint vectors drawn uniformly in the joint box for the checks.
+    seed : seeds the samples (domain counts, crossings, checks).
     dkm_seed : seeds the monodromy loops of the DKM start system.
     """
     depth: int = 7
+    singular_depth: int | None = None
     joint_depth: int | None = None
-    characteristic_levels: int = 1
+    band_remainder: float = 0.15
+    characteristic_depth: int | None = None
     min_depth: int = 2
     mean_value: bool = True
-    band_cells: float = 2.0
     speck_fraction: float = 1e-4
     count_samples: int = 3
-    region_fraction: float = 1e-4
-    check_samples: int = 2000
-    check_margin: int = 1
+    crossings_per_pair: int = 12
+    check_samples: int = 10000
     seed: int = 0
     dkm_seed: int = DEFAULT_START_SEED
 
     def __post_init__(self):
-        if not isinstance(self.depth, int) or not 1 <= self.depth <= 12:
-            raise InputError(f"depth must be an integer from 1 to 12, got {self.depth!r}")
-        if self.joint_depth is not None and not 1 <= self.joint_depth <= 12:
-            raise InputError(f"joint_depth must be from 1 to 12, got {self.joint_depth!r}")
-        if self.band_cells <= 0 or self.count_samples < 1 or not 0 <= self.speck_fraction < 1:
-            raise InputError("band_cells must be > 0, count_samples >= 1 and 0 <= speck_fraction < 1")
+        for name in ("depth", "singular_depth", "joint_depth", "characteristic_depth"):
+            v = getattr(self, name)
+            if v is not None and (not isinstance(v, int) or not 1 <= v <= 16):
+                raise InputError(f"{name} must be an integer from 1 to 16, got {v!r}")
+        if not self.band_remainder > 0:
+            raise InputError(f"band_remainder must be > 0, got {self.band_remainder!r}")
+        if self.count_samples < 1 or self.check_samples < 0 or not 0 <= self.speck_fraction < 1:
+            raise InputError("count_samples must be >= 1, check_samples >= 0 and 0 <= speck_fraction < 1")
+
+    def w_singular_depth(self) -> int:
+        return max(self.depth, self.depth + 2 if self.singular_depth is None else self.singular_depth)
 
     def q_depth(self, n: int) -> int:
-        """The joint grid's depth for an n-DOF robot."""
+        """The fine joint grid's depth for an n-DOF robot."""
         if self.joint_depth is not None:
             return self.joint_depth
-        return min(self.depth + 1, 24 // n)
+        return max(1, min(self.depth + 3, 33 // n))
+
+    def sc_depth(self) -> int:
+        return self.depth if self.characteristic_depth is None else self.characteristic_depth
 
     def key(self) -> str:
         """A hash of every option: with the robot's fingerprint, the key of a cached analysis."""

@@ -137,7 +137,7 @@ def find_path(analysis, kinematics: Kinematics, q, start: int, goal: int, margin
     tr = track(kinematics, Xs, qt)
     arrived = tr.ok and np.abs(wrap_pose(robot, Xg - tr.poses[-1])).max() < 1e-6
     # the joint-space domains crossed, in order: the band around g(S) between them is left out
-    comp = lookup(analysis.joint_space.domain, analysis.joint_space.tree.locate(qt))
+    comp = analysis.joint_space.locate(qt)
     comp = comp[comp >= 0]
     domains = tuple(int(v) for k_, v in enumerate(comp) if k_ == 0 or v != comp[k_ - 1])
     return TrajectoryResult(found=bool(arrived), reason="" if arrived else "continuation did not arrive at the goal",

@@ -3,6 +3,9 @@
 An `Analysis` prints a summary a researcher can paste into a paper (`summary_text`), gives
 the same as JSON (`summary`), and is saved as ``analysis.npz`` (the arrays) and
 ``analysis.json`` (the rest), both written atomically, and loaded back without recomputing.
+Every count it reports is measured: a joint-space domain's solutions by the DKM at joint
+vectors inside it, its regions by the sheets of solutions over it; where steps disagree,
+`problems` says so and the command line exits with a distinct code.
 """
 
 from __future__ import annotations
@@ -18,14 +21,14 @@ from .model.loader import load_robot
 from .model.robot import Robot
 from .numerics.cache import atomic_write_json, save_npz_atomic
 from .options import Options
-from .sets.aspects import Aspect, Aspects
+from .sets.aspects import Aspects
 from .sets.domains import Domains
 from .sets.jointspace import JointSpace
 from .sets.workspace import CLASS_NAMES, Workspace
 
 __all__ = ["Analysis", "FORMAT_VERSION"]
 
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 
 
 def _r(v: float) -> float:
@@ -43,16 +46,53 @@ class Analysis:
     joint_space: JointSpace
     image_domain: np.ndarray   # (N,) per W leaf: the domain of its image; -1 S_c, -2 not in an aspect
     domains: Domains
+    sheets_summary: dict
     checks: dict
     timings: dict = field(default_factory=dict)
+    pieces: int = 0
+
+    # --- measures -------------------------------------------------------------------------
+    def shares(self) -> dict:
+        """The share of W in neither aspect, and of Q in no domain (from the cells, and from the
+        check samples: joint vectors with a DKM solution that fall in the band)."""
+        ws, js = self.workspace, self.joint_space
+        vol_w = ws.volume()
+        in_aspects = sum(a.volume for a in self.aspects.aspects) + sum(a.volume for a in self.aspects.specks)
+        c = self.checks
+        return {"w_in_neither_aspect": _r(1 - in_aspects / vol_w) if vol_w else 0.0,
+                "q_band_cells": _r(js.band_volume() / js.reachable_volume()) if js.reachable_volume() else 0.0,
+                "q_in_no_domain_sampled": _r(c["in_band_and_q"] / c["in_q"]) if c.get("in_q") else 0.0}
+
+    def problems(self) -> list[str]:
+        """What the steps say about each other that is not as it should be: empty when the analysis
+        is consistent. Each item is one sentence."""
+        out = []
+        d, c = self.domains, self.checks
+        if not d.joint_domains:
+            out.append("no joint-space domain with solutions was found")
+        if c["checked"] == 0:
+            out.append("the checks ran on no joint vector outside the band")
+        for k in ("count_mismatch", "wrong_domain", "two_in_one_region", "two_in_one_uniqueness_domain",
+                  "w_q_disagreement"):
+            if c[k]:
+                out.append(f"checks: {c[k]} joint vectors with {k.replace('_', ' ')} (by domain: {c['by_domain'][k]})")
+        for item in d.disagreements:
+            if item["kind"] in ("adjacency_only_on_w_side",):
+                continue  # the W side's thick S_c band joins territories: reported, not a contradiction
+            out.append("inventory: " + ", ".join(f"{k} {v}" for k, v in item.items()))
+        for jd in d.joint_domains:
+            if jd.solutions and not any(r.domain == jd.id for r in d.regions):
+                out.append(f"D{jd.id} has {jd.solutions} DKM solutions but no basic region")
+        tiny = [a for a in self.aspects.aspects if a.leaves <= 1]
+        if tiny:
+            out.append(f"{len(tiny)} aspects of a single leaf: the tree is too coarse")
+        return out
 
     # --- summaries ------------------------------------------------------------------------
     def summary(self) -> dict:
         """The summary as a JSON-ready dict (``summary.json``)."""
-        ws, js = self.workspace, self.joint_space
+        ws, js, d = self.workspace, self.joint_space, self.domains
         lo, hi = ws.volume_bounds()
-        comp_vol = np.bincount(np.maximum(js.domain, 0), weights=js.tree.volumes() * (js.domain >= 0),
-                               minlength=len(js.counts))
         return {
             "robot": self.robot.name,
             "robot_fingerprint": self.robot.fingerprint(),
@@ -67,63 +107,84 @@ class Analysis:
                 "undecided_leaves": int(ws.undecided.sum()),
             },
             "joint_space": {
-                "volume": _r(js.volume()), "box_volume": _r(js.box_volume()), "leaves": len(js.tree),
-                "singular_image_leaves": int(js.singular_image.sum()),
-                "components": [{"id": k, "solutions": int(c), "volume": _r(v),
-                                "count_disagreements": int(d)}
-                               for k, (c, v, d) in enumerate(zip(js.counts, comp_vol, js.count_disagreements))],
+                "volume": _r(js.reachable_volume()), "box_volume": _r(js.box_volume()),
+                "levels": [js.coarse, js.fine], "band_cells": js.band_cells, "band_volume": _r(js.band_volume()),
+                "singular_pieces": self.pieces, "mixed_blocks": int(len(js.blocks)),
+                "components": int(js.n_domains),
             },
+            "shares": self.shares(),
             "aspects": [_aspect_json(a) for a in self.aspects.aspects],
-            "specks": [_aspect_json(a) for a in self.aspects.specks],
+            "aspect_specks": [_aspect_json(a) for a in self.aspects.specks],
             "characteristic_leaves": int(((self.image_domain == -1) & (self.aspects.label >= 0)).sum()),
-            **_domains_json(self.domains),
+            "joint_space_domains": [{"id": j.id, "solutions": j.solutions,
+                                     "solutions_per_aspect": list(j.solutions_per_aspect),
+                                     "regions": list(j.regions), "regions_per_aspect": list(j.regions_per_aspect),
+                                     "volume": _r(j.volume), "clean_volume": _r(j.clean_volume),
+                                     "count_disagreements": j.count_disagreements} for j in d.joint_domains],
+            "domain_specks": {"count": len(d.specks), "volume": _r(sum(s[2] for s in d.specks))},
+            "basic_regions": [{"id": r.id, "aspect": r.aspect, "domain": r.domain, "sheets": list(r.sheets),
+                               "volume": _r(r.volume), "leaves": r.leaves, "fragments": r.fragments}
+                              for r in d.regions],
+            "region_adjacency": [list(p) for p in d.adjacency],
+            "region_adjacency_w_side": [list(p) for p in d.w_adjacency],
+            "uniqueness_domains": [{"id": u.id, "aspect": u.aspect, "regions": list(u.regions),
+                                    "volume": _r(u.volume)} for u in d.uniqueness_domains],
+            "uniqueness_lower_bound": list(d.lower_bound),
+            "uniqueness_exact": list(d.exact),
+            "fragments": {"labelled": d.fragments, "joined_by_continuation": dict(d.joined)},
+            "sheets": self.sheets_summary,
+            "disagreements": list(d.disagreements),
+            "problems": self.problems(),
             "checks": self.checks,
             "timings": dict(self.timings),
         }
 
     def summary_text(self) -> str:
         """A short summary, the same for the same robot, options and seed (no timings)."""
-        r, o, ws, js = self.robot, self.options, self.workspace, self.joint_space
+        r, o, ws, js, d = self.robot, self.options, self.workspace, self.joint_space, self.domains
         s = self.summary()
-        w, q = s["workspace"], s["joint_space"]
+        w, q, sh = s["workspace"], s["joint_space"], s["shares"]
         lines = [f"robot {r.name}: {r.n} DOF, pose ({', '.join(s['pose'])}), joints ({', '.join(s['joints'])})",
-                 f"options: depth {o.depth} ({1 << o.depth} cells per axis) + {o.characteristic_levels} around S_c, "
-                 f"joint depth {o.q_depth(r.n)}, seed {o.seed}",
+                 f"options: W depth {o.depth} ({1 << o.depth} cells per axis), {o.w_singular_depth()} around S, "
+                 f"{o.sc_depth()} around S_c; joint grid {1 << js.fine} cells per axis around g(S); seed {o.seed}",
                  f"workspace W: volume {w['volume']:.6g} (certified {w['volume_bounds'][0]:.6g} .. "
                  f"{w['volume_bounds'][1]:.6g}), {w['leaves']:,} leaves",
                  f"  type-2 singular leaves {w['type2_singular_leaves']:,}, type-1 singular leaves "
-                 f"{w['type1_singular_leaves']:,}, undecided at full depth {w['undecided_leaves']:,}",
+                 f"{w['type1_singular_leaves']:,}; W in neither aspect {100 * sh['w_in_neither_aspect']:.2f} %",
                  f"joint space Q: volume {q['volume']:.6g} of the joint box {q['box_volume']:.6g} "
-                 f"({100 * q['volume'] / q['box_volume']:.1f} %), {q['leaves']:,} leaves"]
-        by_count: dict[int, list[float]] = {}
-        for c in q["components"]:
-            by_count.setdefault(c["solutions"], []).append(c["volume"])
-        lines.append(f"  Q - g(S): {len(q['components'])} components; by number of DKM solutions: "
-                     + ", ".join(f"{k}: {len(v)} (volume {sum(v):.4g})" for k, v in sorted(by_count.items())))
+                 f"({100 * q['volume'] / q['box_volume']:.1f} %); g(S) covered by {q['band_cells']:,} fine cells "
+                 f"from {q['singular_pieces']:,} pieces of S",
+                 f"  Q in no domain: {100 * sh['q_band_cells']:.2f} % by cells, {100 * sh['q_in_no_domain_sampled']:.2f} % "
+                 f"of the sampled joint vectors with a solution"]
         total = ws.volume()
         lines.append(f"aspects: {len(self.aspects.aspects)}")
         for a in self.aspects.aspects:
             lines.append(f"  WA{a.id + 1}: det A {'>' if a.sign > 0 else '<'} 0, volume {a.volume:.6g} "
                          f"({100 * a.volume / total:.1f} % of W), {a.leaves:,} leaves")
         if self.aspects.specks:
-            lines.append(f"specks (components below {100 * o.speck_fraction:g} % of W, kept apart): "
-                         f"{len(self.aspects.specks)}, total volume {sum(a.volume for a in self.aspects.specks):.3g}")
-        d = self.domains
-        lines.append(f"characteristic surfaces: {s['characteristic_leaves']:,} leaves")
-        per_aspect = [sum(1 for r in d.regions if r.aspect == a.id) for a in self.aspects.aspects]
-        lines.append(f"basic regions: {len(d.regions)} ({' + '.join(map(str, per_aspect))} by aspect), "
-                     f"plus {len(d.slivers)} slivers below {100 * o.region_fraction:g} % of their aspect "
-                     f"(volume {sum(r.volume for r in d.slivers):.3g}); {d.merged_fragments} fragments pinched by S_c merged, "
-                     f"{d.split_regions} regions split (two solutions in one)")
-        by_sol: dict[int, int] = {}
+            lines.append(f"  aspect specks (below {100 * o.speck_fraction:g} % of W, kept apart): "
+                         f"{len(self.aspects.specks)}, volume {sum(a.volume for a in self.aspects.specks):.3g}")
+        by_count: dict[int, list[float]] = {}
         for jd in d.joint_domains:
-            by_sol[jd.solutions] = by_sol.get(jd.solutions, 0) + 1
-        lines.append(f"joint-space domains: {len(d.joint_domains)}; by number of solutions: "
-                     + ", ".join(f"{k}: {v}" for k, v in sorted(by_sol.items())))
+            by_count.setdefault(jd.solutions, []).append(jd.volume)
+        lines.append(f"joint-space domains: {len(d.joint_domains)}; by DKM count (measured): "
+                     + ", ".join(f"{k}: {len(v)} (volume {sum(v):.4g})" for k, v in sorted(by_count.items())))
+        sp = s["domain_specks"]
+        if sp["count"]:
+            lines.append(f"  domain specks (below {100 * o.speck_fraction:g} % of Q, kept apart, not counted): "
+                         f"{sp['count']}, volume {sp['volume']:.3g}")
         for jd in d.joint_domains:
-            mark = "" if jd.solutions == jd.dkm_solutions else f" (solve_dkm counts {jd.dkm_solutions})"
-            lines.append(f"  D{jd.id}: {jd.solutions} solutions ({' + '.join(map(str, jd.solutions_per_aspect))}"
-                         f" by aspect), volume {jd.volume:.4g}{mark}")
+            mark = "" if jd.regions_per_aspect == jd.solutions_per_aspect else \
+                f"  <- {'+'.join(map(str, jd.regions_per_aspect))} regions"
+            lines.append(f"  D{jd.id}: {jd.solutions} solutions ({' + '.join(map(str, jd.solutions_per_aspect))} "
+                         f"by aspect), {len(jd.regions)} basic regions, volume {jd.volume:.4g}{mark}")
+        per_aspect = [sum(1 for x in d.regions if x.aspect == a.id) for a in self.aspects.aspects]
+        joined = sum(d.joined.values())
+        lines.append(f"basic regions: {len(d.regions)} ({' + '.join(map(str, per_aspect))} by aspect), from the sheets "
+                     f"of solutions over each domain; W side: {d.fragments} fragments of WA - S_c"
+                     + (f", {joined} joined by continuation" if joined else ""))
+        lines.append(f"region adjacency across S_c: {len(d.adjacency)} pairs (tracked across g(S)); "
+                     f"W side: {len(d.w_adjacency)}")
         for a in self.aspects.aspects:
             groups = [u for u in d.uniqueness_domains if u.aspect == a.id]
             lines.append(f"uniqueness domains in WA{a.id + 1}: {len(groups)} (lower bound {d.lower_bound[a.id]}, "
@@ -131,14 +192,15 @@ class Analysis:
                          f"{'exact minimum' if d.exact[a.id] else 'heuristic: the greedy fallback'})")
         lines.append(f"uniqueness domains: {len(d.uniqueness_domains)}")
         c = self.checks
-        lines.append(f"checks on {c['samples']} joint vectors {c['margin_cells']} joint cell(s) clear of g(S): "
+        lines.append(f"checks on {c['samples']:,} joint vectors uniform in the joint box ({c['checked']:,} in domains, "
+                     f"{c['in_band']} in the band, {c['in_specks']} in specks): "
                      + ", ".join(f"{k.replace('_', ' ')} {c[k]}" for k in
                                  ("count_mismatch", "wrong_domain", "two_in_one_region",
-                                  "two_in_one_uniqueness_domain", "unresolved")))
-        where = c.get("by_domain", {}).get("count_mismatch", {})
-        if where:
-            lines.append("  count mismatches by joint-space domain: "
-                         + ", ".join(f"D{d}: {n}" for d, n in sorted(where.items(), key=lambda kv: int(kv[0]))))
+                                  "two_in_one_uniqueness_domain", "w_q_disagreement", "unresolved")))
+        problems = self.problems()
+        lines.append("consistency: " + ("every count confirmed, no contradiction" if not problems else
+                                        f"{len(problems)} PROBLEMS:"))
+        lines += [f"  ! {p}" for p in problems]
         return "\n".join(lines)
 
     def __repr__(self) -> str:
@@ -154,7 +216,7 @@ class Analysis:
         save_npz_atomic(folder / "analysis.npz", **arrays)
         meta = {"format": FORMAT_VERSION, "robot": self.robot.name, "robot_fingerprint": self.robot.fingerprint(),
                 "options": asdict(self.options), **self.aspects.to_json(), "domains": self.domains.to_json(),
-                "checks": self.checks, "timings": self.timings}
+                "sheets": self.sheets_summary, "checks": self.checks, "timings": self.timings, "pieces": self.pieces}
         atomic_write_json(folder / "analysis.json", meta)
 
     @classmethod
@@ -182,27 +244,9 @@ class Analysis:
             return cls(robot=robot, options=Options(**meta["options"]), workspace=Workspace.from_arrays(data),
                        aspects=Aspects.from_saved(data, meta), joint_space=JointSpace.from_arrays(data),
                        image_domain=np.asarray(data["image_domain"]), domains=Domains.from_saved(data, meta["domains"]),
-                       checks=meta["checks"], timings=meta.get("timings", {}))
+                       sheets_summary=meta["sheets"], checks=meta["checks"], timings=meta.get("timings", {}),
+                       pieces=meta.get("pieces", 0))
 
 
-def _aspect_json(a: Aspect) -> dict:
+def _aspect_json(a) -> dict:
     return {"id": a.id, "sign": a.sign, "volume": _r(a.volume), "leaves": a.leaves}
-
-
-def _domains_json(d: Domains) -> dict:
-    """The regions and domains in the summary (volumes rounded)."""
-    return {
-        "basic_regions": [{"id": r.id, "aspect": r.aspect, "volume": _r(r.volume), "domain": r.domain,
-                           "leaves": r.leaves} for r in d.regions],
-        "joint_space_domains": [{"id": j.id, "solutions": j.solutions,
-                                 "solutions_per_aspect": list(j.solutions_per_aspect),
-                                 "dkm_solutions": j.dkm_solutions, "volume": _r(j.volume),
-                                 "regions": list(j.regions)} for j in d.joint_domains],
-        "uniqueness_domains": [{"id": u.id, "aspect": u.aspect, "regions": list(u.regions),
-                                "volume": _r(u.volume)} for u in d.uniqueness_domains],
-        "sliver_regions": len(d.slivers),
-        "merged_fragments": d.merged_fragments,
-        "split_regions": d.split_regions,
-        "uniqueness_lower_bound": list(d.lower_bound),
-        "uniqueness_exact": list(d.exact),
-    }

@@ -14,22 +14,40 @@ from analyser import compile_robot, load_robot
 from analyser.sets.aspects import find_aspects
 from analyser.sets.characteristic import characteristic_surfaces
 from analyser.sets.checks import check_domains
-from analyser.sets.domains import find_domains
-from analyser.sets.jointspace import build_joint_space
+from analyser.sets.domains import find_domains, kept_domains
+from analyser.sets.jointspace import build_domains
+from analyser.sets.sampling import dkm_solutions, measure_domains
+from analyser.sets.sheets import carry_sheets
+from analyser.sets.singular_image import mark_singular_image, singular_pieces
 from analyser.sets.workspace import build_workspace
 
 depth = int(sys.argv[1]) if len(sys.argv) > 1 else 6
+rng = np.random.default_rng(0)
 kin = compile_robot(load_robot("rpr3"))
-ws = build_workspace(kin, depth)                                     # 2.2-2.3: W and its singular leaves
+ws = build_workspace(kin, depth, singular_depth=depth + 2)         # 2.2-2.3: W and its singular leaves
 print(f"W: {len(ws.tree):,} leaves, volume {ws.volume():.1f}, {len(ws.singular):,} type-2 singular leaves")
+
+jlo, jhi = np.array(kin.robot.joint_limits).T                       # 3.1: the band over g(S), the domains
+fine = depth + 3
 lo, hi = ws.tree.bounds(ws.may_meet_singular)
-js = build_joint_space(kin, lo, hi, depth + 1)                       # 3.1: Q and its domains
-print(f"Q: volume {js.volume():.1f}; {len(js.counts)} components of Q - g(S), DKM counts {sorted(set(js.counts.tolist()))}")
-ws, image_domain = characteristic_surfaces(kin, ws, js)              # 4: S_c, W refined around it
-aspects = find_aspects(ws)                                           # 3.1: the aspects
+pieces = singular_pieces(kin, lo, hi, 0.15 * (jhi - jlo) / (1 << fine))
+js = build_domains(mark_singular_image(pieces, jlo, jhi, fine), jlo, jhi, fine)
+print(f"Q: {len(pieces):,} pieces of S cover g(S) with {js.band_cells:,} cells; {js.n_domains} components")
+
+ws, image_domain = characteristic_surfaces(kin, ws, js, depth, depth)   # 4: S_c, W refined around it
+aspects = find_aspects(ws)                                              # 3.1: the aspects
 print(f"aspects: {[round(a.volume, 1) for a in aspects.aspects]}")
-domains = find_domains(ws, aspects, image_domain, js)                # 5: regions, domains, uniqueness domains
+
+aspect_of = lambda X: aspects.of_leaves(ws.tree.locate(X))              # 5.1: counts, sheets, regions
+kept = kept_domains(js, 5e-5)
+counts = measure_domains(kin, js, kept, aspect_of, len(aspects.aspects), 3, rng)
+js = js.with_counts(counts)
+seeds = lambda q: [s.poses[s.owner == i] for s in [dkm_solutions(kin, q)] for i in range(len(q))]
+sheets = carry_sheets(kin, js, seeds, kept, aspect_of, rng=rng)
+domains = find_domains(kin, ws, aspects, image_domain, js, counts, sheets)
+print("joint-space domains by DKM count:", sorted(j.solutions for j in domains.joint_domains))
 print(f"basic regions: {len(domains.regions)}, uniqueness domains: {len(domains.uniqueness_domains)}")
-report = check_domains(kin, ws, js, domains, 500, 1, np.random.default_rng(0))
-print(f"checks on {report['samples']} joint vectors: two in one region {report['two_in_one_region']}, "
-      f"wrong domain {report['wrong_domain']}")
+
+report = check_domains(kin, ws, js, domains, sheets, 1000, rng)        # 5: the sampled checks
+print(f"checks on {report['samples']} joint vectors: count mismatch {report['count_mismatch']}, "
+      f"two in one region {report['two_in_one_region']}, wrong domain {report['wrong_domain']}")

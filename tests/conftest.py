@@ -1,4 +1,4 @@
-"""Shared fixtures: compiled kinematics of the shipped robots, built once per test session.
+"""Shared fixtures: compiled kinematics of the shipped robots and analyses, built once per test session.
 
 The session uses its own cache folder, so the suite also checks the path from a clean
 machine: code generation, compilation and the start solutions of the homotopy.
@@ -14,7 +14,7 @@ sys.path.insert(0, str(Path(__file__).parent))  # the oracles beside the tests
 
 import pytest  # noqa: E402
 
-from analyser import compile_robot, load_robot  # noqa: E402
+from analyser import Options, analyse, compile_robot, load_robot  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -33,7 +33,12 @@ def rpr2():
 
 
 @pytest.fixture(scope="session")
+def rpr3_fast(rpr3):
+    """The analysis of the 3-RPR at the fast preset (depth 6; about 20 s)."""
+    return analyse(rpr3.robot, Options(depth=6), progress=False)
+
+
+@pytest.fixture(scope="session")
 def rpr3_default(rpr3):
-    """The full analysis of the 3-RPR at the default depth (about half a minute)."""
-    from analyser import Options, analyse
-    return analyse(rpr3.robot, Options(depth=7), progress=False)
+    """The analysis of the 3-RPR at the default preset (depth 7), the one the README reports."""
+    return analyse(rpr3.robot, Options(), progress=False)

@@ -13,8 +13,8 @@ from analyser.result import Analysis
 
 
 @pytest.fixture(scope="module")
-def rpr3_analysis(rpr3):
-    return analyse(rpr3.robot, Options(depth=6), progress=False)
+def rpr3_analysis(rpr3_fast):
+    return rpr3_fast
 
 
 def test_same_seed_same_summary(rpr3):
@@ -30,28 +30,29 @@ def test_summary_json_fields(rpr3_analysis):
     s = rpr3_analysis.summary()
     assert {"robot", "options", "workspace", "joint_space", "aspects", "timings"} <= set(s)
     assert {"volume", "leaves"} <= set(s["workspace"])
-    assert {"volume", "box_volume", "leaves"} <= set(s["joint_space"])
+    assert {"volume", "box_volume", "band_cells", "levels"} <= set(s["joint_space"])
+    assert {"w_in_neither_aspect", "q_band_cells", "q_in_no_domain_sampled"} <= set(s["shares"])
+    assert all({"solutions", "solutions_per_aspect", "regions", "volume"} <= set(j) for j in s["joint_space_domains"])
     assert all({"id", "sign", "volume", "leaves"} <= set(a) for a in s["aspects"])
     assert len(s["aspects"]) == 2
     assert s["joint_space"]["box_volume"] == 22.0**3
-    assert set(s["timings"]) >= {"workspace", "aspects", "joint space"}
+    assert set(s["timings"]) >= {"workspace", "aspects", "joint space", "sheets", "checks"}
+    assert s["problems"] == []
 
 
 def test_joint_space_has_no_holes(rpr3, rpr3_analysis):
-    """Every sampled joint vector with a DKM solution lies in Q; the count matches its component's."""
+    """Every sampled joint vector with a DKM solution lies in Q, and outside the band its DKM count
+    is its domain's: the band covers g(S) (a hole would join two domains of different counts)."""
     js = rpr3_analysis.joint_space
     rng = np.random.default_rng(11)
     q = rng.uniform(10, 32, size=(4000, 3))
     counts = solve_dkm(rpr3, q).counts
-    inside = js.contains(q)
-    assert np.all(inside[counts > 0])
-    leaf = js.tree.locate(q)
-    comp = js.domain[leaf]
-    away = comp >= 0                    # not in the band around g(S)
-    assert away.mean() > 0.6
-    np.testing.assert_array_equal(js.counts[comp[away]], counts[away])
-    # the overshoot: few joint vectors without solutions fall in Q, and only near g(S)
-    assert (inside & (counts == 0)).sum() <= 0.5 * (counts == 0).sum()
+    dom = js.locate(q)
+    assert np.all((dom == -1) | (js.counts[np.maximum(dom, 0)] >= 0) | (counts == 0))
+    away = dom >= 0
+    counted = away & (js.counts[np.maximum(dom, 0)] >= 0)
+    assert counted.mean() > 0.97
+    np.testing.assert_array_equal(js.counts[dom[counted]], counts[counted])
 
 
 def test_save_and_load(tmp_path, rpr3_analysis):
@@ -80,7 +81,8 @@ def test_cli_analyse_writes_summary_figures_and_exports(tmp_path, capsys, rpr2):
     assert "aspects: 2" in text
     summary = json.loads((out / "summary.json").read_text())
     assert summary["robot"] == "rpr2" and len(summary["aspects"]) == 2
-    for name in ("joint_space", "workspace", "singular", "aspects", "workspace_section", "joint_section"):
+    for name in ("joint_space", "workspace", "singular", "aspects", "workspace_section", "joint_section",
+                 "basic_regions", "basic_components", "uniqueness_domains", "domains_section"):
         assert (out / "figures" / f"{name}.png").stat().st_size > 1000
     assert (out / "workspace.vtu").exists() and (out / "joint_space.vtu").exists()
     assert (out / "summary.txt").read_text().strip() == text.split("\nfigures:")[0].strip()
@@ -90,13 +92,14 @@ def test_cli_analyse_writes_summary_figures_and_exports(tmp_path, capsys, rpr2):
 
 
 def test_cli_analyse_bad_section(capsys):
-    assert main(["analyse", "rpr2", "--depth", "5", "--q-section", "theta=3", "--out", "/tmp/analyser-bad"]) == 2
+    assert main(["analyse", "rpr2", "--depth", "5", "--q-section", "theta=3", "--out", "/tmp/analyser-bad",
+                 "--no-cache"]) == 2
     assert "section: 'theta' is not one of" in capsys.readouterr().err
 
 
 def test_progress_on_request(capsys, rpr2):
     analyse(rpr2.robot, Options(depth=5, check_samples=50), progress=True)
     err = capsys.readouterr().err
-    assert "workspace: level 3" in err and "joint space:" in err and "checks:" in err
+    assert "workspace: level 3" in err and "joint space:" in err and "sheets:" in err and "checks:" in err
     analyse(rpr2.robot, Options(depth=5, check_samples=50), progress=False)
     assert capsys.readouterr().err == ""

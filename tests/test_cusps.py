@@ -17,8 +17,8 @@ SECTION = {"rho1": 14.98}
 
 
 @pytest.fixture(scope="module")
-def cusps(rpr3, rpr3_default):
-    return cusp_points(rpr3_default, rpr3, SECTION)
+def cusps(rpr3, rpr3_fast):
+    return cusp_points(rpr3_fast, rpr3, SECTION)
 
 
 def test_cusps_of_the_section(cusps):
@@ -97,9 +97,9 @@ def test_a_loop_around_a_cusp_changes_the_assembly_mode(rpr3, cusps):
     assert changed >= len(cusps.q)
 
 
-def test_cli_cusps(tmp_path, capsys, monkeypatch, rpr3_default):
+def test_cli_cusps(tmp_path, capsys, monkeypatch, rpr3_fast):
     from analyser.io import cli
-    monkeypatch.setattr(cli, "_analysis", lambda robot, args: rpr3_default)
+    monkeypatch.setattr(cli, "_analysis", lambda robot, args: rpr3_fast)
     csv, png = tmp_path / "c.csv", tmp_path / "c.png"
     assert main(["cusps", "rpr3", "--section", "rho1=14.98", "--json", "--csv", str(csv), "--plot", str(png)]) == 0
     data = json.loads(capsys.readouterr().out)

@@ -1,15 +1,15 @@
 """Basic regions, joint-space domains and uniqueness domains: the minimum partition on small
-graphs with known answers, rpr2 (one region per aspect), and the paper's 3-RPR checked by
-sampling 10,000 joint vectors with solve_dkm."""
+graphs with known answers, rpr2 (one region per aspect over one domain), and the paper's 3-RPR
+at the default preset, checked by 10,000 joint vectors uniform in the joint box with solve_dkm,
+and its Q-side inventory (sheets) against its W-side one (fragments of WA - S_c)."""
 
 import networkx as nx
 import numpy as np
 import pytest
 
 from analyser import Options, analyse
-from analyser.sets.checks import check_domains
-from analyser.sets.partition import min_partition
 from analyser.io.export import write_graphs
+from analyser.sets.partition import min_partition
 
 
 @pytest.mark.parametrize("nodes, labels, edges, groups", [
@@ -46,103 +46,118 @@ def test_greedy_partition_is_valid_beyond_the_exact_limit():
     assert len(parts) >= counts.max()                                    # the lower bound
 
 
+def _zero_checks(c):
+    for k in ("count_mismatch", "wrong_domain", "two_in_one_region", "two_in_one_uniqueness_domain",
+              "w_q_disagreement"):
+        assert c[k] == 0, (k, c["by_domain"][k], c["examples"][k])
+
+
 def test_rpr2_one_region_per_aspect(rpr2):
-    a = analyse(rpr2.robot, Options(depth=8), progress=False)
+    """Two mirror solutions (y > 0, y < 0) over one domain: 2 regions, the aspects, 2 uniqueness domains."""
+    a = analyse(rpr2.robot, Options(depth=8, check_samples=2000), progress=False)
     d = a.domains
+    assert [(j.solutions, j.solutions_per_aspect) for j in d.joint_domains if j.solutions] == [(2, (1, 1))]
     assert len(d.regions) == 2 and {r.aspect for r in d.regions} == {0, 1}
-    assert len(d.joint_domains) == 1 and d.joint_domains[0].solutions == 2 == d.joint_domains[0].dkm_solutions
     assert len(d.uniqueness_domains) == 2 and all(len(u.regions) == 1 for u in d.uniqueness_domains)
-    # the uniqueness domains are the aspects
-    members = d.uniqueness_domain >= 0
-    aspect_of_ud = {u.id: u.aspect for u in d.uniqueness_domains}
-    np.testing.assert_array_equal(np.vectorize(aspect_of_ud.get)(d.uniqueness_domain[members]), a.aspects.label[members])
-    assert (a.aspects.label[~members] < 0).all()
-    c = a.checks
-    assert c["count_mismatch"] == c["wrong_domain"] == c["two_in_one_region"] == 0
-    assert c["two_in_one_uniqueness_domain"] == 0
+    labelled = d.region >= 0
+    aspect_of_region = np.array([r.aspect for r in d.regions])
+    np.testing.assert_array_equal(aspect_of_region[d.region[labelled]], a.aspects.label[labelled])
+    _zero_checks(a.checks)
+    assert a.problems() == []
 
 
-def test_rpr3_domains_and_uniqueness_domains(rpr3_default):
-    d = rpr3_default.domains
-    sols = sorted({jd.solutions for jd in d.joint_domains if jd.volume > 100})
-    assert sols == [2, 4, 6]                                             # the paper's 2, 4 and 6
-    for jd in d.joint_domains:
-        if jd.volume > 100:                                              # resolved domains
-            assert jd.solutions == jd.dkm_solutions
-            assert jd.solutions_per_aspect[0] == jd.solutions_per_aspect[1] == jd.solutions // 2
-    assert len(d.uniqueness_domains) == 6                                        # the paper's six
-    assert d.lower_bound == (3, 3) and d.exact == (True, True)
-    assert sum(1 for u in d.uniqueness_domains if u.aspect == 0) == 3
-    total = sum(u.volume for u in d.uniqueness_domains)
-    assert total <= rpr3_default.workspace.volume()
-
-
-def test_rpr3_sampled_checks(rpr3, rpr3_default):
-    """10,000 joint vectors one joint cell clear of g(S): solution counts equal the number of
-    coincident basic components, solutions fall in distinct regions of the right domain, and
-    no uniqueness domain holds two. Mismatches may only come from domains the tree under-resolves
-    (fewer regions found than solve_dkm counts), which the summary shows."""
+def test_rpr3_inventory(rpr3_default):
+    """The paper's structure, measured: one 2-solution domain, four 4-solution domains and one
+    6-solution domain (plus the two components of the joint box outside Q); as many regions per
+    aspect as DKM solutions per aspect in every domain above 0.01 % of Q; 24 basic regions and
+    6 uniqueness domains, 3 per aspect, meeting their lower bound."""
     a = rpr3_default
-    rep = check_domains(rpr3, a.workspace, a.joint_space, a.domains, 10_000, 1, np.random.default_rng(3),
-                        examples=1000)
-    assert rep["samples"] == 10_000 and rep["solutions"] > 25_000
-    assert rep["wrong_domain"] == 0
-    assert rep["two_in_one_region"] == 0
-    assert rep["two_in_one_uniqueness_domain"] == 0
-    under = {jd.id for jd in a.domains.joint_domains if jd.solutions != jd.dkm_solutions}
-    assert all(e["domain"] in under for e in rep["examples"]["count_mismatch"])
-    assert {int(d) for d in rep["by_domain"]["count_mismatch"]} <= under
-    assert rep["count_mismatch"] < 0.01 * rep["samples"]
-    assert rep["unresolved"] < 0.3 * rep["samples"]                      # solutions inside the S_c band
+    d = a.domains
+    by_count = sorted(j.solutions for j in d.joint_domains)
+    assert by_count == [0, 0, 2, 4, 4, 4, 4, 6]
+    q_volume = a.joint_space.reachable_volume()
+    for j in d.joint_domains:
+        assert j.volume >= 1e-4 * q_volume
+        assert j.regions_per_aspect == j.solutions_per_aspect           # both measured, neither forced
+        assert sum(j.solutions_per_aspect) == j.solutions and j.count_disagreements == 0
+    assert len(d.regions) == 24 and sum(r.aspect == 0 for r in d.regions) == 12
+    assert len(d.uniqueness_domains) == 6 and d.lower_bound == (3, 3) and d.exact == (True, True)
+    assert sum(u.aspect == 0 for u in d.uniqueness_domains) == 3
 
 
-def test_graph_exports(tmp_path, rpr3_default):
-    paths = write_graphs(rpr3_default.domains, tmp_path)
+def test_rpr3_shares(rpr3_default):
+    s = rpr3_default.shares()
+    assert s["w_in_neither_aspect"] <= 0.02
+    assert s["q_band_cells"] <= 0.01
+
+
+def test_rpr3_sampled_checks(rpr3_default):
+    """10,000 joint vectors uniform in the joint box: outside the band, the DKM count equals the
+    domain's, and no solution lies in a region of another domain, two in one region, or two in
+    one uniqueness domain; the Q side's region of each solution is the W side's. No domain is
+    exempted; the number inside the band is reported."""
+    c = rpr3_default.checks
+    assert c["samples"] == 10_000 and c["checked"] > 9800 and c["solutions"] > 25_000
+    assert c["in_band"] + c["in_specks"] + c["checked"] == c["samples"]
+    assert 0 < c["in_band"] < 200
+    _zero_checks(c)
+    assert c["q_side_labelled"] > 20_000
+
+
+def test_rpr3_w_side_agrees_with_q_side(rpr3_default):
+    """Every region of the sheets has W fragments, no fragment holds two regions, no loop
+    permutes the sheets, and the region adjacency is the same on both sides."""
+    d = rpr3_default.domains
+    assert all(r.fragments >= 1 and r.volume > 0 for r in d.regions)
+    assert d.disagreements == ()
+    assert set(d.adjacency) == set(d.w_adjacency) and len(d.adjacency) > 20
+    assert rpr3_default.problems() == []
+
+
+def test_graph_exports(tmp_path, rpr3_fast):
+    d = rpr3_fast.domains
+    paths = write_graphs(d, tmp_path)
     assert {p.name for p in paths} == {"region_graph.graphml", "region_graph.json",
                                       "bijection_graph.graphml", "bijection_graph.json"}
     G = nx.read_graphml(tmp_path / "region_graph.graphml")
-    assert G.number_of_nodes() == len(rpr3_default.domains.regions)
+    assert G.number_of_nodes() == len(d.regions) and G.number_of_edges() == len(d.adjacency)
     B = nx.read_graphml(tmp_path / "bijection_graph.graphml")
-    assert B.number_of_nodes() == len(rpr3_default.domains.regions) + len(rpr3_default.domains.joint_domains)
-    assert all(B.degree(f"R{r.id}") == 1 for r in rpr3_default.domains.regions)
+    assert B.number_of_nodes() == len(d.regions) + len(d.joint_domains)
+    assert all(B.degree(f"R{r.id}") == 1 for r in d.regions)
 
 
-def test_a_region_holding_two_solutions_is_split(rpr3):
-    """Theorem 1 assumes simply connected domains: where a region holds two solutions of one
-    joint vector, find_domains cuts it in two between them, and the partition stays one."""
-    from analyser.sets.domains import find_domains
-    a = analyse(rpr3.robot, Options(depth=6, check_samples=200), progress=False)
-    d = find_domains(a.workspace, a.aspects, a.image_domain, a.joint_space)
-    big = max(d.regions, key=lambda r: r.volume)
-    leaves = np.flatnonzero(d.region == big.id)
-    c = a.workspace.tree.centres(leaves)
-    far = leaves[np.argmax(np.linalg.norm(c - c[0], axis=1))]
-    split = find_domains(a.workspace, a.aspects, a.image_domain, a.joint_space, splits=[(leaves[0], far)])
-    assert split.split_regions == 1
-    assert len(split.regions) + len(split.slivers) == len(d.regions) + len(d.slivers) + 1
-    r0, r1 = split.region[leaves[0]], split.region[far]
-    assert r0 != r1 and r0 >= 0 and r1 >= 0
-    np.testing.assert_array_equal(np.isin(split.region, [r0, r1]), d.region == big.id)
-    jd = next(j for j in split.joint_domains if j.id == big.domain)
-    assert jd.solutions == next(j for j in d.joint_domains if j.id == big.domain).solutions + 1
+def test_a_loop_that_permutes_sheets_is_reported(monkeypatch, rpr2):
+    """Theorem 1's gap is found, not assumed away: when a loop brings the sheets back permuted
+    (injected here into the first matching, the loops'), the orbit joins them, the domain has
+    fewer regions in an aspect than DKM solutions there, and the analysis says so."""
+    from analyser.sets import sheets as sheets_module
+    real = sheets_module._match
+    state = {"first": True}
+
+    def match(robot, X, S):
+        out = real(robot, X, S)
+        if state["first"]:
+            state["first"] = False
+            assert out[0] >= 0 and out[1] >= 0          # the first loop's two sheets
+            out = out.copy()
+            out[[0, 1]] = out[[1, 0]]
+        return out
+
+    monkeypatch.setattr(sheets_module, "_match", match)
+    a = analyse(rpr2.robot, Options(depth=6, check_samples=200), progress=False)
+    kinds = {x["kind"] for x in a.domains.disagreements}
+    assert {"loop_permutes_sheets", "regions_differ_from_dkm_count"} <= kinds
+    assert any("regions_differ_from_dkm_count" in p for p in a.problems())
 
 
-def test_analyse_splits_the_regions_the_checks_find_double_covered(monkeypatch, rpr2):
-    from analyser import analysis
-    from analyser.sets import checks
-    calls = []
-
-    def fake_checks(kin, ws, js, domains, *args, **kwargs):
-        report = checks.check_domains(kin, ws, js, domains, *args, **kwargs)
-        if not calls:  # pretend that the first check found two solutions in region 0
-            leaves = np.flatnonzero(domains.region == 0)
-            report["two_in_one_region"] = 1
-            report["double_covered_leaves"] = [(int(leaves[0]), int(leaves[-1]))]
-        calls.append(report)
-        return report
-
-    monkeypatch.setattr(analysis, "check_domains", fake_checks)
-    a = analyse(rpr2.robot, Options(depth=7), progress=False)
-    assert len(calls) == 2 and a.domains.split_regions == 1
-    assert len(a.domains.regions) + len(a.domains.slivers) == 3
-    assert a.checks is calls[-1]
+@pytest.mark.slow
+def test_rpr3_inventory_one_level_deeper(rpr3, rpr3_default):
+    """The inventory does not depend on the resolution: one level deeper, the same domains by DKM
+    count, with volumes within 2 %, and the same regions and uniqueness domains."""
+    deeper = analyse(rpr3.robot, Options(depth=8), progress=False)
+    a, b = rpr3_default.domains, deeper.domains
+    assert sorted(j.solutions for j in a.joint_domains) == sorted(j.solutions for j in b.joint_domains)
+    for ja, jb in zip(sorted(a.joint_domains, key=lambda j: -j.volume), sorted(b.joint_domains, key=lambda j: -j.volume)):
+        assert ja.solutions == jb.solutions and abs(ja.volume - jb.volume) <= 0.02 * jb.volume
+    assert len(a.regions) == len(b.regions) and len(a.uniqueness_domains) == len(b.uniqueness_domains)
+    _zero_checks(deeper.checks)

@@ -16,4 +16,4 @@ def test_steps_example(capsys, monkeypatch):
     monkeypatch.setattr("sys.argv", ["steps.py", "5"])
     runpy.run_path(str(EXAMPLES / "steps.py"), run_name="__main__")
     out = capsys.readouterr().out
-    assert "aspects: [" in out and "two in one region 0" in out
+    assert "aspects: [" in out and "count mismatch 0" in out and "two in one region 0" in out

@@ -31,12 +31,14 @@ def test_four_dof_robot(tmp_path):
     kin = compile_robot(robot)
     res = solve_dkm(kin, [8.0, 7.0, 6.0, 9.0])
     assert len(res) == 4 and sorted(np.sign(res.det_A)) == [-1, -1, 1, 1]
-    a = analyse(robot, Options(depth=4, check_samples=200), progress=False)
+    a = analyse(robot, Options(depth=3, check_samples=500), progress=False)
     assert len(a.aspects.aspects) == 4
     d = a.domains
     assert len(d.regions) == 4 and sorted(r.aspect for r in d.regions) == [0, 1, 2, 3]
-    assert [(j.solutions, j.dkm_solutions) for j in d.joint_domains] == [(4, 4)]
+    with_solutions = [j for j in d.joint_domains if j.solutions]
+    assert [(j.solutions, j.solutions_per_aspect, j.regions_per_aspect) for j in with_solutions] == \
+        [(4, (1, 1, 1, 1), (1, 1, 1, 1))]
     assert len(d.uniqueness_domains) == 4
     c = a.checks
     assert c["count_mismatch"] == c["wrong_domain"] == c["two_in_one_region"] == 0
-    assert c["two_in_one_uniqueness_domain"] == 0
+    assert c["two_in_one_uniqueness_domain"] == c["w_q_disagreement"] == 0

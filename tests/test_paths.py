@@ -23,8 +23,8 @@ def _independent_check(path):
 
 
 @pytest.mark.parametrize("start, goal", [(2, 3), (2, 6), (3, 6), (1, 4), (1, 5), (4, 5)])
-def test_same_aspect_solutions_are_joined(rpr3, rpr3_default, start, goal):
-    path = find_path(rpr3_default, rpr3, TABLE_1_Q, start, goal)
+def test_same_aspect_solutions_are_joined(rpr3, rpr3_fast, start, goal):
+    path = find_path(rpr3_fast, rpr3, TABLE_1_Q, start, goal)
     assert path.found and path.tracked
     lo, hi, sign = _independent_check(path)
     assert lo >= 10.0 and hi <= 32.0
@@ -34,19 +34,19 @@ def test_same_aspect_solutions_are_joined(rpr3, rpr3_default, start, goal):
     # the dense path is dense: consecutive poses close, so the sign check cannot skip a crossing
     assert np.abs(np.diff(path.poses, axis=0)).max(axis=0)[2] < 0.01
     # the paper (section 5.2): such a trajectory passes through a domain with only two solutions
-    dkm_count = {d.id: d.dkm_solutions for d in rpr3_default.domains.joint_domains}
+    dkm_count = {d.id: d.solutions for d in rpr3_fast.domains.joint_domains}     # measured by the DKM
     assert 2 in [dkm_count.get(d) for d in path.domains]
     assert path.domains[0] == path.domains[-1]                 # it starts and ends at Table 1's q
 
 
-def test_solutions_of_different_aspects_are_not_joined(rpr3, rpr3_default):
-    path = find_path(rpr3_default, rpr3, TABLE_1_Q, 1, 2)
+def test_solutions_of_different_aspects_are_not_joined(rpr3, rpr3_fast):
+    path = find_path(rpr3_fast, rpr3, TABLE_1_Q, 1, 2)
     assert not path.found and "different aspects" in path.reason
 
 
-def test_cli_path_json(rpr3_default, capsys, monkeypatch, tmp_path):
+def test_cli_path_json(rpr3_fast, capsys, monkeypatch, tmp_path):
     from analyser.io import cli
-    monkeypatch.setattr(cli, "_analysis", lambda robot, args: rpr3_default)
+    monkeypatch.setattr(cli, "_analysis", lambda robot, args: rpr3_fast)
     figure = tmp_path / "path.png"
     assert main(["path", "rpr3", "--q", "14.98", "15.38", "12.0", "--from", "2", "--to", "3", "--json",
                  "--plot", str(figure)]) == 0
@@ -60,9 +60,9 @@ def test_cli_path_json(rpr3_default, capsys, monkeypatch, tmp_path):
     assert "different aspects" in capsys.readouterr().out
 
 
-def test_cli_path_from_poses(rpr3_default, capsys, monkeypatch):
+def test_cli_path_from_poses(rpr3_fast, capsys, monkeypatch):
     from analyser.io import cli
-    monkeypatch.setattr(cli, "_analysis", lambda robot, args: rpr3_default)
+    monkeypatch.setattr(cli, "_analysis", lambda robot, args: rpr3_fast)
     assert main(["path", "rpr3", "--q", "14.98", "15.38", "12.0", "--from-pose", "-5.495", "-13.935", "-0.047",
                  "--to-pose", "-14.894", "1.596", "0.244", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)

@@ -248,7 +248,8 @@ def _cmd_analyse(args) -> int:
         write_vtu(result.workspace.tree, out / "workspace.vtu", cls=result.workspace.cls,
                   aspect=result.aspects.label.astype("int32"), region=result.domains.region.astype("int32"),
                   uniqueness_domain=result.domains.uniqueness_domain.astype("int32"))
-        write_vtu(result.joint_space.tree, out / "joint_space.vtu", domain=result.joint_space.domain)
+        q_tree, q_domain = result.joint_space.coarse_tree   # coarse cells; -1 where the band's fine cells lie
+        write_vtu(q_tree, out / "joint_space.vtu", domain=q_domain.astype("int32"))
     print(f"written to {out}/ (summary.json, summary.txt, analysis.npz, analysis.json, graphs"
           f"{', figures/' if not args.no_figures else ''}{', *.vtu' if args.vtu else ''})")
     return 0

@@ -21,7 +21,8 @@ from ..numerics.kinematics import wrap_pose  # noqa: E402
 from ..sets.graph import lookup  # noqa: E402
 from ..sets.workspace import CLASS_NAMES, INSIDE_NEG, INSIDE_POS, LIMIT, SINGULAR  # noqa: E402
 
-__all__ = ["figures", "domain_figures", "path_figure", "cusp_figure", "scatter", "section"]
+__all__ = ["figures", "domain_figures", "path_figure", "cusp_figure", "scatter", "scatter_points", "section",
+           "q_section_image", "q_points"]
 
 MAX_POINTS = 60_000
 CLASS_COLOURS = ["#ffffff", "#3b75af", "#ef8636", "#202020", "#9ecae1"]
@@ -40,9 +41,35 @@ def scatter(tree, idx, colours, names, title, path, labels=None, seed=0):
         if np.ndim(colours) and len(colours) == idx.size:
             colours = np.asarray(colours)[keep]
         idx = idx[keep]
-    c = tree.centres(idx)
+    scatter_points(tree.centres(idx), colours, names, title, path, labels)
+    return idx
+
+
+def q_points(js, count: int, seed: int):
+    """``count`` joint vectors uniform in the joint box and their domain (-1 band, -2 outside)."""
+    q = js.lo + np.random.default_rng(seed).random((count, js.n)) * js.span
+    return q, js.locate(q)
+
+
+def q_section_image(js, values: np.ndarray, axes: tuple[int, int], at: dict[int, float], band: int, resolution: int = 500):
+    """A 2-D section of the joint space: values[domain] at each pixel, ``band`` in the band."""
+    i, j = axes
+    u = js.lo[i] + (np.arange(resolution) + 0.5) * js.span[i] / resolution
+    v = js.lo[j] + (np.arange(resolution) + 0.5) * js.span[j] / resolution
+    U, V = np.meshgrid(u, v)
+    P = np.zeros((U.size, js.n))
+    P[:, i], P[:, j] = U.ravel(), V.ravel()
+    for k, val in at.items():
+        P[:, k] = val
+    d = js.locate(P)
+    out = np.where(d >= 0, lookup(values, d, band), band)
+    return out.reshape(resolution, resolution), (js.lo[i], js.hi[i], js.lo[j], js.hi[j])
+
+
+def scatter_points(c, colours, names, title, path, labels=None):
+    """A scatter of points (M, n), 3-D for n >= 3 (first three axes), 2-D for n = 2."""
     fig = plt.figure(figsize=(7, 6))
-    if tree.n >= 3:
+    if c.shape[1] >= 3:
         ax = fig.add_subplot(projection="3d")
         ax.scatter(c[:, 0], c[:, 1], c[:, 2], c=colours, s=1.5, marker=".", linewidths=0)
         ax.set_zlabel(names[2])
@@ -60,7 +87,6 @@ def scatter(tree, idx, colours, names, title, path, labels=None, seed=0):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    return idx
 
 
 def section(tree, values: np.ndarray, axes: tuple[int, int], at: dict[int, float], resolution: int = 500):
@@ -134,17 +160,19 @@ def figures(analysis, folder: str | Path, w_section: dict | None = None, q_secti
     out = []
     seed = analysis.options.seed
 
-    # Figure 2: the joint space, coloured by the number of DKM solutions
-    counts = lookup(js.counts, js.domain)
+    # Figure 2: the joint space, coloured by the number of DKM solutions (points uniform in the box)
     max_count = int(max(js.counts.max(initial=0), 1))
     sol_cmap = plt.get_cmap("viridis", max_count + 1)
     path = folder / "joint_space.png"
-    idx = _subsample(np.flatnonzero(js.reachable), np.random.default_rng(seed))
+    q, dom = q_points(js, MAX_POINTS * 2, seed)
+    cnt = np.where(dom >= 0, lookup(js.counts, dom, -1), -1)
+    show = (cnt > 0) | (dom == -1)
     palette = np.array([matplotlib.colors.to_hex(sol_cmap(k)) for k in range(max_count + 1)])
-    colours = np.where(counts[idx] < 0, "#202020", palette[np.maximum(counts[idx], 0)])
-    scatter(js.tree, idx, colours, joint_names, "Q = g(W): leaves by number of DKM solutions", path,
-            labels=[(f"{k} solutions", matplotlib.colors.to_hex(sol_cmap(k))) for k in np.unique(js.counts)]
-            + [("band around g(S)", "#202020")], seed=seed)
+    colours = np.where(cnt[show] < 0, "#202020", palette[np.maximum(cnt[show], 0)])
+    measured = sorted(int(k) for k in np.unique(js.counts) if k > 0)
+    scatter_points(q[show], colours, joint_names, "Q = g(W): joint vectors by number of DKM solutions", path,
+                   labels=[(f"{k} solutions", matplotlib.colors.to_hex(sol_cmap(k))) for k in measured]
+                   + [("band around g(S)", "#202020")])
     out.append(path)
 
     # Figure 3: the workspace by class
@@ -184,12 +212,12 @@ def figures(analysis, folder: str | Path, w_section: dict | None = None, q_secti
     out.append(path)
 
     axes, at, text = _axes_and_at(robot.joints, q_section, robot.joint_limits, 0)
-    img, extent = section(js.tree, counts, axes, at)
+    img, extent = q_section_image(js, np.maximum(js.counts, 0), axes, at, band=-1)
     colours = ["#202020"] + [matplotlib.colors.to_hex(sol_cmap(k)) for k in range(max_count + 1)]
     path = folder / "joint_section.png"
     _section_figure(img + 1, extent, ListedColormap(colours), [joint_names[a] for a in axes],
                     f"Q section {text}: number of DKM solutions; black: g(S)" if text else "Q: number of DKM solutions",
-                    path, [(f"{k} solutions", colours[k + 1]) for k in np.unique(js.counts)])
+                    path, [(f"{k} solutions", colours[k + 1]) for k in sorted(set(np.maximum(js.counts, 0).tolist()))])
     out.append(path)
     out += domain_figures(analysis, folder, w_section, q_section)
     return out
@@ -231,14 +259,16 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
         out.append(path)
 
     # Figure 11: the basic components in Q, coloured by joint-space domain
-    dom_ids = [jd.id for jd in d.joint_domains]
+    dom_ids = [jd.id for jd in d.joint_domains if jd.solutions > 0]
     dpal = _palette(len(dom_ids))
     colour_of = {k: dpal[n] for n, k in enumerate(dom_ids)}
-    idx = _subsample(np.flatnonzero(np.isin(js.domain, dom_ids)), rng())
+    q, dom = q_points(js, MAX_POINTS * 2, seed)
+    show = np.isin(dom, dom_ids)
     path = folder / "basic_components.png"
-    scatter(js.tree, idx, np.array([colour_of[int(k)] for k in js.domain[idx]]), joint_names,
-            f"{len(dom_ids)} joint-space domains (coincident basic components)", path,
-            labels=[(f"D{jd.id}: {jd.solutions} solutions", colour_of[jd.id]) for jd in d.joint_domains], seed=seed)
+    scatter_points(q[show], np.array([colour_of[int(k)] for k in dom[show]]), joint_names,
+                   f"{len(dom_ids)} joint-space domains (coincident basic components)", path,
+                   labels=[(f"D{jd.id}: {jd.solutions} solutions", colour_of[jd.id]) for jd in d.joint_domains
+                           if jd.id in colour_of])
     out.append(path)
 
     # Figure 13: the regions of the domain with the most solutions
@@ -265,14 +295,13 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
     axes, at, text = _axes_and_at(robot.joints, q_section, robot.joint_limits, 0)
     # domains in colour, the band around g(S) black, components outside Q (no solution) white
     value = np.array([dom_ids.index(k) if k in dom_ids else len(dom_ids) + 1 for k in range(len(js.counts))])
-    img, extent = section(js.tree, np.where(js.domain >= 0, value[np.maximum(js.domain, 0)], len(dom_ids)),
-                          axes, at)
-    img = np.where(img < 0, len(dom_ids) + 1, img)
+    img, extent = q_section_image(js, value, axes, at, band=len(dom_ids))
     path = folder / "domains_section.png"
     _section_figure(img, extent, ListedColormap(list(dpal[:len(dom_ids)]) + ["#202020", "#ffffff"]),
                     [joint_names[a] for a in axes],
                     f"Q section {text}: joint-space domains; black: g(S)" if text else "Q: joint-space domains", path,
-                    [(f"D{jd.id}: {jd.solutions} solutions", colour_of[jd.id]) for jd in d.joint_domains])
+                    [(f"D{jd.id}: {jd.solutions} solutions", colour_of[jd.id]) for jd in d.joint_domains
+                     if jd.id in colour_of])
     out.append(path)
     return out
 
@@ -287,17 +316,18 @@ def path_figure(analysis, path, file: str | Path) -> Path:
     aspect = analysis.aspects.label[leaf]
     fig = plt.figure(figsize=(12, 5.5))
     three = robot.n >= 3
-    panels = [(ws.tree, np.flatnonzero(analysis.aspects.label == aspect), wrap_pose(robot, path.poses),
-               pose_names, f"the path in W, in WA{aspect + 1}"),
-              (js.tree, np.flatnonzero(js.singular_image), path.q, joint_names, "q(t) = g(X(t)); grey: g(S)")]
-    for k, (tree, idx, curve, names, title) in enumerate(panels):
+    idx = np.flatnonzero(analysis.aspects.label == aspect)
+    idx = idx if idx.size <= 20000 else rng.choice(idx, 20000, replace=False)
+    q, dom = q_points(js, 400_000, analysis.options.seed)
+    band = q[dom == -1][:20000]
+    panels = [(ws.tree.centres(idx), wrap_pose(robot, path.poses), pose_names, f"the path in W, in WA{aspect + 1}"),
+              (band, path.q, joint_names, "q(t) = g(X(t)); grey: the band around g(S)")]
+    for k, (c, curve, names, title) in enumerate(panels):
         ax = fig.add_subplot(1, 2, k + 1, projection="3d" if three else None)
-        idx = idx if idx.size <= 20000 else rng.choice(idx, 20000, replace=False)
-        c = tree.centres(idx)
-        coords = [c[:, d] for d in range(min(3, tree.n))]
+        coords = [c[:, d] for d in range(min(3, robot.n))]
         ax.scatter(*coords, s=1.5, c="#999999", marker=".", linewidths=0, alpha=0.5)
-        ax.plot(*[curve[:, d] for d in range(min(3, tree.n))], color="#d62728", lw=1.5)
-        ax.scatter(*[curve[[0, -1], d] for d in range(min(3, tree.n))], color="k", s=20)
+        ax.plot(*[curve[:, d] for d in range(min(3, robot.n))], color="#d62728", lw=1.5)
+        ax.scatter(*[curve[[0, -1], d] for d in range(min(3, robot.n))], color="k", s=20)
         ax.set_xlabel(names[0])
         ax.set_ylabel(names[1])
         if three:
@@ -314,8 +344,7 @@ def cusp_figure(analysis, curve_q: np.ndarray, cusps, file: str | Path) -> Path:
     robot, js = analysis.robot, analysis.joint_space
     joint_names = [s.name for s in robot.joints]
     axes, at, text = _axes_and_at(robot.joints, cusps.section, robot.joint_limits, 0)
-    counts = lookup(js.counts, js.domain)
-    img, extent = section(js.tree, counts, axes, at)
+    img, extent = q_section_image(js, js.counts, axes, at, band=-1)
     fig, ax = plt.subplots(figsize=(6.5, 6))
     ax.imshow(np.where(img < 0, np.nan, img), origin="lower", extent=extent, cmap="Pastel1", aspect="auto",
               interpolation="nearest")

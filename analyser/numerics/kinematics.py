@@ -16,14 +16,16 @@ import sys
 
 import casadi as ca
 import numpy as np
+import sympy as sp
 
 from ..model.errors import InputError
 from ..model.robot import Robot
 from ..model.symbolic import SymbolicModel
-from . import ccompile, codegen, enclosure, homotopy, interval, interval_c, translate
+from . import ccompile, codegen, enclosure, homotopy, interval, interval_c, tolerances, translate
 from .codegen import BatchFunction, build_library
 from .enclosure import IntervalFunction
 from .homotopy import DEFAULT_START_SEED, Homotopy
+from .tolerances import CONTRACTION, LAST_STEP_TOL
 from .translate import to_casadi
 
 __all__ = ["Kinematics", "compile_robot", "as_points", "wrap_pose"]
@@ -31,7 +33,7 @@ __all__ = ["Kinematics", "compile_robot", "as_points", "wrap_pose"]
 
 def generator_version() -> str:
     """Changes whenever the code that writes compiled functions changes (a cache key part)."""
-    return ccompile.code_version(codegen, translate, interval, interval_c, enclosure, homotopy,
+    return ccompile.code_version(codegen, translate, interval, interval_c, enclosure, homotopy, tolerances,
                                  sys.modules[__name__])
 
 
@@ -104,6 +106,7 @@ class Kinematics:
             ca.Function("newton_X", [q, X], [ca.densify(X - ca.solve(A, F)), ca.densify(F)],
                         ["q", "X"], ["X_next", "F"]),
             ca.Function("newton_q", [q, X], [ca.densify(q - ca.solve(B, F))], ["q", "X"], ["q_next"]),
+            self._corrector(q, X, F, A),
         ]
         ikm = self.symbolic.g
         if ikm is not None:
@@ -113,6 +116,37 @@ class Kinematics:
         lib = build_library(functions, f"kin_{robot.name.replace('-', '_')}", key=self.key)
         self._f = {f.name(): BatchFunction(f, lib) for f in functions}
         self.compiled = lib is not None
+
+    @staticmethod
+    def _corrector(q, X, F, A, substeps: int = 2, newton: int = 3) -> ca.Function:
+        """Continuation from a solution X of F(q0, .) = 0 to q1 in one call: ``substeps`` equal steps,
+        each a tangent predictor X - A^-1 B dq and ``newton`` Newton steps. Returns the pose at q1,
+        ``bad`` (at most 1 where every step converged: its last Newton step below LAST_STEP_TOL
+        relative to 1 + |X| and below a tenth of its first), and det A at the start and at the end."""
+        B = ca.jacobian(F, q)
+        f = ca.Function("FAB", [q, X], [F, A, B])
+        q1 = ca.SX.sym("q1", q.size1())
+        dq = (q1 - q) / substeps
+        Xk, bad = X, ca.SX(0)
+        for k in range(substeps):
+            qa = q + k * dq
+            _, Aa, Ba = f(qa, Xk)
+            Xk = Xk - ca.solve(Aa, Ba @ dq)
+            first = last = None
+            for _ in range(newton):
+                Fk, Ak, _ = f(qa + dq, Xk)
+                dX = ca.solve(Ak, Fk)
+                Xk = Xk - dX
+                size = ca.norm_inf(dX)
+                first = size if first is None else first
+                last = size
+            scale = 1 + ca.norm_inf(Xk)
+            bad = ca.fmax(bad, ca.fmax(last / (LAST_STEP_TOL * scale), last / (CONTRACTION * first + 1e-15 * scale)))
+        det0 = ca.det(A)
+        det1 = ca.substitute(ca.substitute(det0, X, Xk), q, q1)
+        return ca.Function("corrector", [q, q1, X], [ca.densify(Xk), ca.densify(bad), ca.densify(det0),
+                                                     ca.densify(det1)],
+                           ["q0", "q1", "X"], ["X_next", "bad", "det_A_start", "det_A_end"])
 
     def __repr__(self) -> str:
         return f"Kinematics({self.robot.name!r}, {'compiled C' if self.compiled else 'casadi VM'})"
@@ -184,6 +218,13 @@ class Kinematics:
         """One Newton step on F(q, .) = 0 from X: (X_next, F(q, X)), arrays (N, n)."""
         return tuple(self._f["newton_X"](q, X))
 
+    def corrector(self, q0: np.ndarray, q1: np.ndarray, X: np.ndarray):
+        """Continuation of solutions X (N, n) of F(q0, .) = 0 to q1 in one compiled call (two
+        predictor-corrector steps), no input checks. Returns (X at q1, bad: <= 1 where every step
+        converged, det A at (q0, X), det A at (q1, X at q1))."""
+        Xn, bad, d0, d1 = self._f["corrector"](q0, q1, X)
+        return Xn, bad[:, 0], d0[:, 0], d1[:, 0]
+
     def within_limits(self, q, margin: float = 0.0) -> np.ndarray:
         """(N,) bool: each joint vector lies in the joint box shrunk by ``margin``."""
         qa, single = as_points(q, self.robot.n, "q")
@@ -215,6 +256,14 @@ class Kinematics:
             self.__dict__[name] = IntervalFunction(exprs, self.robot.pose, mean_value=centred,
                                                    key=f"{self.key}-pose-{int(centred)}")
         return self.__dict__[name]
+
+    def g_jacobian_enclosure(self) -> IntervalFunction:
+        """Sound enclosures over pose boxes of dg/dX (n^2 outputs, row-major), natural interval form."""
+        if "_g_jacobian" not in self.__dict__:
+            g = self.symbolic.require_ikm("the image of the singular surface")
+            J = sp.Matrix(g).jacobian(self.robot.pose)
+            self.__dict__["_g_jacobian"] = IntervalFunction(list(J), self.robot.pose, key=f"{self.key}-dg")
+        return self.__dict__["_g_jacobian"]
 
 
 _COMPILED: dict[str, Kinematics] = {}

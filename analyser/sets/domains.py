@@ -1,33 +1,34 @@
 """Basic regions and components, joint-space domains and uniqueness domains (paper, section 5).
 
-Each step is a function of its own, named after the paper's object:
+The inventory is computed twice, on each side of g, and the two are compared:
 
-- `basic_regions` (Definition 3): the components of WA - S_c(WA). A leaf of an aspect whose
-  image lies in the joint-space domain D_k (`analyser.sets.characteristic`) belongs to
-  g^-1(D_k); the regions are the components of the graph joining adjacent leaves of the
-  same aspect and the same k.
-- `merge_pinched_fragments`: at a finite resolution the band of S_c leaves can pinch a
-  region in two where it narrows; regions of one aspect and domain that meet across S_c are
-  merged, smallest first, while the tree has more of them than the aspect has DKM solutions
-  over the domain (`solutions_per_aspect`).
-- `split_double_covered`: a region holding two solutions of one joint vector (found by the
-  checks: Theorem 1 fails there) is cut in two between them.
-- `name_regions`: ids by aspect and volume; regions below ``min_fraction`` of their aspect
-  are slivers, counted apart.
-- `region_adjacency`: every S_c leaf goes to the nearest region of its aspect (breadth-first
-  growth); regions whose territories touch are adjacent across S_c.
-- `joint_space_domains` (Definition 4, Proposition 1): coincident basic components share
-  their k; D_k has as many solutions as regions map onto it (Theorem 1).
+- **Q side** (`analyser.sets.sheets`): over each joint-space domain D (its DKM count
+  measured), the sheets of DKM solutions carried over its clean cells; the orbits of the
+  permutations that loops induce are the basic regions over D (Theorem 1), and regular
+  solutions tracked across g(S) give the region adjacency.
+- **W side** (`analyser.sets.characteristic`): the fragments, connected components of
+  WA - S_c (Definition 3) at the tree's resolution, and their adjacency across S_c.
+
+Each fragment is labelled with the Q-side region of its leaves: a representative pose is
+carried inside its image's clean joint cell to the cell's centre, where the sheets are known
+(`Sheets.label`). A fragment lies in one region (it is connected and inside g^-1(D) of one
+aspect); several fragments of one region are a region that the band of S_c leaves pinches at
+this resolution, and they are joined: by the continuation that labelled them, a proof that
+they are one region, not by a count they must reach. What the two sides say differently
+(a region without fragment, a fragment whose representatives disagree, an adjacency seen on
+one side only, fewer regions than solutions in an aspect: Theorem 1's gap) is listed in
+``disagreements``.
+
+- `joint_space_domains` (Definition 4, Proposition 1): each domain with its measured DKM count,
+  per aspect, and its regions; domains below ``speck_fraction`` of vol Q are specks.
 - `uniqueness_domains` (Theorem 2): a minimum partition of each aspect's region graph into
-  connected groups of regions with pairwise distinct k; the largest number of regions of
-  one k in the aspect is a lower bound.
-
-`find_domains` runs them in that order.
+  connected groups of regions over pairwise distinct domains; the largest number of regions
+  of one domain in the aspect is a lower bound.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import networkx as nx
 import numpy as np
@@ -39,31 +40,48 @@ from .aspects import Aspects
 from .graph import components, lookup
 from .jointspace import JointSpace
 from .partition import min_partition
-from .sampling import dkm_solutions, pick_cells
+from .sampling import DomainCounts
+from .sheets import Sheets
 from .workspace import Workspace
 
-__all__ = ["BasicRegion", "JointDomain", "UniquenessDomain", "Domains", "find_domains", "solutions_per_aspect",
-           "basic_regions", "merge_pinched_fragments", "split_double_covered", "name_regions",
-           "region_adjacency", "joint_space_domains", "uniqueness_domains"]
+__all__ = ["BasicRegion", "JointDomain", "UniquenessDomain", "Domains", "find_domains", "fragments",
+           "label_fragments", "joint_space_domains", "uniqueness_domains"]
 
 
 @dataclass(frozen=True)
 class BasicRegion:
+    """A basic region: the sheets of one orbit over a joint-space domain, in one aspect.
+
+    volume, leaves : of the W leaves labelled with it; fragments : the W-side components of
+    WA - S_c found in it (1 when the two sides agree; more: joined by continuation).
+    """
     id: int
     aspect: int
-    domain: int          # the joint-space domain (component of Q - g(S)) of its image
+    domain: int
+    sheets: tuple[int, ...]
     volume: float
     leaves: int
+    fragments: int
 
 
 @dataclass(frozen=True)
 class JointDomain:
+    """A joint-space domain: a component of Q - g(S) with its DKM count, measured.
+
+    solutions : the DKM count measured at joint vectors inside it (`measure_domains`);
+    solutions_per_aspect : those solutions by the aspect they lie in, measured the same way;
+    regions : the basic regions over it (Q-side orbits), per aspect in ``regions_per_aspect``;
+    volume : its clean cells plus its share of the band (an estimate); clean_volume : its
+    clean cells (a certified lower bound); count_disagreements : samples with another count.
+    """
     id: int
-    solutions: int                      # regions mapping onto it: DKM solutions by Theorem 1
+    solutions: int
     solutions_per_aspect: tuple[int, ...]
-    dkm_solutions: int                  # counted by solve_dkm at sampled joint vectors
-    volume: float
     regions: tuple[int, ...]
+    regions_per_aspect: tuple[int, ...]
+    volume: float
+    clean_volume: float
+    count_disagreements: int
 
 
 @dataclass(frozen=True)
@@ -83,36 +101,43 @@ class Domains:
 
     Attributes
     ----------
-    region : (N,) int64, the basic region of each leaf (-1: S_c, a sliver, or no aspect).
-    territory : (N,) int64, the region each aspect leaf is assigned to, S_c leaves included.
+    region : (N,) int64, the basic region of each W leaf (-1: S_c, unlabelled, or no aspect).
+    territory : (N,) int64, the region each aspect leaf is nearest to, S_c leaves included.
     uniqueness_domain : (N,) int64, the uniqueness domain of each leaf's territory (-1: none).
-    regions, slivers : the basic regions above and below ``min_fraction`` of their aspect.
-    joint_domains : the joint-space domains onto which regions map.
-    adjacency : pairs of region ids adjacent across S_c (same aspect).
-    uniqueness_domains : the uniqueness domains.
-    exact : per aspect, whether the partition is a proven minimum (False: the greedy fallback).
-    lower_bound : per aspect, the largest number of its regions over one joint-space domain.
-    merged_fragments : regions pinched in two by S_c and joined again.
-    split_regions : regions cut in two because they held two solutions of one joint vector.
+    regions : the basic regions. joint_domains : the joint-space domains above the speck size.
+    specks : domains below ``speck_fraction`` of vol Q: (id, DKM count, volume) each.
+    adjacency : region pairs adjacent across S_c, from the Q side (regular solutions tracked across
+        one sheet of g(S)).
+    w_adjacency : region pairs whose W territories touch across S_c (the W side). On both sides a
+        pair is kept only between domains whose DKM counts differ by 2: crossing S_c once crosses
+        one sheet of g(S), where two solutions merge.
+    uniqueness_domains, exact, lower_bound : Theorem 2, per aspect (exact False: the greedy
+        fallback was used).
+    fragments : W-side fragments in regions; joined : fragments joined into a region they
+        share with another (per domain id, as str for JSON).
+    disagreements : what the Q and W sides say differently, each {"kind", "where", ...}.
     """
     region: np.ndarray
     territory: np.ndarray
     uniqueness_domain: np.ndarray
     regions: tuple[BasicRegion, ...]
-    slivers: tuple[BasicRegion, ...]
     joint_domains: tuple[JointDomain, ...]
+    specks: tuple[tuple[int, int, float], ...]
     adjacency: tuple[tuple[int, int], ...]
+    w_adjacency: tuple[tuple[int, int], ...]
     uniqueness_domains: tuple[UniquenessDomain, ...]
     exact: tuple[bool, ...]
     lower_bound: tuple[int, ...]
-    merged_fragments: int = 0
-    split_regions: int = 0
+    fragments: int = 0
+    joined: dict = field(default_factory=dict)
+    disagreements: tuple[dict, ...] = ()
 
     def region_graph(self) -> nx.Graph:
         """Basic regions as nodes (aspect, domain, volume, leaves), adjacency across S_c as edges."""
         G = nx.Graph()
         for r in self.regions:
-            G.add_node(r.id, aspect=r.aspect, domain=r.domain, volume=r.volume, leaves=r.leaves)
+            G.add_node(r.id, aspect=r.aspect, domain=r.domain, volume=r.volume, leaves=r.leaves,
+                       sheets=",".join(map(str, r.sheets)))
         G.add_edges_from(self.adjacency)
         return G
 
@@ -120,8 +145,7 @@ class Domains:
         """Regions and joint-space domains as nodes, an edge from each region to its domain."""
         G = nx.Graph()
         for d in self.joint_domains:
-            G.add_node(f"D{d.id}", kind="domain", solutions=d.solutions, dkm_solutions=d.dkm_solutions,
-                       volume=d.volume)
+            G.add_node(f"D{d.id}", kind="domain", solutions=d.solutions, regions=len(d.regions), volume=d.volume)
         for r in self.regions:
             G.add_node(f"R{r.id}", kind="region", aspect=r.aspect, volume=r.volume, leaves=r.leaves)
             G.add_edge(f"R{r.id}", f"D{r.domain}")
@@ -133,28 +157,67 @@ class Domains:
 
     def to_json(self) -> dict:
         """Everything but the per-leaf arrays, unrounded (what reloading needs)."""
-        return {"basic_regions": [asdict(r) for r in self.regions],
-                "slivers": [asdict(r) for r in self.slivers],
-                "joint_space_domains": [{**asdict(j), "solutions_per_aspect": list(j.solutions_per_aspect),
-                                         "regions": list(j.regions)} for j in self.joint_domains],
+        tup = lambda v: list(v) if isinstance(v, tuple) else v
+        return {"basic_regions": [{k: tup(v) for k, v in asdict(r).items()} for r in self.regions],
+                "joint_space_domains": [{k: tup(v) for k, v in asdict(j).items()} for j in self.joint_domains],
+                "specks": [list(s) for s in self.specks],
                 "uniqueness_domains": [{**asdict(u), "regions": list(u.regions)} for u in self.uniqueness_domains],
-                "adjacency": [list(p) for p in self.adjacency], "exact": list(self.exact),
-                "lower_bound": list(self.lower_bound), "merged_fragments": self.merged_fragments,
-                "split_regions": self.split_regions}
+                "adjacency": [list(p) for p in self.adjacency], "w_adjacency": [list(p) for p in self.w_adjacency],
+                "exact": list(self.exact), "lower_bound": list(self.lower_bound), "fragments": self.fragments,
+                "joined": dict(self.joined), "disagreements": list(self.disagreements)}
 
     @classmethod
     def from_saved(cls, data, meta: dict) -> "Domains":
+        tupled = lambda d, keys: {k: tuple(v) if k in keys else v for k, v in d.items()}
         return cls(**{k: np.asarray(data[f"d_{k}"]) for k in _LEAF_ARRAYS},
-                   regions=tuple(BasicRegion(**r) for r in meta["basic_regions"]),
-                   slivers=tuple(BasicRegion(**r) for r in meta["slivers"]),
-                   joint_domains=tuple(JointDomain(**{**j, "solutions_per_aspect": tuple(j["solutions_per_aspect"]),
-                                                      "regions": tuple(j["regions"])})
+                   regions=tuple(BasicRegion(**tupled(r, ("sheets",))) for r in meta["basic_regions"]),
+                   joint_domains=tuple(JointDomain(**tupled(j, ("solutions_per_aspect", "regions",
+                                                               "regions_per_aspect")))
                                        for j in meta["joint_space_domains"]),
+                   specks=tuple(tuple(s) for s in meta["specks"]),
                    adjacency=tuple(tuple(p) for p in meta["adjacency"]),
+                   w_adjacency=tuple(tuple(p) for p in meta["w_adjacency"]),
                    uniqueness_domains=tuple(UniquenessDomain(**{**u, "regions": tuple(u["regions"])})
                                             for u in meta["uniqueness_domains"]),
                    exact=tuple(meta["exact"]), lower_bound=tuple(meta["lower_bound"]),
-                   merged_fragments=meta["merged_fragments"], split_regions=meta["split_regions"])
+                   fragments=meta["fragments"], joined=dict(meta["joined"]),
+                   disagreements=tuple(meta["disagreements"]))
+
+
+# --- the W side ---------------------------------------------------------------------------
+def fragments(ws: Workspace, aspects: Aspects, image_domain: np.ndarray) -> tuple[int, np.ndarray]:
+    """Definition 3 at the tree's resolution: the components of WA - S_c, leaves of one aspect whose
+    images lie in one domain joined across faces. Returns their number and each leaf's (-1: none)."""
+    i, j, _ = ws.tree.adjacency()
+    asp = aspects.label
+    nodes = (asp >= 0) & (image_domain >= 0)
+    same = (asp[i] == asp[j]) & (image_domain[i] == image_domain[j])
+    return components(len(ws.tree), i[same], j[same], nodes)
+
+
+def label_fragments(kin: Kinematics, ws: Workspace, image_domain: np.ndarray, count: int, frag: np.ndarray,
+                    sheets: Sheets, per_fragment: int = 3) -> np.ndarray:
+    """(count, per_fragment) the sheet of up to ``per_fragment`` representative leaves of each
+    fragment (its largest leaves whose centre's image lies in a joint cell that carries the
+    sheets), -1 where there is none or the continuation does not match a sheet."""
+    out = np.full((count, per_fragment), -1, dtype=np.int64)
+    members = np.flatnonzero(frag >= 0)
+    if members.size == 0:
+        return out
+    X = ws.tree.centres(members)
+    q = kin.g(X)
+    leaf = sheets.tree.locate(q)
+    usable = (leaf >= 0) & lookup(sheets.reached, leaf, False) & (lookup(sheets.node_domain, leaf) == image_domain[members])
+    members, X, q, leaf = members[usable], X[usable], q[usable], leaf[usable]
+    vol = ws.tree.volumes(members)
+    order = np.lexsort((members, -vol, frag[members]))
+    f = frag[members[order]]
+    first = np.searchsorted(f, f, side="left")
+    rank = np.arange(len(f)) - first
+    take = order[rank < per_fragment]
+    sheet = sheets.label(kin, q[take], X[take], leaf[take])
+    out[frag[members[take]], (rank[rank < per_fragment])] = sheet
+    return out
 
 
 def _grow(territory: np.ndarray, i: np.ndarray, j: np.ndarray, free: np.ndarray) -> np.ndarray:
@@ -177,173 +240,45 @@ def _grow(territory: np.ndarray, i: np.ndarray, j: np.ndarray, free: np.ndarray)
     return out
 
 
-def _territories(labels: np.ndarray, asp: np.ndarray, i: np.ndarray, j: np.ndarray):
-    """Every leaf of an aspect goes to the nearest labelled leaf of that aspect; returns the
-    territories and the pairs of labels whose territories touch (each pair once, sorted)."""
+def territories(region: np.ndarray, asp: np.ndarray, ws: Workspace):
+    """Every leaf of an aspect goes to the nearest region of that aspect; returns the territories
+    and the pairs of regions whose territories touch (each pair once, sorted)."""
+    i, j, _ = ws.tree.adjacency()
     same_aspect = asp[i] == asp[j]
-    terr = _grow(labels, i[same_aspect], j[same_aspect], asp >= 0)
+    terr = _grow(region, i[same_aspect], j[same_aspect], asp >= 0)
     a, b = terr[i], terr[j]
     touch = same_aspect & (a >= 0) & (b >= 0) & (a != b)
-    return terr, np.unique(np.sort(np.stack([a[touch], b[touch]], axis=1), axis=1), axis=0)
+    pairs = np.unique(np.sort(np.stack([a[touch], b[touch]], axis=1), axis=1), axis=0)
+    return terr, tuple((int(p), int(q)) for p, q in pairs)
 
 
-def _region_stats(lab, count, nodes, vol, asp, component):
-    """Volume, leaf count, aspect and domain of each raw region."""
-    r_vol = np.bincount(lab[nodes], weights=vol[nodes], minlength=count)
-    r_leaves = np.bincount(lab[nodes], minlength=count)
-    r_aspect = np.zeros(count, dtype=np.int64)
-    r_aspect[lab[nodes]] = asp[nodes]
-    r_comp = np.zeros(count, dtype=np.int64)
-    r_comp[lab[nodes]] = component[nodes]
-    return r_vol, r_leaves, r_aspect, r_comp
+# --- the inventory ------------------------------------------------------------------------
+def kept_domains(js: JointSpace, speck_fraction: float, q_volume: float | None = None) -> np.ndarray:
+    """The ids of the domains whose volume is at least ``speck_fraction`` of vol Q (by default of
+    the joint box, an upper bound of vol Q, before any count is measured); the others are specks."""
+    ref = js.box_volume() if q_volume is None else q_volume
+    return np.flatnonzero(js.territory_volumes >= speck_fraction * ref)
 
 
-def solutions_per_aspect(kinematics: Kinematics, ws: Workspace, aspects: Aspects, js: JointSpace,
-                         rng: np.random.Generator, samples: int = 3,
-                         dkm_seed: int | None = None) -> dict[tuple[int, int], int]:
-    """(aspect, domain k) -> the DKM solutions of a joint vector of D_k lying in that aspect
-    (the majority over ``samples`` random joint vectors of D_k; solutions outside every
-    aspect, in singular leaves, are not counted)."""
-    ks = np.flatnonzero(js.counts > 0)
-    pick = pick_cells(js.cell_domain, ks, samples, rng)
-    idx = np.stack(np.unravel_index(pick.ravel(), js.grid.shape), axis=1)
-    q = js.grid.lo + (idx + 0.5) * js.grid.width
-    sols = dkm_solutions(kinematics, q, dkm_seed)
-    a = lookup(aspects.label, ws.tree.locate(sols.poses))
-    n_a = len(aspects.aspects)
-    table = np.zeros((len(q), n_a), dtype=np.int64)
-    ok = a >= 0
-    np.add.at(table, (sols.owner[ok], a[ok]), 1)
-    table = table.reshape(len(ks), samples, n_a)
-    out = {}
-    for row, k in enumerate(ks):
-        for asp in range(n_a):
-            out[(asp, int(k))] = int(np.bincount(table[row, :, asp]).argmax())
-    return out
-
-
-def merge_pinched_fragments(lab, count, r_aspect, r_comp, r_vol, asp, i, j, expected):
-    """Merge regions of one aspect and one domain that meet across S_c, while there are more of
-    them than the aspect has solutions over the domain (a region pinched in two by the band of
-    S_c leaves). Returns the new labels, their count, and how many merges were made."""
-    if count == 0:
-        return lab, 0, 0
-    _, pairs = _territories(lab, asp, i, j)
-    parent = np.arange(count)
-
-    def root(x):
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    vol = r_vol.copy()
-    merges = 0
-    groups: dict[tuple[int, int], set] = {}
-    for r in range(count):
-        groups.setdefault((int(r_aspect[r]), int(r_comp[r])), set()).add(r)
-    group_of = {r: key for key, members in groups.items() for r in members}
-    group_pairs: dict[tuple[int, int], list] = {}
-    for p, q in pairs:
-        if group_of[int(p)] == group_of[int(q)]:
-            group_pairs.setdefault(group_of[int(p)], []).append((int(p), int(q)))
-    for key, members in groups.items():
-        want = expected.get(key)
-        if want is None or want <= 0:
+def joint_space_domains(js: JointSpace, counts: DomainCounts, regions, n_aspects: int, kept: np.ndarray):
+    """Definition 4 and Proposition 1: the domains above the speck size with their measured
+    counts and their regions (an orbit of sheets counts in the aspect of its first sheet); the
+    specks apart."""
+    volumes = js.territory_volumes
+    keep = set(int(d) for d in kept)
+    out, specks = [], []
+    for d in range(js.n_domains):
+        if d not in keep:
+            specks.append((d, int(counts.counts[d]), float(volumes[d])))
             continue
-        while len({root(r) for r in members}) > want:
-            best = None
-            for p, q in group_pairs.get(key, ()):
-                rp, rq = root(p), root(q)
-                if rp != rq:
-                    small = min(vol[rp], vol[rq])
-                    if best is None or small < best[0]:
-                        best = (small, rp, rq)
-            if best is None:
-                break
-            _, rp, rq = best
-            keep, drop = (rp, rq) if vol[rp] >= vol[rq] else (rq, rp)
-            parent[drop] = keep
-            vol[keep] += vol[drop]
-            merges += 1
-    roots = np.array([root(r) for r in range(count)], dtype=np.int64)
-    uniq, new = np.unique(roots, return_inverse=True)
-    return lookup(new, lab), len(uniq), merges
-
-
-def basic_regions(ws: Workspace, aspects: Aspects, image_domain: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
-    """Definition 3: the components of WA - S_c(WA), as raw labels.
-
-    Returns the number of components, the (N,) label of each leaf (-1: not in a region),
-    and the (N,) bool mask of the leaves taking part (in an aspect, image in one domain).
-    """
-    i, j, _ = ws.tree.adjacency()
-    asp = aspects.label
-    nodes = (asp >= 0) & (image_domain >= 0)
-    same = (asp[i] == asp[j]) & (image_domain[i] == image_domain[j])
-    count, lab = components(len(ws.tree), i[same], j[same], nodes)
-    return count, lab, nodes
-
-
-def split_double_covered(lab: np.ndarray, count: int, i: np.ndarray, j: np.ndarray,
-                         splits) -> tuple[np.ndarray, int, int]:
-    """Theorem 1's gap: each region holding the two leaves of a pair in ``splits`` (two solutions
-    of one joint vector) is cut in two, every leaf going to the nearer of the two through the
-    region's own leaves. Returns the labels, their count and how many regions were cut."""
-    N = len(lab)
-    cut = 0
-    for a, b in splits:
-        if lab[a] < 0 or lab[a] != lab[b]:
-            continue
-        inside = lab == lab[a]
-        seeds = np.full(N, -1, dtype=np.int64)
-        seeds[a], seeds[b] = 0, 1
-        part = _grow(seeds, i, j, inside)
-        lab = np.where(inside & (part == 1), count, lab)
-        count += 1
-        cut += 1
-    return lab, count, cut
-
-
-def name_regions(lab, count, nodes, vol, asp, image_domain, aspect_volumes, min_fraction):
-    """Ids for the raw regions: resolved ones by aspect, then volume (largest first), slivers after.
-
-    Returns the resolved regions, the slivers and the (N,) region id of each leaf (-1 for
-    leaves of no resolved region)."""
-    r_vol, r_leaves, r_aspect, r_comp = _region_stats(lab, count, nodes, vol, asp, image_domain)
-    a_vol = np.asarray(aspect_volumes, dtype=float)
-    resolved = r_vol >= min_fraction * a_vol[r_aspect] if count else np.zeros(0, dtype=bool)
-    order = np.lexsort((np.arange(count), -r_vol, r_aspect, ~resolved))
-    new_id = np.empty(count, dtype=np.int64)
-    new_id[order] = np.arange(count)
-    n_res = int(resolved.sum())
-    make = lambda k: BasicRegion(id=int(new_id[k]), aspect=int(r_aspect[k]), domain=int(r_comp[k]),
-                                 volume=float(r_vol[k]), leaves=int(r_leaves[k]))
-    regions = tuple(make(k) for k in order[:n_res])
-    slivers = tuple(make(k) for k in order[n_res:])
-    region = np.where(nodes, lookup(new_id, lab), -1)
-    return regions, slivers, np.where(region < n_res, region, -1)
-
-
-def region_adjacency(region: np.ndarray, asp: np.ndarray, i: np.ndarray, j: np.ndarray):
-    """Regions adjacent across S_c: S_c leaves and slivers go to the nearest region of their
-    aspect; returns those territories (N,) and the touching pairs of region ids."""
-    territory, pairs = _territories(region, asp, i, j)
-    return territory, tuple((int(p), int(q)) for p, q in pairs)
-
-
-def joint_space_domains(regions, js: JointSpace, n_aspects: int) -> tuple[JointDomain, ...]:
-    """Definition 4 and Proposition 1: the domains D_k onto which regions map, with the regions
-    (coincident basic components) of each, per aspect, and the DKM count sampled in D_k."""
-    leaf_volume = js.tree.volumes()
-    out = []
-    for k in sorted({r.domain for r in regions}):
-        members = tuple(r.id for r in regions if r.domain == k)
-        per = tuple(sum(1 for r in regions if r.domain == k and r.aspect == a) for a in range(n_aspects))
-        out.append(JointDomain(id=k, solutions=len(members), solutions_per_aspect=per,
-                               dkm_solutions=int(js.counts[k]), volume=float(leaf_volume[js.domain == k].sum()),
-                               regions=members))
-    return tuple(out)
+        regs = tuple(r.id for r in regions if r.domain == d)
+        per = tuple(sum(1 for r in regions if r.domain == d and r.aspect == a) for a in range(n_aspects))
+        out.append(JointDomain(id=d, solutions=int(counts.counts[d]),
+                               solutions_per_aspect=tuple(int(v) for v in counts.per_aspect[d]),
+                               regions=regs, regions_per_aspect=per, volume=float(volumes[d]),
+                               clean_volume=float(js.clean_volumes[d]),
+                               count_disagreements=int(counts.disagreements[d])))
+    return tuple(out), tuple(specks)
 
 
 def uniqueness_domains(regions, adjacency, territory: np.ndarray, vol: np.ndarray, n_aspects: int,
@@ -358,7 +293,7 @@ def uniqueness_domains(regions, adjacency, territory: np.ndarray, vol: np.ndarra
     for a in range(n_aspects):
         ids = [r.id for r in regions if r.aspect == a]
         members = set(ids)
-        edges = [(p, q) for p, q in adjacency if p in members]
+        edges = [(p, q) for p, q in adjacency if p in members and q in members]
         groups, is_exact = min_partition(ids, label_of, edges, exact_limit)
         counts: dict[int, int] = {}
         for r in ids:
@@ -374,30 +309,91 @@ def uniqueness_domains(regions, adjacency, territory: np.ndarray, vol: np.ndarra
     return tuple(uniq), tuple(exact), tuple(bound), lookup(group_of, territory)
 
 
-def find_domains(ws: Workspace, aspects: Aspects, image_domain: np.ndarray, js: JointSpace,
-                 min_fraction: float = 1e-4, exact_limit: int = 40,
-                 expected: dict[tuple[int, int], int] | None = None,
-                 splits: list[tuple[int, int]] = ()) -> Domains:
-    """The paper's section 5, step by step (see the module docstring).
-
-    ``expected`` (from `solutions_per_aspect`) allows merging regions pinched in two by S_c.
-    ``splits`` lists pairs of leaves that hold two solutions of one joint vector in one region.
-    """
-    i, j, _ = ws.tree.adjacency()
-    asp = aspects.label
-    vol = ws.tree.volumes()
-    count, lab, nodes = basic_regions(ws, aspects, image_domain)
-    merges = 0
-    if expected:
-        r_vol, _, r_aspect, r_comp = _region_stats(lab, count, nodes, vol, asp, image_domain)
-        lab, count, merges = merge_pinched_fragments(lab, count, r_aspect, r_comp, r_vol, asp, i, j, expected)
-    lab, count, cut = split_double_covered(lab, count, i, j, splits)
-    regions, slivers, region = name_regions(lab, count, nodes, vol, asp, image_domain,
-                                            [a.volume for a in aspects.aspects], min_fraction)
-    territory, adjacency = region_adjacency(region, asp, i, j)
+def find_domains(kin: Kinematics, ws: Workspace, aspects: Aspects, image_domain: np.ndarray, js: JointSpace,
+                 counts: DomainCounts, sheets: Sheets, speck_fraction: float = 1e-4,
+                 exact_limit: int = 40) -> Domains:
+    """The paper's section 5 from both sides (see the module docstring)."""
     n_aspects = len(aspects.aspects)
-    doms = joint_space_domains(regions, js, n_aspects)
-    uniq, exact, bound, leaf_ud = uniqueness_domains(regions, adjacency, territory, vol, n_aspects, exact_limit)
-    return Domains(region=region, territory=territory, uniqueness_domain=leaf_ud, regions=regions,
-                   slivers=slivers, joint_domains=doms, adjacency=adjacency, uniqueness_domains=uniq,
-                   exact=exact, lower_bound=bound, merged_fragments=merges, split_regions=cut)
+    vol = ws.tree.volumes()
+    kept = set(int(d) for d in kept_domains(js, speck_fraction, js.reachable_volume()))
+    # Q side: one region per orbit of sheets, ids by domain then orbit
+    region_of, region_key = {}, []
+    for d in sorted(set(sheets.orbit) & kept):
+        for o in np.unique(sheets.orbit[d]):
+            region_of[(d, int(o))] = len(region_key)
+            region_key.append((d, int(o)))
+    # W side: fragments, labelled with the Q-side region of their representatives
+    count, frag = fragments(ws, aspects, image_domain)
+    sheet_of = label_fragments(kin, ws, image_domain, count, frag, sheets)
+    members = np.flatnonzero(frag >= 0)
+    f_dom = np.full(count, -1, dtype=np.int64)
+    f_dom[frag[members]] = image_domain[members]
+    f_vol = np.bincount(frag[members], weights=vol[members], minlength=count)
+    disagreements = []
+    f_region = np.full(count, -1, dtype=np.int64)
+    for f in range(count):
+        d = int(f_dom[f])
+        labels = {region_of[(d, int(sheets.orbit[d][s]))] for s in sheet_of[f] if s >= 0 and d in kept and d in sheets.orbit}
+        if len(labels) == 1:
+            f_region[f] = labels.pop()
+        elif len(labels) > 1:
+            disagreements.append({"kind": "fragment_holds_two_regions", "domain": d, "volume": float(f_vol[f]),
+                                  "regions": sorted(labels)})
+    region = np.where(frag >= 0, lookup(f_region, frag), -1)
+    territory, w_adjacency = territories(region, aspects.label, ws)
+    r_vol = np.bincount(region[region >= 0], weights=vol[region >= 0], minlength=len(region_key))
+    r_leaves = np.bincount(region[region >= 0], minlength=len(region_key))
+    r_frags = np.bincount(f_region[f_region >= 0], minlength=len(region_key))
+    regions = []
+    for rid, (d, o) in enumerate(region_key):
+        sh = tuple(int(s) for s in np.flatnonzero(sheets.orbit[d] == o))
+        regions.append(BasicRegion(id=rid, aspect=int(sheets.sheet_aspect[d][sh[0]]), domain=d, sheets=sh,
+                                   volume=float(r_vol[rid]), leaves=int(r_leaves[rid]), fragments=int(r_frags[rid])))
+    regions = tuple(regions)
+    doms, specks = joint_space_domains(js, counts, regions, n_aspects, np.array(sorted(kept)))
+    # Q side adjacency: regular solutions tracked across one sheet of g(S) (the count changes by 2)
+    adjacency = set()
+    for (d1, s1), (d2, s2) in sheets.adjacency:
+        if d1 in kept and d2 in kept and abs(int(counts.counts[d1]) - int(counts.counts[d2])) == 2:
+            a, b = region_of[(d1, int(sheets.orbit[d1][s1]))], region_of[(d2, int(sheets.orbit[d2][s2]))]
+            adjacency.add((min(a, b), max(a, b)))
+    adjacency = tuple(sorted(adjacency))
+    # W side adjacency: territories that touch, between domains whose counts differ by 2 (crossing
+    # one sheet of S_c crosses one sheet of g(S), where two solutions merge); the same rule as above
+    w_adjacency = tuple(p for p in w_adjacency
+                        if abs(int(counts.counts[regions[p[0]].domain]) - int(counts.counts[regions[p[1]].domain])) == 2)
+    kept_regions = regions
+    # what the two sides say differently
+    for jd in doms:
+        for a in range(n_aspects):
+            if jd.regions_per_aspect[a] != jd.solutions_per_aspect[a]:
+                disagreements.append({"kind": "regions_differ_from_dkm_count", "domain": jd.id, "aspect": a,
+                                      "regions": jd.regions_per_aspect[a], "solutions": jd.solutions_per_aspect[a]})
+        if jd.solutions != len(sheets.sheet_aspect.get(jd.id, ())):
+            disagreements.append({"kind": "sheets_differ_from_dkm_count", "domain": jd.id,
+                                  "sheets": len(sheets.sheet_aspect.get(jd.id, ())), "solutions": jd.solutions})
+    for r in kept_regions:
+        if r.fragments == 0:
+            disagreements.append({"kind": "region_without_w_fragment", "region": r.id, "domain": r.domain,
+                                  "aspect": r.aspect})
+    q_only = sorted(set(adjacency) - set(w_adjacency))
+    w_only = sorted(set(w_adjacency) - set(adjacency))
+    if q_only:
+        disagreements.append({"kind": "adjacency_only_on_q_side", "pairs": [list(p) for p in q_only]})
+    if w_only:
+        disagreements.append({"kind": "adjacency_only_on_w_side", "pairs": [list(p) for p in w_only]})
+    for d, u, v, perm in sheets.nontrivial:
+        disagreements.append({"kind": "loop_permutes_sheets", "domain": d, "permutation": perm})
+    for r in regions:
+        if len({int(sheets.sheet_aspect[r.domain][s_]) for s_ in r.sheets}) > 1:
+            disagreements.append({"kind": "orbit_spans_aspects", "region": r.id, "domain": r.domain,
+                                  "sheets": list(r.sheets)})
+    joined = {}
+    for r in kept_regions:
+        if r.fragments > 1:
+            joined[str(r.domain)] = joined.get(str(r.domain), 0) + r.fragments - 1
+    uniq, exact, bound, leaf_ud = uniqueness_domains(kept_regions, adjacency, territory, vol, n_aspects, exact_limit)
+    return Domains(region=region, territory=territory, uniqueness_domain=leaf_ud, regions=kept_regions,
+                   joint_domains=doms, specks=specks, adjacency=adjacency, w_adjacency=w_adjacency,
+                   uniqueness_domains=uniq, exact=exact, lower_bound=bound, fragments=int((f_region >= 0).sum()),
+                   joined=joined, disagreements=tuple(disagreements))

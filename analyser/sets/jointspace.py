@@ -1,215 +1,294 @@
-"""The reachable joint space Q = g(W) as a 2^n-tree of the joint box (paper, equation 9).
+"""The reachable joint space Q and its joint-space domains, on a two-level grid of the joint box.
 
-Sampling poses and marking where g sends them leaves holes; imaging every pose cell
-conservatively costs millions of boxes. Instead: inside the joint box, the number of
-direct-kinematic solutions can only change across the image g(S) of the singular surface
-(the joint-limit surfaces map onto the faces of the box). So
+Inside the joint box, the number of direct-kinematic solutions changes only across g(S),
+the image of the type-2 singular surface (the joint-limit surfaces map onto the faces of
+the box). `analyser.sets.singular_image` covers g(S) with a thin band of fine cells; the
+joint-space domains are the connected components of the rest, and Q is the band plus the
+domains that have solutions.
 
-1. every singular leaf of W is cut into boxes small enough that the interval enclosure of
-   g over each is at most ``band_cells`` joint cells wide, keeping only the boxes on which
-   det A may vanish; every joint cell meeting one of them is marked: the marked band
-   covers g(S), whatever the sampling, and is a few cells thick;
-2. the unmarked cells split into connected components, on each of which the number of
-   DKM solutions is constant; it is counted with `solve_dkm` at a few cells of each;
-3. Q is the marked band (g(S) lies in Q) and the components with at least one solution.
+The grid has two levels, so that resolution is spent where g(S) is:
 
-The marked grid is then compressed into the tree of its uniform blocks. The components,
-with their solution counts, are the raw material of the joint-space domains.
+- coarse cells, 2^c per axis; a coarse cell that no band cell falls in is *clean*;
+- fine cells, 2^f per axis, stored only inside the *mixed* coarse cells (blocks of
+  2^(f-c) fine cells per axis), each either in the band or clean.
+
+Clean cells that share a face (coarse-coarse, coarse-fine across a block's face, fine-fine
+inside a block or across two blocks' faces) are joined; the components are the domains.
+Volumes are counted in cells: a domain's clean cells (a lower bound of its volume), and its
+territory (its clean cells plus the band cells nearest to it), an estimate of the volume.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
 from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
-from ..numerics.enclosure import IntervalFunction
-from ..numerics.kinematics import Kinematics
-from .graph import lookup
-from .sampling import dkm_solutions, pick_cells
-from .tree import Tree, tree_from_grid, tree_to_grid
+from .raster_c import label_pyramid
+from .tree import tree_from_grid, unmorton
 
-__all__ = ["JointSpace", "JointGrid", "mark_image", "build_joint_space"]
+__all__ = ["JointSpace", "build_domains", "block_shape"]
 
-
-@dataclass(frozen=True)
-class JointGrid:
-    """The uniform grid of the joint box at ``depth`` (2^depth cells per axis), for marking images."""
-    lo: np.ndarray
-    hi: np.ndarray
-    depth: int
-
-    @property
-    def shape(self) -> tuple[int, ...]:
-        return (1 << self.depth,) * len(self.lo)
-
-    @property
-    def width(self) -> np.ndarray:
-        return (self.hi - self.lo) / (1 << self.depth)
-
-    def rasterize(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The cells met by each box (M, n): (flat cell index, box index) pairs, boxes clipped to the grid."""
-        n = len(self.lo)
-        res = 1 << self.depth
-        a = np.floor((lo - self.lo) / self.width).astype(np.int64)
-        b = np.floor((hi - self.lo) / self.width).astype(np.int64)
-        meets = np.all((b >= 0) & (a < res), axis=1)
-        a, b = np.clip(a, 0, res - 1), np.clip(b, 0, res - 1)
-        box = np.flatnonzero(meets)
-        a, b = a[box], b[box]
-        extent = b - a + 1
-        cells, owners = [], []
-        # group boxes by extent so that each group enumerates a fixed offset block
-        code = np.ravel_multi_index(extent.T - 1, (res,) * n) if len(extent) else extent[:, 0]
-        order = np.argsort(code, kind="stable")
-        bounds = np.flatnonzero(np.diff(code[order])) + 1
-        for sel in np.split(order, bounds):
-            if sel.size == 0:
-                continue
-            ext = extent[sel[0]]
-            offs = np.stack(np.meshgrid(*[np.arange(e) for e in ext], indexing="ij"), axis=-1).reshape(-1, n)
-            c = a[sel][:, None, :] + offs[None, :, :]
-            cells.append(np.ravel_multi_index(c.reshape(-1, n).T, self.shape))
-            owners.append(np.repeat(box[sel], len(offs)))
-        if not cells:
-            return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
-        return np.concatenate(cells), np.concatenate(owners)
+_FACE = ndimage.generate_binary_structure  # face connectivity: structure of rank n, connectivity 1
 
 
-def mark_image(g_bounds: IntervalFunction, kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray,
-               grid: JointGrid, marked: np.ndarray, band_cells: float = 2.0, max_splits: int = 30,
-               surface: bool = False, max_pieces: int = 4_000_000) -> int:
-    """Mark in ``marked`` (flat bool, one per joint cell) every cell met by the image g(box) of
-    each pose box (M, n), conservatively.
+def block_levels(n: int) -> int:
+    """Levels between the coarse and the fine grid: blocks of at most 64 fine cells."""
+    return max(1, 6 // n)
 
-    ``g_bounds`` encloses g_1..g_n (its first n outputs) and det A (output n) over pose boxes.
-    Each box is halved, along the axis that moves g the most (from dg/dX at its centre),
-    until the enclosure of g over each piece is at most ``band_cells`` cells wide. With
-    ``surface=True``, pieces on which det A is certified nonzero are dropped: only the image
-    of the surface det A = 0 is marked, a band ``band_cells`` cells thick, not the image of
-    whole leaves.
-    When more than ``max_pieces`` pieces would remain (the singular set is (n-1)-dimensional,
-    so their number grows fast with n), the remaining pieces are marked as they are: still
-    conservative, with a thicker band. Returns how many pieces were marked that way.
-    """
-    target = band_cells * grid.width
-    n = len(grid.lo)
-    lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
-    coarse = 0
-    for it in range(max_splits + 1):
-        if len(lo) == 0:
-            break
-        L, H = g_bounds(lo, hi)
-        if surface:
-            on = (L[:, n] <= 0) & (H[:, n] >= 0)
-            lo, hi, L, H = lo[on], hi[on], L[on], H[on]
-        L, H = L[:, :n], H[:, :n]
-        done = np.all(H - L <= target, axis=1) | (it == max_splits)
-        if 2 * (~done).sum() > max_pieces:
-            coarse = int((~done).sum())
-            done[:] = True
-        for start in range(0, int(done.sum()), 200_000):  # in chunks: boxes may span many cells
-            sel = np.flatnonzero(done)[start:start + 200_000]
-            cells, _ = grid.rasterize(L[sel], H[sel])
-            marked[cells] = True
-        lo, hi = lo[~done], hi[~done]
-        if len(lo) == 0:
-            break
-        J = np.abs(kinematics.g_jacobian((lo + hi) / 2))         # (M, n, n): dg_i / dX_j
-        axis = np.argmax(J.max(axis=1) * (hi - lo), axis=1)
-        rows = np.arange(len(lo))
-        mid = (lo[rows, axis] + hi[rows, axis]) / 2
-        lo2, hi2 = lo.copy(), hi.copy()
-        hi[rows, axis] = mid
-        lo2[rows, axis] = mid
-        lo, hi = np.concatenate([lo, lo2]), np.concatenate([hi, hi2])
-    return coarse
+
+def block_shape(n: int) -> tuple[int, ...]:
+    return (1 << block_levels(n),) * n
 
 
 @dataclass(frozen=True, eq=False)
 class JointSpace:
-    """The joint-space tree: leaves over the joint box with the joint-space domain of each.
-
-    A joint-space domain here is a connected component of the joint box minus the band
-    around g(S) (the paper's coincident basic components lie in one of them).
+    """The joint box on a two-level grid, with the joint-space domain of every clean cell.
 
     Attributes
     ----------
-    tree : the leaves (uniform blocks of the marking grid).
-    domain : (N,) int32, the domain holding the leaf, -1 for leaves of the band around g(S).
-    counts : (C,) the DKM count (solutions in the pose box) of each domain.
-    count_disagreements : (C,) how many sampled cells of the domain gave another count.
-    grid : the marking grid at the tree's depth.
+    lo, hi : (n,) the joint box.
+    coarse, fine : the levels of the two grids (2^coarse, 2^fine cells per axis).
+    coarse_domain : (2^(n coarse),) int32, flat C order: the domain of each clean coarse cell,
+        -1 for mixed ones.
+    blocks : (M,) int64, sorted flat indices of the mixed coarse cells.
+    block_domain : (M, 2^(n (fine - coarse))) int32: the domain of each fine cell of each mixed
+        block (C order inside the block), -1 in the band around g(S).
+    counts : (D,) the DKM count of each domain (solutions in the pose box), measured.
+    count_disagreements : (D,) sampled joint vectors of the domain that gave another count.
     """
-    tree: Tree
-    domain: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    coarse: int
+    fine: int
+    coarse_domain: np.ndarray
+    blocks: np.ndarray
+    block_domain: np.ndarray
     counts: np.ndarray
     count_disagreements: np.ndarray
-    grid: JointGrid
-
-    @cached_property
-    def cell_domain(self) -> np.ndarray:
-        """(cells,) the domain of each cell of the marking grid, flat; -1 in the band."""
-        return tree_to_grid(self.tree, self.domain).ravel()
 
     @property
-    def singular_image(self) -> np.ndarray:
-        """(N,) bool: leaves of the marked band around g(S)."""
-        return self.domain < 0
+    def n(self) -> int:
+        return len(self.lo)
 
     @property
-    def reachable(self) -> np.ndarray:
-        """(N,) bool: leaves in Q (the band around g(S), or a domain with solutions)."""
-        c = self.domain
-        return (c < 0) | (lookup(self.counts, c, 0) > 0)
+    def span(self) -> np.ndarray:
+        return self.hi - self.lo
 
-    def volume(self) -> float:
-        return float(self.tree.volumes()[self.reachable].sum())
+    @property
+    def n_domains(self) -> int:
+        return len(self.counts)
+
+    @property
+    def sub(self) -> int:
+        """Fine cells per axis of a block."""
+        return 1 << (self.fine - self.coarse)
+
+    def cell_volume(self, level: int) -> float:
+        return float(np.prod(self.span)) / 2.0 ** (self.n * level)
 
     def box_volume(self) -> float:
-        return float(np.prod(self.grid.hi - self.grid.lo))
+        return float(np.prod(self.span))
 
-    def contains(self, q: np.ndarray) -> np.ndarray:
-        """(M,) bool: each joint vector lies in a reachable leaf."""
-        leaf = self.tree.locate(q)
-        return lookup(self.reachable, leaf, False)
+    # --- point queries -----------------------------------------------------------------
+    def locate(self, q: np.ndarray) -> np.ndarray:
+        """(M,) the domain of each joint vector (M, n): >= 0 a domain, -1 the band, -2 outside the box."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        n, res_f, s = self.n, 1 << self.fine, self.sub
+        u = (q - self.lo) / self.span
+        inside = np.all((u >= 0) & (u <= 1), axis=1)
+        f = np.clip(np.floor(u * res_f), 0, res_f - 1).astype(np.int64)
+        c = f // s
+        ci = np.ravel_multi_index(c.T, (1 << self.coarse,) * n)
+        out = self.coarse_domain[ci].astype(np.int64)
+        mixed = np.flatnonzero(out < 0)
+        if mixed.size:
+            b = np.searchsorted(self.blocks, ci[mixed])
+            local = np.ravel_multi_index((f[mixed] % s).T, (s,) * n)
+            out[mixed] = self.block_domain[b, local]
+        return np.where(inside, out, -2)
 
+    def in_band(self, q: np.ndarray) -> np.ndarray:
+        return self.locate(q) == -1
+
+    @cached_property
+    def coarse_tree(self):
+        """The coarse grid compressed into the 2^n-tree of its uniform blocks, and each leaf's domain
+        (-1: a mixed coarse cell, where the band lies and the fine cells hold the domains)."""
+        grid = self.coarse_domain.reshape((1 << self.coarse,) * self.n)
+        tree, label = tree_from_grid(self.lo, self.hi, [False] * self.n, grid)
+        return tree, label.astype(np.int64)
+
+    @cached_property
+    def label_pyramid(self) -> tuple[np.ndarray, np.ndarray]:
+        """The coarse grid's labels at every level, for hierarchical tests (`raster_c.label_pyramid`)."""
+        return label_pyramid(self)
+
+    # --- volumes ----------------------------------------------------------------------
+    @cached_property
+    def clean_volumes(self) -> np.ndarray:
+        """(D,) the volume of each domain's clean cells: a certified lower bound of its volume."""
+        D = self.n_domains
+        cd = self.coarse_domain
+        v = np.bincount(cd[cd >= 0], minlength=D) * self.cell_volume(self.coarse)
+        bd = self.block_domain
+        return v + np.bincount(bd[bd >= 0], minlength=D) * self.cell_volume(self.fine)
+
+    @cached_property
+    def band_cells(self) -> int:
+        return int((self.block_domain < 0).sum())
+
+    def band_volume(self) -> float:
+        return self.band_cells * self.cell_volume(self.fine)
+
+    @cached_property
+    def territory_volumes(self) -> np.ndarray:
+        """(D,) each domain's clean cells plus its share of the band: a band cell is shared equally
+        among the domains of its clean face neighbours in its block (band cells with none go to
+        none). An estimate of the domain's volume whose error shrinks with the band."""
+        D, n, s = self.n_domains, self.n, self.sub
+        grid = self.block_domain.reshape((-1,) + (s,) * n)
+        band = grid < 0
+        share = np.zeros(grid.shape)
+        labels, weights = [], []
+        for axis in range(1, n + 1):
+            for shift in (1, -1):
+                nb = np.roll(grid, shift, axis=axis)
+                edge = [slice(None)] * (n + 1)
+                edge[axis] = 0 if shift == 1 else s - 1   # no wrap-around inside a block
+                nb[tuple(edge)] = -1
+                hit = band & (nb >= 0)
+                share += hit
+                labels.append(np.where(hit, nb, -1))
+        total = np.zeros(D)
+        for lab in labels:
+            ok = lab >= 0
+            total += np.bincount(lab[ok], weights=1.0 / share[ok], minlength=D)
+        return self.clean_volumes + total * self.cell_volume(self.fine)
+
+    def reachable_volume(self) -> float:
+        """vol Q: the band (g(S) lies in Q) and the domains with solutions."""
+        return float(self.clean_volumes[self.counts > 0].sum()) + self.band_volume()
+
+    def with_counts(self, measured) -> "JointSpace":
+        """This joint space with the DKM counts measured in its domains (`measure_domains`)."""
+        return replace(self, counts=np.asarray(measured.counts), count_disagreements=np.asarray(measured.disagreements))
+
+    # --- storage ----------------------------------------------------------------------
     def arrays(self) -> dict[str, np.ndarray]:
-        return {**self.tree.arrays("q_"), "q_domain": self.domain, "q_counts": self.counts,
+        return {"q_lo": self.lo, "q_hi": self.hi, "q_levels": np.array([self.coarse, self.fine]),
+                "q_coarse_domain": self.coarse_domain, "q_blocks": self.blocks,
+                "q_block_domain": self.block_domain, "q_counts": self.counts,
                 "q_count_disagreements": self.count_disagreements}
 
     @classmethod
     def from_arrays(cls, data) -> "JointSpace":
-        tree = Tree.from_arrays(data, "q_")
-        return cls(tree=tree, domain=np.asarray(data["q_domain"]), counts=np.asarray(data["q_counts"]),
-                   count_disagreements=np.asarray(data["q_count_disagreements"]),
-                   grid=JointGrid(lo=tree.lo, hi=tree.hi, depth=tree.depth))
+        coarse, fine = (int(v) for v in data["q_levels"])
+        return cls(lo=np.asarray(data["q_lo"]), hi=np.asarray(data["q_hi"]), coarse=coarse, fine=fine,
+                   coarse_domain=np.asarray(data["q_coarse_domain"]), blocks=np.asarray(data["q_blocks"]),
+                   block_domain=np.asarray(data["q_block_domain"]), counts=np.asarray(data["q_counts"]),
+                   count_disagreements=np.asarray(data["q_count_disagreements"]))
 
 
-def build_joint_space(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray, depth: int,
-                      band_cells: float = 2.0, count_samples: int = 3, rng: np.random.Generator | None = None,
-                      mean_value: bool = True, dkm_seed: int | None = None) -> JointSpace:
-    """Q at ``depth`` from the pose boxes [lo, hi] that may meet S (see the module docstring).
+def _blocks_of(band: np.ndarray, n: int, coarse: int, fine: int):
+    """The mixed coarse cells (sorted C-order flat indices) and their fine band masks (M, s^n, C
+    order inside the block) from the sorted Morton indices of the fine band cells."""
+    s = fine - coarse
+    code = band >> (n * s)                              # the Morton index of the coarse cell
+    starts = np.flatnonzero(np.concatenate([[True], code[1:] != code[:-1]])) if len(band) else np.empty(0, int)
+    inv = np.cumsum(np.concatenate([[False], code[1:] != code[:-1]])) if len(band) else np.empty(0, int)
+    local_c = np.ravel_multi_index(unmorton(np.arange(1 << (n * s)), n, s).T, (1 << s,) * n)
+    local = local_c[band & ((1 << (n * s)) - 1)]
+    flat = np.ravel_multi_index(unmorton(code[starts], n, coarse).T, (1 << coarse,) * n)
+    mask = np.zeros((len(starts), 1 << (s * n)), dtype=bool)
+    mask[inv, local] = True
+    order = np.argsort(flat)                           # blocks in C order, for searchsorted lookups
+    return flat[order], mask[order]
 
-    ``count_samples`` cells of each domain (chosen with ``rng``) are solved to count its
-    solutions; the count is their majority, and disagreements are recorded.
-    """
-    robot = kinematics.robot
-    rng = np.random.default_rng(0) if rng is None else rng
-    jlo, jhi = np.array(robot.joint_limits, dtype=float).T
-    grid = JointGrid(lo=jlo, hi=jhi, depth=depth)
-    marked = np.zeros(int(np.prod(grid.shape)), dtype=bool)
-    mark_image(kinematics.enclosure(centred=mean_value), kinematics, lo, hi, grid, marked, band_cells,
-               surface=True)
-    label, count = ndimage.label(~marked.reshape(grid.shape))   # face connectivity
-    label = label.ravel().astype(np.int32) - 1                     # -1: marked
-    cells = pick_cells(label, np.arange(count), count_samples, rng)
-    centre = grid.lo + (np.stack(np.unravel_index(cells.ravel(), grid.shape), axis=1) + 0.5) * grid.width
-    found = dkm_solutions(kinematics, centre, dkm_seed).counts.reshape(count, count_samples)
-    counts = np.array([np.bincount(row).argmax() for row in found], dtype=np.int64)
-    disagreements = (found != counts[:, None]).sum(axis=1)
-    tree, leaf_label = tree_from_grid(jlo, jhi, [False] * robot.n, label.reshape(grid.shape))
-    return JointSpace(tree=tree, domain=leaf_label.astype(np.int32), counts=counts,
-                      count_disagreements=disagreements, grid=grid)
+
+def build_domains(band: np.ndarray, lo: np.ndarray, hi: np.ndarray, fine: int) -> JointSpace:
+    """The joint-space domains: components of the joint box minus the band cells (sorted Morton
+    indices of fine cells). Returns a `JointSpace` whose counts are still empty."""
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    n = len(lo)
+    s_lev = min(block_levels(n), fine)
+    coarse = fine - s_lev
+    s = 1 << s_lev
+    blocks, mask = _blocks_of(band, n, coarse, fine)
+    M = len(blocks)
+    shape_c = (1 << coarse,) * n
+    mixed = np.zeros(int(np.prod(shape_c)), dtype=bool)
+    mixed[blocks] = True
+    # clean coarse cells: components by face connectivity
+    clab, nc = ndimage.label(~mixed.reshape(shape_c), structure=_FACE(n, 1))
+    clab = clab.ravel().astype(np.int64) - 1                       # -1: mixed
+    # clean fine cells inside each block: components, stacked with a separating layer of band
+    stack = np.ones((M, s + 1) + (s,) * (n - 1), dtype=bool)
+    stack[:, :s] = mask.reshape((M,) + (s,) * n)
+    del mask
+    flab = np.empty(stack.shape, dtype=np.int32)
+    nf = ndimage.label(~stack.reshape((M * (s + 1),) + (s,) * (n - 1)), structure=_FACE(n, 1),
+                       output=flab.reshape((M * (s + 1),) + (s,) * (n - 1)))
+    del stack
+    fl = flab[:, :s]                                   # (M, s, ..., s): 0 band, k > 0 component k - 1
+    # nodes: coarse components 1..nc, fine components nc+1..nc+nf (0: none); edges across block faces
+    ei, ej = [], []
+    grid_c = np.stack(np.unravel_index(blocks, shape_c), axis=1)
+    for axis in range(n):
+        for step in (-1, 1):
+            nb = grid_c.copy()
+            nb[:, axis] += step
+            ok = (nb[:, axis] >= 0) & (nb[:, axis] < shape_c[axis])
+            b = np.flatnonzero(ok)
+            nbi = np.ravel_multi_index(nb[b].T, shape_c)
+            face = [slice(None)] * n
+            face[axis] = 0 if step < 0 else s - 1
+            mine = fl[(b,) + tuple(face)].reshape(len(b), s ** (n - 1))   # this block's face cells
+            clean_nb = ~mixed[nbi]
+            bb = np.flatnonzero(clean_nb)                              # next to a clean coarse cell
+            a_ = mine[bb]
+            other = np.broadcast_to((clab[nbi[bb]] + 1)[:, None], a_.shape)
+            keep = a_ > 0
+            ei.append(a_[keep].astype(np.int64) + nc)
+            ej.append(other[keep])
+            if step > 0:  # next to a block: once per pair
+                mb = np.flatnonzero(~clean_nb)
+                pos = np.searchsorted(blocks, nbi[mb])
+                oface = [slice(None)] * n
+                oface[axis] = 0
+                theirs = fl[(pos,) + tuple(oface)].reshape(len(mb), s ** (n - 1))
+                a_ = mine[mb]
+                keep = (a_ > 0) & (theirs > 0)
+                ei.append(a_[keep].astype(np.int64) + nc)
+                ej.append(theirs[keep].astype(np.int64) + nc)
+    ei = np.concatenate(ei) if ei else np.empty(0, dtype=np.int64)
+    ej = np.concatenate(ej) if ej else np.empty(0, dtype=np.int64)
+    N = nc + nf + 1                                    # node 0: no cell (never joined)
+    G = coo_matrix((np.ones(len(ei), dtype=bool), (ei, ej)), shape=(N, N))
+    nd, comp = connected_components(G, directed=False)
+    # domains numbered by decreasing clean volume, ties by first node: reproducible ids
+    node_vol = np.concatenate([[0.0], np.bincount(clab[clab >= 0], minlength=nc) * float(1 << (n * s_lev)),
+                               np.bincount(fl.ravel(), minlength=nf + 1)[1:].astype(float)])
+    comp = np.where(np.arange(N) == 0, -1, comp)
+    real = comp >= 0
+    _, comp_r = np.unique(comp[real], return_inverse=True)
+    comp = np.where(real, -1, -1).astype(np.int64)
+    comp[real] = comp_r
+    nd = int(comp_r.max()) + 1 if comp_r.size else 0
+    vol = np.bincount(comp[real], weights=node_vol[real], minlength=nd)
+    first = np.full(nd, N, dtype=np.int64)
+    np.minimum.at(first, comp[real], np.flatnonzero(real))
+    order = np.lexsort((first, -vol))
+    rank = np.empty(nd, dtype=np.int64)
+    rank[order] = np.arange(nd)
+    lut = np.full(N, -1, dtype=np.int32)
+    lut[real] = rank[comp[real]]
+    coarse_domain = lut[clab + 1]
+    block_domain = lut[np.where(fl > 0, fl + nc, 0)].reshape(M, -1)
+    return JointSpace(lo=lo, hi=hi, coarse=coarse, fine=fine, coarse_domain=coarse_domain, blocks=blocks,
+                      block_domain=block_domain, counts=np.zeros(nd, dtype=np.int64),
+                      count_disagreements=np.zeros(nd, dtype=np.int64))

@@ -2,8 +2,8 @@
 
 A leaf is a dyadic cell: its level L and its integer coordinates c (0 <= c_i < 2^L), so
 that it spans lo + (c + [0, 1]) * (hi - lo) / 2^L. There is no Python object per cell:
-a tree is the arrays ``level`` (N,) and ``coords`` (N, n), sorted by a key that makes
-lookups binary searches. Children of c are 2c + b for the 2^n bit vectors b; for n = 2:
+a tree is the arrays ``level`` (N,) and ``coords`` (N, n), stored in the Morton order of
+their first finest cell, so that finding the leaf that holds a cell is one binary search. Children of c are 2c + b for the 2^n bit vectors b; for n = 2:
 
         axis 1
           ^
@@ -27,7 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["Tree", "build_tree", "refine_tree", "tree_from_grid", "tree_to_grid"]
+__all__ = ["Tree", "build_tree", "refine_tree", "tree_from_grid", "tree_to_grid", "morton", "unmorton"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,13 +53,13 @@ class Tree:
         n = len(self.lo)
         if n * self.depth > 60:
             raise ValueError(f"a 2^{n}-tree of depth {self.depth} does not fit 64-bit keys (n * depth <= 60)")
-        keys = self._keys(self.level, self.coords)
-        order = np.argsort(keys, kind="stable")
-        if not np.all(order == np.arange(len(order))):  # store the leaves in key order
+        starts = self._starts(self.level, self.coords)
+        order = np.argsort(starts, kind="stable")
+        if not np.all(order == np.arange(len(order))):  # store the leaves in Morton order
             object.__setattr__(self, "level", self.level[order])
             object.__setattr__(self, "coords", self.coords[order])
-            keys = keys[order]
-        object.__setattr__(self, "_sorted_keys", keys)
+            starts = starts[order]
+        object.__setattr__(self, "_starts_sorted", starts)
         object.__setattr__(self, "_order", order)
 
     @property
@@ -91,38 +91,37 @@ class Tree:
         level = self.level if idx is None else self.level[idx]
         return float(np.prod(self.hi - self.lo)) / 2.0 ** (self.n * level.astype(float))
 
-    # --- keys and lookups ---------------------------------------------------------------
-    def _keys(self, level, coords) -> np.ndarray:
-        n = self.n
+    # --- Morton codes and lookups -----------------------------------------------------------
+    def _starts(self, level, coords) -> np.ndarray:
+        """The Morton code, at the tree's depth, of the first finest cell of each cell (level, coords):
+        a leaf covers the codes [start, start + 2^(n (depth - level)))."""
         level = np.asarray(level, dtype=np.int64)
-        offset = ((1 << (n * level)) - 1) // ((1 << n) - 1)   # cells on all coarser levels
-        key = offset.copy()
-        for i in range(n):
-            key += coords[:, i].astype(np.int64) << (level * i)
-        return key
+        return morton(coords, self.depth, level) << (self.n * (self.depth - level))
 
     def find(self, level, coords) -> np.ndarray:
         """The index of the leaf with exactly this level and coordinates, or -1."""
         if len(level) == 0:
             return np.empty(0, dtype=np.int64)
-        keys = self._keys(level, coords)
-        pos = np.searchsorted(self._sorted_keys, keys)
-        pos = np.minimum(pos, len(self._sorted_keys) - 1)
-        return np.where(self._sorted_keys[pos] == keys, pos, -1)
+        level = np.asarray(level, dtype=np.int64)
+        code = self._starts(level, coords)
+        pos = np.minimum(np.searchsorted(self._starts_sorted, code), len(self) - 1)
+        return np.where((self._starts_sorted[pos] == code) & (self.level[pos] == level), pos, -1)
 
     def _containing(self, level, coords) -> np.ndarray:
         """The leaf at level <= ``level`` that contains the cell (level, coords), or -1."""
-        out = np.full(len(level), -1, dtype=np.int64)
-        pending = np.arange(len(level))
-        lev, crd = np.asarray(level, dtype=np.int64).copy(), coords.copy()
-        while pending.size:
-            found = self.find(lev[pending], crd[pending])
-            hit = found >= 0
-            out[pending[hit]] = found[hit]
-            pending = pending[~hit & (lev[pending] > 0)]
-            lev[pending] -= 1
-            crd[pending] >>= 1
-        return out
+        if len(level) == 0 or len(self) == 0:
+            return np.full(len(level), -1, dtype=np.int64)
+        level = np.asarray(level, dtype=np.int64)
+        return self._holding(self._starts(level, coords), level)
+
+    def _holding(self, code: np.ndarray, level: np.ndarray) -> np.ndarray:
+        """The leaf at level <= ``level`` whose codes hold ``code`` (a finest-cell Morton code), or -1."""
+        pos = np.searchsorted(self._starts_sorted, code, side="right") - 1
+        pc = np.maximum(pos, 0)
+        lev = self.level[pc].astype(np.int64)
+        size = np.int64(1) << (self.n * (self.depth - lev))
+        ok = (pos >= 0) & (lev <= level) & (code < self._starts_sorted[pc] + size)
+        return np.where(ok, pos, -1)
 
     def locate(self, points: np.ndarray) -> np.ndarray:
         """(M,) index of the leaf holding each point (M, n), -1 outside the box.
@@ -140,7 +139,7 @@ class Tree:
         c = np.clip(np.floor(u * res), 0, res - 1).astype(np.int64)
         out = np.full(len(p), -1, dtype=np.int64)
         idx = np.flatnonzero(inside)
-        out[idx] = self._containing(np.full(idx.size, self.depth), c[idx])
+        out[idx] = self._holding(morton(c[idx], self.depth), np.full(idx.size, self.depth))
         return out
 
     # --- adjacency ----------------------------------------------------------------------
@@ -168,22 +167,30 @@ class Tree:
         return i[keep], j[keep], ax[keep]
 
     def _adjacency_pairs(self, sources: np.ndarray | None = None):
-        pairs, axes = [], []
+        """Face-adjacent pairs among the leaves ``sources`` look for: each leaf finds the leaf holding
+        its same-level neighbour cell across each face (by dilated-integer arithmetic on its Morton
+        code); a neighbour found at a finer level is left to find this leaf itself."""
+        n, D = self.n, self.depth
         sources = np.arange(len(self)) if sources is None else sources
         level = self.level[sources].astype(np.int64)
-        for axis in range(self.n):
+        code = self._starts_sorted[sources] >> (n * (D - level))        # Morton codes at their own level
+        coords = self.coords[sources]
+        pairs, axes = [], []
+        for axis in range(n):
+            full = np.int64(sum(1 << (b * n + axis) for b in range(D)))
+            mask = full & ((np.int64(1) << (n * level)) - 1)            # the axis's bits at each level
+            rest = code & ~mask
             for step in (-1, 1):
-                c = self.coords[sources].copy()
-                c[:, axis] += step
-                size = np.int64(1) << level
-                if self.periodic[axis]:
-                    c[:, axis] %= size
-                    ok = level > 0
+                if step > 0:
+                    moved = ((code | ~mask) + 1) & mask
+                    edge = coords[:, axis] == (np.int64(1) << level) - 1
                 else:
-                    ok = (c[:, axis] >= 0) & (c[:, axis] < size)
-                local = np.flatnonzero(ok)
-                src = sources[local]
-                nb = self._containing(level[local], c[local])
+                    moved = ((code & mask) - 1) & mask
+                    edge = coords[:, axis] == 0
+                ok = (level > 0) if self.periodic[axis] else ~edge
+                nb_code = (rest | moved)[ok] << (n * (D - level[ok]))
+                nb = self._holding(nb_code, level[ok])
+                src = sources[ok]
                 hit = (nb >= 0) & (nb != src)
                 pairs.append(np.stack([src[hit], nb[hit]], axis=1))
                 axes.append(np.full(hit.sum(), axis, dtype=np.int8))
@@ -206,6 +213,28 @@ class Tree:
                    periodic=tuple(bool(v) for v in data[f"{prefix}periodic"]),
                    depth=int(data[f"{prefix}depth"]), level=np.asarray(data[f"{prefix}level"]),
                    coords=np.asarray(data[f"{prefix}coords"]))
+
+
+def morton(coords: np.ndarray, depth: int, level=None) -> np.ndarray:
+    """Morton codes (bit b of axis k at position b n + k) of integer cell coordinates (M, n) of
+    cells at ``level`` (an int or (M,) ints; default ``depth``), ``depth`` bits per axis at most."""
+    coords = np.asarray(coords, dtype=np.int64)
+    n = coords.shape[1] if coords.ndim == 2 else 1
+    out = np.zeros(len(coords), dtype=np.int64)
+    for bit in range(depth):
+        for k in range(n):
+            out |= ((coords[:, k] >> bit) & 1) << (bit * n + k)
+    return out
+
+
+def unmorton(m: np.ndarray, n: int, depth: int) -> np.ndarray:
+    """Integer cell coordinates (M, n) of Morton codes: the inverse of `morton`."""
+    m = np.asarray(m, dtype=np.int64)
+    coords = np.zeros((len(m), n), dtype=np.int64)
+    for bit in range(depth):
+        for k in range(n):
+            coords[:, k] |= ((m >> (bit * n + k)) & 1) << bit
+    return coords
 
 
 def _children(coords: np.ndarray) -> np.ndarray:

@@ -107,7 +107,10 @@ def workspace_classifier(kinematics: Kinematics, depth: int, mean_value: bool = 
     """The vectorised classifier of pose cells (see the module docstring).
 
     Returns classify(lo, hi, level, final) -> (labels, decided) for `build_tree`; cells at
-    ``depth`` or deeper get their centre classified, as leaves that may stay undecided.
+    ``depth`` or deeper get their centre classified, as leaves that may stay undecided. At
+    ``depth`` and below, only cells that the singular surface may cross (det A not certified
+    of one sign) are still subdivided, down to the tree's depth: the aspects' boundary is
+    resolved more finely than the joint-limit boundary.
     """
     robot = kinematics.robot
     n = robot.n
@@ -128,7 +131,7 @@ def workspace_classifier(kinematics: Kinematics, depth: int, mean_value: bool = 
         inside = np.all((gl >= qlo) & (gh <= qhi), axis=1)
         sign = _sign(L[:, n], H[:, n])
         b_ok = _sign(L[:, n + 1], H[:, n + 1]) != 0
-        decided = outside | (inside & (sign != 0) & b_ok)
+        decided = outside | (inside & (sign != 0) & b_ok) | ((level >= depth) & (sign != 0))
         cls = np.where(outside, OUTSIDE, np.where(~inside, LIMIT, np.where(sign == 0, SINGULAR,
                        np.where(sign > 0, INSIDE_POS, INSIDE_NEG)))).astype(np.int8)
         labels = {"cls": cls, "sign": sign, "type1": ~outside & ~b_ok}
@@ -146,13 +149,15 @@ def workspace_classifier(kinematics: Kinematics, depth: int, mean_value: bool = 
 
 
 def build_workspace(kinematics: Kinematics, depth: int, min_depth: int = 2,
-                    mean_value: bool = True, progress=None) -> Workspace:
-    """The workspace tree W of the robot down to ``depth`` (2^depth cells per axis at most)."""
+                    mean_value: bool = True, progress=None, singular_depth: int | None = None) -> Workspace:
+    """The workspace tree W of the robot down to ``depth`` (2^depth cells per axis at most), and
+    down to ``singular_depth`` (default ``depth``) where the singular surface may pass."""
     robot = kinematics.robot
+    singular_depth = depth if singular_depth is None else max(depth, singular_depth)
     classify = workspace_classifier(kinematics, depth, mean_value)
     lo, hi = np.array(robot.pose_bounds).T
     periodic = [p is not None for p in robot.periods]
-    tree, labels = build_tree(lo, hi, periodic, classify, depth, min_depth=min(min_depth, depth),
+    tree, labels = build_tree(lo, hi, periodic, classify, singular_depth, min_depth=min(min_depth, depth),
                               progress=progress)
     return Workspace(tree=tree, cls=labels["cls"], sign=labels["sign"], undecided=~labels["decided"],
                      centre_inside=labels["centre_inside"], centre_sign=labels["centre_sign"],

@@ -1,0 +1,380 @@
+"""The joint-space side of the inventory: the DKM solutions of each domain carried over its clean cells.
+
+Over a joint-space domain D (no singular value inside), g is a covering: the solutions at
+one joint vector continue to every other joint vector of D. Here they are carried over the
+clean coarse cells of D (the leaves of the compressed coarse grid), which are boxes: the
+segment between the centres of two face-adjacent clean boxes stays inside them, so it meets
+no singular value and the continuation there is safe (`analyser.numerics.continuation`).
+
+1. A seed cell per domain: its DKM solutions (`solve_dkm`) in a fixed order, the *sheets*.
+2. A breadth-first spanning tree of D's cells carries the sheets to every cell.
+3. Every other edge of the graph closes a loop: the solutions carried across it come back
+   permuted. The orbits of these permutations are the basic regions over D (paper,
+   Theorem 1): more than one sheet in an orbit is Theorem 1's gap (a domain covered twice by
+   one region), found by computation, not assumed away.
+4. Crossing g(S): along an axis line from a clean cell of D1 through the band to a clean cell
+   of D2, the solutions that stay regular pair a region over D1 with one over D2 of the same
+   aspect: the region adjacency across the characteristic surfaces.
+
+Cells of D that its seed's component of clean coarse cells does not reach (small islands
+joined to it only through fine cells in the band's blocks) are counted and left out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components, dijkstra
+
+from ..numerics.continuation import CONVERGED, continue_along
+from ..numerics.kinematics import Kinematics
+from .jointspace import JointSpace
+from .tree import Tree
+
+__all__ = ["Sheets", "carry_sheets", "MATCH_TOL"]
+
+MATCH_TOL = 1e-6     # two poses are one solution when they agree to this, relative to 1 + |X|
+
+
+@dataclass(frozen=True, eq=False)
+class Sheets:
+    """The sheets of every joint-space domain over its clean coarse cells.
+
+    Attributes
+    ----------
+    tree : the compressed coarse grid of the joint box (every leaf; clean ones are nodes).
+    node_domain : (N,) the domain of each leaf, -1 for mixed leaves.
+    reached : (N,) bool, the leaf carries its domain's sheets (the seed's component).
+    solutions : (N, K, n) the sheets at each reached leaf's centre (NaN where absent).
+    seeds : {domain: leaf index}.
+    sheet_aspect : {domain: (k,) aspect of each sheet}.
+    orbit : {domain: (k,) orbit of each sheet: the basic regions over the domain}.
+    loops : {domain: number of loops (non-tree edges) checked}.
+    nontrivial : list of (domain, leaf u, leaf v, permutation) where a loop permuted the sheets.
+    failures : {domain: continuations that failed (tree or loop edges)}.
+    unreached_volume : {domain: volume of its clean coarse cells outside the seed's component}.
+    adjacency : set of ((domain, sheet), (domain, sheet)) pairs joined across g(S) by a
+        regular solution (the two ends in one aspect).
+    crossings : number of crossings tracked.
+    """
+    tree: Tree
+    node_domain: np.ndarray
+    reached: np.ndarray
+    solutions: np.ndarray
+    seeds: dict
+    sheet_aspect: dict
+    orbit: dict
+    loops: dict
+    nontrivial: list
+    failures: dict
+    unreached_volume: dict
+    adjacency: set = field(default_factory=set)
+    crossings: int = 0
+
+    def summary(self) -> dict:
+        """What the carrying did, JSON-ready: per domain the seed cell, the loops checked, the
+        continuations that failed and the volume not reached; the loops that permuted sheets."""
+        return {"domains": {str(d): {"sheets": len(self.sheet_aspect[d]), "regions": self.regions(d),
+                                     "loops": int(self.loops.get(d, 0)), "failures": int(self.failures.get(d, 0)),
+                                     "unreached_volume": float(self.unreached_volume.get(d, 0.0)),
+                                     "seed": self.tree.centres(np.array([self.seeds[d]]))[0].round(6).tolist()}
+                            for d in sorted(self.seeds)},
+                "nontrivial_loops": [{"domain": d, "permutation": p} for d, _, _, p in self.nontrivial],
+                "crossings": int(self.crossings), "adjacent_sheets": len(self.adjacency),
+                "cells": int(self.reached.sum())}
+
+    def regions(self, domain: int) -> int:
+        """The number of basic regions over ``domain``: the orbits of its sheets."""
+        o = self.orbit.get(domain)
+        return 0 if o is None else len(np.unique(o))
+
+    def region_of(self, domain: int, sheet: int) -> tuple[int, int]:
+        """The region (domain, orbit) that a sheet belongs to."""
+        return domain, int(self.orbit[domain][sheet])
+
+    def label(self, kin: Kinematics, q: np.ndarray, X: np.ndarray, leaf: np.ndarray) -> np.ndarray:
+        """The sheet of each solution X (M, n) of q (M, n), where q lies in the reached leaf ``leaf``
+        (M,): X is carried from q to the leaf's centre (inside the leaf, safe) and matched; -1 where
+        it matches no sheet or the leaf is not reached."""
+        out = np.full(len(X), -1, dtype=np.int64)
+        ok = (leaf >= 0) & self.reached[np.maximum(leaf, 0)]
+        idx = np.flatnonzero(ok)
+        if idx.size == 0:
+            return out
+        c = self.tree.centres(leaf[idx])
+        Xc, status = continue_along(kin, q[idx], c, X[idx])
+        good = status == CONVERGED
+        out[idx[good]] = _match(kin.robot, Xc[good], self.solutions[leaf[idx[good]]])
+        return out
+
+
+def _match(robot, X: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """For each pose X[i] (M, n), the index of the candidate S[i, k] (M, K, n) it equals, else -1."""
+    diff = S - X[:, None, :]
+    for axis, period in enumerate(robot.periods):
+        if period is not None:   # the periodic difference, in place
+            v = diff[..., axis]
+            v += period / 2
+            np.mod(v, period, out=v)
+            v -= period / 2
+    np.abs(diff, out=diff)
+    d = diff.max(axis=2)
+    d[np.isnan(d)] = np.inf
+    k = np.argmin(d, axis=1) if S.shape[1] else np.full(len(X), -1)
+    best = d[np.arange(len(X)), k] if S.shape[1] else np.full(len(X), np.inf)
+    return np.where(best <= MATCH_TOL * (1 + np.abs(X).max(axis=1)), k, -1)
+
+
+def _graph(tree: Tree, dom: np.ndarray):
+    i, j, _ = tree.adjacency()
+    same = (dom[i] >= 0) & (dom[i] == dom[j])
+    return i[same], j[same]
+
+
+def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains, aspect_of_pose,
+                 crossings_per_pair: int = 12, rng: np.random.Generator | None = None) -> Sheets:
+    """Carry each domain's sheets over its clean coarse cells (see the module docstring).
+
+    Parameters
+    ----------
+    seed_solutions : callable (q (M, n)) -> list of (k_i, n) arrays: the DKM solutions in the
+        pose box (the one definition of the DKM count, `analyser.sets.sampling`).
+    domains : the domains to carry (the others get no sheets).
+    aspect_of_pose : callable (X (M, n)) -> (M,) aspect of each pose (-1: in no aspect).
+    """
+    rng = np.random.default_rng(0) if rng is None else rng
+    robot = kin.robot
+    n = robot.n
+    tree, dom = js.coarse_tree
+    N = len(tree)
+    i, j = _graph(tree, dom)
+    G = coo_matrix((np.ones(len(i), dtype=bool), (i, j)), shape=(N, N)).tocsr()
+    _, comp = connected_components(G, directed=False)
+    vol = tree.volumes()
+    K = 1
+    seeds, solutions_at_seed = {}, {}
+    for d in domains:
+        members = np.flatnonzero(dom == d)
+        if members.size == 0:
+            continue
+        # the seed: a large cell of the largest component whose solutions all lie in an aspect
+        cvol = np.bincount(comp[members], weights=vol[members])
+        main = np.argmax(cvol)
+        cand = members[comp[members] == main]
+        cand = cand[np.argsort(-vol[cand], kind="stable")][:8]
+        sols = seed_solutions(tree.centres(cand))
+        for leaf, S in zip(cand, sols):
+            asp = aspect_of_pose(S) if len(S) else np.empty(0, dtype=int)
+            if (asp >= 0).all():
+                seeds[d], solutions_at_seed[d] = int(leaf), (S, asp)
+                K = max(K, len(S))
+                break
+    solutions = np.full((N, K, n), np.nan)
+    reached = np.zeros(N, dtype=bool)
+    sheet_aspect, orbit, loops, failures, unreached = {}, {}, {}, {}, {}
+    nontrivial = []
+    parent = np.full(N, -1, dtype=np.int64)
+    depth = np.full(N, -1, dtype=np.int64)
+    for d, leaf in seeds.items():
+        S, asp = solutions_at_seed[d]
+        solutions[leaf, :len(S)] = S
+        sheet_aspect[d] = asp
+        dist, pred = dijkstra(G, directed=False, indices=leaf, unweighted=True, return_predecessors=True)
+        order = np.flatnonzero(np.isfinite(dist))
+        reached[order] = True
+        parent[order] = pred[order]
+        parent[leaf] = -1
+        depth[order] = dist[order].astype(np.int64)
+        members = dom == d
+        unreached[d] = float(vol[members & ~reached].sum())
+        failures[d] = 0
+        loops[d] = 0
+    # carry the sheets down the trees, one depth at a time, every domain at once
+    centres = tree.centres()
+    k_of = np.zeros(N, dtype=np.int64)
+    for d, leaf in seeds.items():
+        k_of[dom == d] = len(sheet_aspect[d])
+    fail_node = np.zeros(N, dtype=bool)
+    for level in range(1, int(depth.max(initial=0)) + 1):
+        v = np.flatnonzero(depth == level)
+        if v.size == 0:
+            continue
+        p = parent[v]
+        rows_v, rows_k = _slots(v, k_of[v])
+        src = p[np.searchsorted(v, rows_v)]
+        X0 = solutions[src, rows_k]
+        X1, status = continue_along(kin, centres[src], centres[rows_v], X0)
+        ok = (status == CONVERGED) & ~fail_node[src]
+        solutions[rows_v[ok], rows_k[ok]] = X1[ok]
+        bad = np.unique(rows_v[~ok])
+        fail_node[bad] = True
+        for d_, c in zip(*np.unique(dom[bad], return_counts=True)):
+            failures[int(d_)] += int(c)
+    reached &= ~fail_node
+    # every other edge closes a loop: the sheets come back permuted
+    in_tree = np.zeros(len(i), dtype=bool)
+    in_tree |= (parent[j] == i) | (parent[i] == j)
+    loop = np.flatnonzero(~in_tree & reached[i] & reached[j])
+    perms = np.empty((0, K), dtype=np.int64)
+    if loop.size:
+        u, w = i[loop], j[loop]
+        rows_e, rows_k = _slots(np.arange(len(loop)), k_of[u])
+        X1, status = continue_along(kin, centres[u[rows_e]], centres[w[rows_e]], solutions[u[rows_e], rows_k])
+        target = solutions[w[rows_e]]
+        got = _match(robot, X1, target)
+        got = np.where(status == CONVERGED, got, -1)
+        perms = np.full((len(loop), K), -1, dtype=np.int64)
+        perms[rows_e, rows_k] = got
+        for d_ in np.unique(dom[u]):
+            loops[int(d_)] += int((dom[u] == d_).sum())
+    union = {d: np.arange(len(sheet_aspect[d])) for d in seeds}
+    if len(perms):
+        k_e = k_of[i[loop]]
+        cols = np.arange(K)[None, :]
+        used = cols < k_e[:, None]
+        filled = np.where(used, perms, K + cols)          # unused slots: distinct fillers
+        valid = np.all(np.where(used, perms >= 0, True), axis=1)
+        valid &= np.all(np.diff(np.sort(filled, axis=1), axis=1) > 0, axis=1)
+        identity = np.all(np.where(used, perms == cols, True), axis=1)
+        for d_, c in zip(*np.unique(dom[i[loop[~valid]]], return_counts=True)):
+            failures[int(d_)] += int(c)
+        for e in np.flatnonzero(valid & ~identity):
+            d = int(dom[i[loop[e]]])
+            pm = perms[e, :len(sheet_aspect[d])]
+            nontrivial.append((d, int(i[loop[e]]), int(j[loop[e]]), pm.tolist()))
+            for a, b in enumerate(pm):
+                _union(union[d], a, int(b))
+    for d in seeds:
+        roots = np.array([_find(union[d], a) for a in range(len(union[d]))])
+        orbit[d] = np.unique(roots, return_inverse=True)[1]
+    sheets = Sheets(tree=tree, node_domain=dom, reached=reached, solutions=solutions, seeds=seeds,
+                    sheet_aspect=sheet_aspect, orbit=orbit, loops=loops, nontrivial=nontrivial,
+                    failures=failures, unreached_volume=unreached)
+    adjacency, count = _cross(kin, js, sheets, crossings_per_pair, rng)
+    return replace(sheets, adjacency=adjacency, crossings=count)
+
+
+def _slots(items: np.ndarray, counts: np.ndarray):
+    """Rows (item, slot) for the counts[i] solution slots of each item (counts aligned with items)."""
+    rows = np.repeat(items, counts)
+    slots = np.arange(len(rows)) - np.repeat(np.cumsum(counts) - counts, counts)
+    return rows, slots
+
+
+def _find(parent, a):
+    while parent[a] != a:
+        parent[a] = parent[parent[a]]
+        a = parent[a]
+    return a
+
+
+def _union(parent, a, b):
+    ra, rb = _find(parent, a), _find(parent, b)
+    if ra != rb:
+        parent[max(ra, rb)] = min(ra, rb)
+
+
+def _crossing_lines(js: JointSpace, rng: np.random.Generator, per_pair: int, max_gap: int = 4,
+                    tries: int = 20):
+    """Candidate crossings: (axis, first clean coarse cell u (n coordinates), gap + 1, domain of u,
+    domain of w) along an axis, where u and the clean cell w after a gap of mixed cells belong to
+    two domains, and the fine cells of the gap on the line through the middle fine cell of its
+    blocks run from u's domain through the band to w's. Up to ``per_pair`` per pair of domains,
+    from ``tries`` times as many drawn at random."""
+    n, s = js.n, js.sub
+    R = 1 << js.coarse
+    shape_c = (R,) * n
+    cd = js.coarse_domain.reshape(shape_c)
+    found = []
+    for axis in range(n):
+        g = np.moveaxis(cd, axis, -1)                      # lines along the axis, last
+        lines = g.reshape(-1, R)
+        li, pos = np.nonzero(lines >= 0)
+        gap = pos[1:] - pos[:-1] - 1
+        k = np.flatnonzero((li[1:] == li[:-1]) & (gap >= 1) & (gap <= max_gap))
+        d1, d2 = lines[li[k], pos[k]], lines[li[k + 1], pos[k + 1]]
+        keep = d1 != d2
+        k, d1, d2, gap = k[keep], d1[keep], d2[keep], gap[k[keep]]
+        if k.size == 0:
+            continue
+        # a few random candidates per pair of domains
+        pair = d1.astype(np.int64) * (js.n_domains + 1) + d2
+        order = np.lexsort((rng.random(len(k)), pair))
+        first = np.searchsorted(pair[order], pair[order])
+        pick = order[np.arange(len(order)) - first < tries * per_pair]
+        k, d1, d2, gap = k[pick], d1[pick], d2[pick], gap[pick]
+        other = np.array(np.unravel_index(li[k], g.shape[:-1])).T            # (m, n - 1)
+        coords = np.insert(other, axis, pos[k], axis=1)                     # u's coordinates
+        # the fine cells on the line through the gap: s per mixed coarse cell, band marked -2 past the gap
+        local = [s // 2] * n
+        line_local = []
+        for t in range(s):
+            local[axis] = t
+            line_local.append(np.ravel_multi_index(local, (s,) * n))
+        line_local = np.array(line_local)
+        line = np.full((len(k), max_gap * s), -2, dtype=np.int64)
+        for step in range(1, max_gap + 1):
+            inside = step <= gap
+            c = coords[inside].copy()
+            c[:, axis] += step
+            b = np.searchsorted(js.blocks, np.ravel_multi_index(c.T, shape_c))
+            line[np.flatnonzero(inside)[:, None], (step - 1) * s + np.arange(s)[None, :]] = \
+                js.block_domain[b[:, None], line_local[None, :]]
+        used = line != -2
+        band = line == -1
+        has = band.any(axis=1)
+        first_b = np.argmax(band, axis=1)
+        last_b = line.shape[1] - 1 - np.argmax(band[:, ::-1], axis=1)
+        cols = np.arange(line.shape[1])[None, :]
+        before, after = cols < first_b[:, None], (cols > last_b[:, None]) & used
+        ok = has & np.all(~before | (line == d1[:, None]), axis=1) & np.all(~after | (line == d2[:, None]), axis=1)
+        ok &= np.all(before | after | ~used | band, axis=1)
+        rows = np.flatnonzero(ok)
+        found.append(np.column_stack([np.full(len(rows), axis), coords[rows], gap[rows] + 1, d1[rows], d2[rows]]))
+    if not found:
+        return np.empty((0, n + 4), dtype=np.int64)
+    out = np.concatenate(found).astype(np.int64)
+    pair = out[:, -2] * (js.n_domains + 1) + out[:, -1]
+    order = np.lexsort((rng.random(len(out)), pair))
+    first = np.searchsorted(pair[order], pair[order])
+    return out[np.sort(order[np.arange(len(order)) - first < per_pair])]
+
+
+def _cross(kin: Kinematics, js: JointSpace, sheets: Sheets, per_pair: int, rng: np.random.Generator):
+    """Region adjacency across g(S): lines along an axis from a clean coarse cell of one domain
+    through mixed cells (whose fine cells on the line go from that domain through the band to
+    the other) to a clean coarse cell of another domain. The solutions of the first end that stay
+    regular arrive at solutions of the second: their sheets are adjacent (same aspect)."""
+    n, s = js.n, js.sub
+    cands = _crossing_lines(js, rng, per_pair)
+    if len(cands) == 0:
+        return set(), 0
+    axis, u, step, d1, d2 = cands[:, 0], cands[:, 1:n + 1], cands[:, n + 1], cands[:, n + 2], cands[:, n + 3]
+    w_c = js.span / (1 << js.coarse)
+    w_f = js.span / (1 << js.fine)
+    # the line through the middle fine cell (s // 2) of the gap's blocks, from u's centre to w's
+    q1 = js.lo + (u * s + s // 2 + 0.5) * w_f
+    rows_ = np.arange(len(cands))
+    q1[rows_, axis] = js.lo[axis] + (u[rows_, axis] + 0.5) * w_c[axis]
+    q2 = q1.copy()
+    q2[rows_, axis] += step * w_c[axis]
+    tree = sheets.tree
+    l1, l2 = tree.locate(q1), tree.locate(q2)
+    use = sheets.reached[l1] & sheets.reached[l2]
+    q1, q2, l1, l2, d1, d2 = q1[use], q2[use], l1[use], l2[use], d1[use], d2[use]
+    k_of = np.array([len(sheets.sheet_aspect.get(int(d), ())) for d in d1], dtype=np.int64)
+    rows, slot = _slots(np.arange(len(q1)), k_of)
+    # the sheets of the first end, carried from its leaf's centre to the end point, then across
+    c1 = tree.centres(l1[rows])
+    Xa, st_a = continue_along(kin, c1, q1[rows], sheets.solutions[l1[rows], slot])
+    Xb, st_b = continue_along(kin, q1[rows], q2[rows], Xa)
+    good = (st_a == CONVERGED) & (st_b == CONVERGED)
+    arrive = sheets.label(kin, q2[rows[good]], Xb[good], l2[rows[good]])
+    out = set()
+    for r, s_, t in zip(rows[good], slot[good], arrive):
+        if t >= 0:
+            a, b = (int(d1[r]), int(s_)), (int(d2[r]), int(t))
+            out.add((min(a, b), max(a, b)))
+    return out, len(q1)

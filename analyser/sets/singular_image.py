@@ -1,0 +1,161 @@
+"""The image g(S) of the type-2 singular surface, covered by a thin band of fine joint cells.
+
+Only g(S) cuts the inside of the joint box into joint-space domains (the joint-limit
+surfaces map onto its faces), so a sound, thin cover of g(S) is what separates the
+domains, thin ones included. It is built in two steps:
+
+1. **Pieces.** Every leaf of W that S may cross is cut into pieces P, each split along the
+   axis that widens its enclosure most, until the affine enclosure of g over it is thin:
+
+       g(P)  ⊂  g(c) + M (P - c)  ⊕  [-r, r],      M = mid Jg(P),  r = rad Jg(P) . h,
+
+   (mean-value theorem with the interval Jacobian Jg(P) of g; c the centre and h the
+   half-widths of P). On S the Jacobian of g is singular, so the zonotope M (P - c) is flat
+   to first order and r is second order: the image of a piece is a thin plate, not the
+   box hull of a fat parallelepiped. Pieces on which det A is certified nonzero (S does not
+   cross them) or whose image certainly misses the joint box are dropped.
+2. **Marking.** Every fine cell of the joint grid that meets a piece's enclosure is marked,
+   by an exact separating-axis test descending from coarser cells
+   (`analyser.sets.raster_c`). Whatever the sampling, every point of g(S) lies in a
+   marked cell.
+
+A piece whose Jacobian cannot be bounded (g not differentiable there, e.g. a square root
+at zero) is enclosed by its plain interval box once it reaches ``max_splits``: still sound.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..numerics.kinematics import Kinematics
+from .raster_c import mark_zonotopes, separating_axes
+
+__all__ = ["SingularPieces", "singular_pieces", "mark_singular_image", "zonotope_tests", "affine_enclosure"]
+
+
+@dataclass(frozen=True, eq=False)
+class SingularPieces:
+    """Affine enclosures of g over pieces of S: g(piece) ⊂ {z + G v : |v| <= 1} ⊕ [-r, r].
+
+    z : (P, n) centres g(c); G : (P, n, n) generators (column j: M e_j h_j); r : (P, n).
+    evaluations : interval evaluations spent cutting them.
+    """
+    z: np.ndarray
+    G: np.ndarray
+    r: np.ndarray
+    evaluations: int
+
+    def __len__(self) -> int:
+        return len(self.z)
+
+
+def affine_enclosure(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray):
+    """g(box) ⊂ {z + G v : |v| <= 1} ⊕ [-r, r] for pose boxes [lo, hi] (M, n), by the mean-value
+    theorem with the interval Jacobian of g; boxes where it is unbounded get their interval box
+    (G = 0). Returns z (M, n), G (M, n, n), r (M, n)."""
+    n = kinematics.robot.n
+    JL, JH = kinematics.g_jacobian_enclosure()(lo, hi)
+    JL, JH = JL.reshape(-1, n, n), JH.reshape(-1, n, n)
+    h = (hi - lo) / 2
+    with np.errstate(invalid="ignore"):
+        M = (JL + JH) / 2
+        R = np.maximum(JH - M, M - JL) * (1 + 1e-12)
+        r = (R * h[:, None, :]).sum(axis=2)
+    z = kinematics.g((lo + hi) / 2) if len(lo) else np.empty((0, n))
+    r = r + 1e-12 * (1 + np.abs(z))
+    bad = ~(np.isfinite(r).all(axis=1) & np.isfinite(M).all(axis=(1, 2)))
+    if bad.any():
+        L, H = kinematics.enclosure(centred=True)(lo[bad], hi[bad])
+        z[bad] = (L[:, :n] + H[:, :n]) / 2
+        r[bad] = (H[:, :n] - L[:, :n]) / 2 * (1 + 1e-12) + 1e-12 * (1 + np.abs(H[:, :n]))
+        M[bad] = 0.0
+    return z, M * h[:, None, :], r
+
+
+def singular_pieces(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray, target: np.ndarray,
+                    max_splits: int = 40, mean_value: bool = True) -> SingularPieces:
+    """Cut the pose boxes [lo, hi] (M, n) into pieces of S whose affine enclosure of g has a
+    remainder at most ``target`` (n,) per joint (see the module docstring)."""
+    robot = kinematics.robot
+    n = robot.n
+    enclose = kinematics.enclosure(centred=mean_value)
+    jac = kinematics.g_jacobian_enclosure()
+    qlo, qhi = np.array(robot.joint_limits, dtype=float).T
+    lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
+    out_c, out_h, out_M, out_R = [], [], [], []
+    evaluations = 0
+    for it in range(max_splits + 1):
+        if len(lo) == 0:
+            break
+        L, H = enclose(lo, hi)
+        evaluations += len(lo)
+        keep = (L[:, n] <= 0) & (H[:, n] >= 0) & np.all((H[:, :n] >= qlo) & (L[:, :n] <= qhi), axis=1)
+        lo, hi, L, H = lo[keep], hi[keep], L[keep], H[keep]
+        JL, JH = jac(lo, hi)
+        JL, JH = JL.reshape(-1, n, n), JH.reshape(-1, n, n)
+        h = (hi - lo) / 2
+        with np.errstate(invalid="ignore"):
+            M = (JL + JH) / 2
+            R = np.maximum(JH - M, M - JL) * (1 + 1e-12)
+            contrib = R * h[:, None, :]                     # (P, i, j): rad Jg_ij h_j
+        r = contrib.sum(axis=2)
+        finite = np.isfinite(r).all(axis=1) & np.isfinite(M).all(axis=(1, 2))
+        done = finite & np.all(r <= target, axis=1)
+        if it == max_splits:  # the rest by its plain interval box: a zonotope with axis generators
+            box = ~done
+            out_c.append((L[box, :n] + H[box, :n]) / 2)
+            out_h.append(np.zeros((box.sum(), n)))
+            out_M.append(np.zeros((box.sum(), n, n)))
+            out_R.append((H[box, :n] - L[box, :n]) / 2 * (1 + 1e-12) + 1e-12 * (1 + np.abs(H[box, :n])))
+        c = (lo[done] + hi[done]) / 2
+        out_c.append(kinematics.g(c) if len(c) else np.empty((0, n)))
+        out_h.append(h[done])
+        out_M.append(M[done])
+        out_R.append(r[done] + 1e-12 * (1 + np.abs(out_c[-1])))   # the rounding of g(c)
+        if it == max_splits:
+            break
+        lo, hi, h, contrib, finite = lo[~done], hi[~done], h[~done], contrib[~done], finite[~done]
+        if len(lo) == 0:
+            break
+        # split along the axis whose column widens the remainder most (the widest where unbounded)
+        score = np.where(finite[:, None], np.nan_to_num(contrib.max(axis=1), nan=np.inf, posinf=np.inf), 0.0)
+        score = np.where(finite[:, None], score, hi - lo)
+        axis = np.argmax(score, axis=1)
+        rows = np.arange(len(lo))
+        mid = (lo[rows, axis] + hi[rows, axis]) / 2
+        lo2, hi2 = lo.copy(), hi.copy()
+        hi[rows, axis] = mid
+        lo2[rows, axis] = mid
+        lo, hi = np.concatenate([lo, lo2]), np.concatenate([hi, hi2])
+    c = np.concatenate(out_c)
+    h = np.concatenate(out_h)
+    M = np.concatenate(out_M)
+    r = np.concatenate(out_R)
+    return SingularPieces(z=c, G=M * h[:, None, :], r=r, evaluations=evaluations)
+
+
+def zonotope_tests(z: np.ndarray, G: np.ndarray, r: np.ndarray, cell: np.ndarray):
+    """What the separating-axis tests of `analyser.sets.raster_c` need for the zonotopes
+    {z + G v : |v| <= 1} ⊕ [-r, r]: their axes (P, A, n) (those where the zonotope is thinnest
+    against a cell of half-widths ``cell`` first: they separate most cells), their radii on
+    each axis (P, A), and the half-widths of their box hulls (P, n)."""
+    axes = separating_axes(G)
+    zrad = np.abs(np.einsum("pak,pkj->paj", axes, G)).sum(axis=2) + np.einsum("pak,pk->pa", np.abs(axes), r)
+    order = np.argsort(zrad / (np.abs(axes) @ cell + 1e-300), axis=1)
+    axes = np.take_along_axis(axes, order[:, :, None], axis=1)
+    zrad = np.take_along_axis(zrad, order, axis=1)
+    return axes, zrad, np.abs(G).sum(axis=2) + r
+
+
+def mark_singular_image(pieces: SingularPieces, lo: np.ndarray, hi: np.ndarray, fine: int,
+                        start: int | None = None) -> np.ndarray:
+    """Sorted Morton indices (`analyser.sets.raster_c.morton`; 2^fine cells per axis of the box
+    [lo, hi]) of the fine cells that meet the enclosure of some piece: a band that covers g(S)."""
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    if len(pieces) == 0:
+        return np.empty(0, dtype=np.int64)
+    axes, zrad, half = zonotope_tests(pieces.z, pieces.G, pieces.r, (hi - lo) / (1 << fine) / 2)
+    start = max(0, fine - 4) if start is None else start
+    return mark_zonotopes(pieces.z, axes, zrad, half, lo, hi - lo, fine, start)

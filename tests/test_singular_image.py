@@ -1,0 +1,73 @@
+"""The band covering g(S): points of the singular surface map into it (whatever the sampling), the
+affine enclosure of a box holds the images of its points, and the compiled marking and the
+numpy one mark the same cells."""
+
+import numpy as np
+import pytest
+
+from analyser.sets.raster_c import mark_numpy, separating_axes, start_cells
+from analyser.sets.singular_image import affine_enclosure, mark_singular_image, singular_pieces, zonotope_tests
+
+
+def points_on_s(kin, count, seed):
+    """Poses on the type-2 singular surface inside W: random poses pulled onto det A = 0 by Newton
+    along the gradient (finite differences), kept where the IKM lies within the joint limits."""
+    rng = np.random.default_rng(seed)
+    lo, hi = np.array(kin.robot.pose_bounds).T
+    X = rng.uniform(lo, hi, size=(count, kin.robot.n))
+    lim = np.array(kin.robot.joint_limits)
+    for _ in range(30):
+        d = kin.det_A(X)
+        grad = np.stack([(kin.det_A(X + e) - kin.det_A(X - e)) / 2e-6 for e in np.eye(kin.robot.n) * 1e-6], axis=1)
+        X = X - (d / np.maximum((grad ** 2).sum(axis=1), 1e-300))[:, None] * grad
+    ok = np.abs(kin.det_A(X)) < 1e-9 * (1 + np.abs(grad).max(axis=1))
+    q = kin.g(X)
+    ok &= np.all((q >= lim[:, 0]) & (q <= lim[:, 1]), axis=1)
+    return X[ok], q[ok]
+
+
+@pytest.mark.parametrize("fixture", ["rpr3_fast", "rpr3_default"])
+def test_images_of_singular_points_lie_in_the_band(rpr3, fixture, request):
+    js = request.getfixturevalue(fixture).joint_space
+    X, q = points_on_s(rpr3, 60_000, seed=2)
+    assert len(q) > 5000
+    assert (js.locate(q) == -1).all()
+
+
+def test_the_band_is_thin(rpr3_default):
+    """About one to two fine cells thick: its volume over the area of g(S) (2,400, measured by
+    counting sign changes of the DKM count along random short segments in the joint box)."""
+    js = rpr3_default.joint_space
+    thickness = js.band_volume() / 2400.0
+    w = js.span[0] / (1 << js.fine)
+    assert 1.0 * w < thickness < 2.5 * w
+
+
+def test_affine_enclosure_holds_the_images(rpr3):
+    """For points in random pose boxes, g(point) is in the zonotope grown by the remainder box:
+    the separating axes are the facet normals of that Minkowski sum, so the test is exact."""
+    rng = np.random.default_rng(4)
+    lo = rng.uniform([-25, -25, -3], [20, 20, 2.9], size=(400, 3))
+    hi = lo + rng.uniform(0.01, 1.0, size=(400, 3)) * [1, 1, 0.1]
+    z, G, r = affine_enclosure(rpr3, lo, hi)
+    axes = separating_axes(G)
+    zrad = np.abs(np.einsum("pak,pkj->paj", axes, G)).sum(axis=2) + np.einsum("pak,pk->pa", np.abs(axes), r)
+    for _ in range(20):
+        X = lo + rng.random(lo.shape) * (hi - lo)
+        d = np.einsum("pak,pk->pa", axes, rpr3.g(X) - z)
+        assert np.all(np.abs(d) <= zrad * (1 + 1e-9) + 1e-12)
+
+
+def test_compiled_and_numpy_marking_agree(rpr3_fast, rpr3):
+    ws = rpr3_fast.workspace
+    leaves = ws.may_meet_singular[:300]
+    lo, hi = ws.tree.bounds(leaves)
+    jlo, jhi = np.array(rpr3.robot.joint_limits).T
+    fine = 7
+    pieces = singular_pieces(rpr3, lo, hi, 0.25 * (jhi - jlo) / (1 << fine))
+    band = mark_singular_image(pieces, jlo, jhi, fine, start=3)
+    axes, zrad, half = zonotope_tests(pieces.z, pieces.G, pieces.r, (jhi - jlo) / (1 << fine) / 2)
+    a, b, inside = start_cells(pieces.z, half, jlo, jhi - jlo, 3)
+    ref = mark_numpy(pieces.z[inside], axes[inside], zrad[inside], a[inside], b[inside], jlo, jhi - jlo, fine, 3)
+    assert len(band) > 100
+    np.testing.assert_array_equal(band, ref)
