@@ -111,8 +111,8 @@ def test_bad_joint_vectors(rpr3):
 def test_start_solutions_are_cached_and_reused(rpr3):
     again = Homotopy(rpr3.robot)
     np.testing.assert_array_equal(again.start, rpr3.dkm.start)
-    assert len(again.start) == 6
-    assert again.residual(again.start, again.q_start, again.e_start).max() < 1e-9
+    assert len(again.start) == 6 and again.start_system.certified
+    assert again.residual(again.start, again.q_start).max() < 1e-9
 
 
 def test_tracker_presets_agree(rpr3):

@@ -10,6 +10,7 @@ step rebuilds it. No numerics here beyond sympy.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -18,7 +19,7 @@ import sympy as sp
 from .errors import RobotError
 from .robot import Robot
 
-__all__ = ["SymbolicModel", "polynomial_form", "ikm_expressions"]
+__all__ = ["SymbolicModel", "PolynomialForm", "polynomial_form", "ikm_expressions"]
 
 
 class SymbolicModel:
@@ -29,7 +30,7 @@ class SymbolicModel:
     g : n expressions of the pose, the IKM (the robot's own, or solved from F), or None.
     A, B : the n x n matrices dF/dX and dF/dq on q = g(X), as expressions of the pose.
     det_A, det_B : their determinants (type-2 and type-1 singularities).
-    polynomial : (unknowns, system, angle_of) of `polynomial_form`, for the homotopy.
+    polynomial : the `PolynomialForm` of F, for the homotopy.
     """
 
     def __init__(self, robot: Robot):
@@ -69,22 +70,42 @@ class SymbolicModel:
         return F.jacobian(self.robot.joints).det().xreplace(self._on_g)
 
     @cached_property
-    def polynomial(self):
+    def polynomial(self) -> "PolynomialForm":
         r = self.robot
         return polynomial_form(r.equations, r.pose, r.periods)
 
 
-def polynomial_form(equations, pose, periods):
+@dataclass(frozen=True)
+class PolynomialForm:
+    """F(q, X) = 0 as a polynomial system G(z; q) = 0 (see `polynomial_form`).
+
+    unknowns : the m sympy symbols z: the non-periodic pose axes, then (c, s) per periodic
+        axis, then one auxiliary unknown per square root.
+    system : m expressions: the robot's n equations, then c^2 + s^2 - 1 per periodic axis,
+        then w^2 - b per square root w = sqrt(b).
+    angles : (pose index, c index, s index, period) per periodic axis, to rebuild X from z.
+    roots : the indices in z of the auxiliary unknowns; each is a principal square root, so
+        a real solution of G is one of F only where they are >= 0.
+    """
+    unknowns: tuple
+    system: tuple
+    angles: tuple
+    roots: tuple = ()
+
+    @property
+    def n_equations(self) -> int:
+        """How many of the equations are the robot's own (the first ones)."""
+        return len(self.system) - len(self.angles) - len(self.roots)
+
+
+def polynomial_form(equations, pose, periods) -> PolynomialForm:
     """Rewrite F(q, X) as a polynomial system in the non-periodic pose axes and (cos, sin) pairs.
 
     Each periodic axis phi of period T becomes the pair (c, s) = (cos u, sin u), u = 2 pi phi / T,
-    tied by c^2 + s^2 = 1, so that F is polynomial in the unknowns z.
-
-    Returns
-    -------
-    unknowns : tuple of the m sympy symbols z (the non-periodic pose axes, then c and s per periodic axis)
-    system : tuple of m sympy expressions in z and the joints
-    angle_of : list of (pose index, c index, s index, period) for rebuilding X from z
+    tied by c^2 + s^2 = 1. Each square root sqrt(b) (leg lengths written unsquared, say)
+    becomes an auxiliary unknown w tied by w^2 = b, and denominators are cleared (a solution
+    where one vanishes is no solution of F; the real solutions are checked against F itself).
+    The solutions of F are then those of the polynomial system with every w >= 0.
 
     Raises
     ------
@@ -103,20 +124,33 @@ def polynomial_form(equations, pose, periods):
         angle_of.append((i, len(unknowns), len(unknowns) + 1, period))
         unknowns += [c, si]
         circles.append((u, c, si))
+    roots: dict = {}  # radicand -> its auxiliary unknown
+
+    def root_of(b):
+        if b not in roots:
+            roots[b] = sp.Symbol(f"w{len(roots) + 1}_sqrt")
+        return roots[b]
+
     system = []
     for k, e in enumerate(equations):
         e = sp.expand(sp.expand_trig(sp.expand(e.subs(subs))))
         for u, c, si in circles:
             e = e.subs({sp.cos(u): c, sp.sin(u): si})
-        e = sp.expand(e)
+        e = e.replace(lambda a: a.is_Pow and a.exp.is_Rational and a.exp.q == 2,
+                      lambda a: root_of(sp.expand(a.base)) ** a.exp.p)
+        e = sp.expand(sp.fraction(sp.together(e))[0])
         bad = [u for u, _, _ in circles if e.has(u)]
-        non_poly = [s for s in unknowns if not e.is_polynomial(s)]
-        if bad or non_poly:
-            raise RobotError(f"equations[{k}] is not polynomial in the non-periodic pose axes and in "
-                             f"(cos, sin) of the periodic ones, as the direct-kinematics solver needs")
+        if bad or not all(e.is_polynomial(s) for s in [*unknowns, *roots.values()]):
+            raise RobotError(f"equations[{k}] is not polynomial in the non-periodic pose axes, in "
+                             f"(cos, sin) of the periodic ones and in square roots of these, as the "
+                             f"direct-kinematics solver needs")
         system.append(e)
     system += [c**2 + si**2 - 1 for _, c, si in circles]
-    return tuple(unknowns), tuple(system), angle_of
+    aux = list(roots.values())
+    system += [w**2 - b for b, w in roots.items()]
+    first = len(unknowns)
+    return PolynomialForm(tuple(unknowns + aux), tuple(system), tuple(angle_of),
+                          tuple(range(first, first + len(aux))))
 
 
 def ikm_expressions(robot) -> tuple[sp.Expr, ...] | None:

@@ -64,11 +64,13 @@ def _wrapper(f: ca.Function) -> str:
                            sz_arg=max(1, f.sz_arg()), sz_res=max(1, f.sz_res()))
 
 
-def build_library(functions: Sequence[ca.Function], label: str, key: str | None = None) -> ctypes.CDLL | None:
+def build_library(functions: Sequence[ca.Function], label: str, key: str | None = None,
+                  extra_source: str = "") -> ctypes.CDLL | None:
     """Generate C for casadi ``functions``, each with a batch wrapper, and compile it (cached).
 
     With a ``key`` (the robot's fingerprint and the generator's version), a cached library
-    is loaded without generating its source again.
+    is loaded without generating its source again. ``extra_source`` is C appended to the
+    generated code (loops that call the generated functions).
     """
     if compiler() is None:
         return None
@@ -80,7 +82,7 @@ def build_library(functions: Sequence[ca.Function], label: str, key: str | None 
                 gen.add(f)
             gen.generate(tmp + os.sep)
             text = (Path(tmp) / f"{label}.c").read_text()
-        return text + "".join(_wrapper(f) for f in functions)
+        return text + "".join(_wrapper(f) for f in functions) + extra_source
 
     return compile_c(source, label, key)
 

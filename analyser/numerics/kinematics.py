@@ -16,23 +16,25 @@ import sys
 
 import casadi as ca
 import numpy as np
+import sympy as sp
 
 from ..model.errors import InputError
 from ..model.robot import Robot
 from ..model.symbolic import SymbolicModel
-from . import ccompile, codegen, enclosure, homotopy, interval, interval_c, translate
+from . import ccompile, codegen, enclosure, homotopy, interval, interval_c, tracker, tracker_c, tracker_vm, translate
 from .codegen import BatchFunction, build_library
+from .conditioning import condition_numbers
 from .enclosure import IntervalFunction
 from .homotopy import DEFAULT_START_SEED, Homotopy
-from .translate import to_casadi
+from .translate import to_casadi, to_casadi_magnitude
 
 __all__ = ["Kinematics", "compile_robot", "as_points", "wrap_pose"]
 
 
 def generator_version() -> str:
     """Changes whenever the code that writes compiled functions changes (a cache key part)."""
-    return ccompile.code_version(codegen, translate, interval, interval_c, enclosure, homotopy,
-                                 sys.modules[__name__])
+    return ccompile.code_version(codegen, translate, interval, interval_c, enclosure, homotopy, tracker,
+                                 tracker_c, tracker_vm, sys.modules[__name__])
 
 
 def as_points(value, n: int, what: str) -> tuple[np.ndarray, bool]:
@@ -104,6 +106,7 @@ class Kinematics:
             ca.Function("newton_X", [q, X], [ca.densify(X - ca.solve(A, F)), ca.densify(F)],
                         ["q", "X"], ["X_next", "F"]),
             ca.Function("newton_q", [q, X], [ca.densify(q - ca.solve(B, F))], ["q", "X"], ["q_next"]),
+            *self._scales(q, X, env),
         ]
         ikm = self.symbolic.g
         if ikm is not None:
@@ -113,6 +116,27 @@ class Kinematics:
         lib = build_library(functions, f"kin_{robot.name.replace('-', '_')}", key=self.key)
         self._f = {f.name(): BatchFunction(f, lib) for f in functions}
         self.compiled = lib is not None
+
+    def _scales(self, q, X, env) -> list[ca.Function]:
+        """The magnitude of each equation and the length scale of each pose axis
+        (`analyser.numerics.tolerances`), as casadi Functions of (q, X)."""
+        robot = self.robot
+        absolute = {s: ca.fabs(v) for s, v in env.items()}
+
+        def abs_value(node):
+            return ca.fabs(to_casadi(node, env))
+
+        mags = [to_casadi_magnitude(e, absolute, abs_value) for e in robot.equations]
+        scales = []
+        for s in robot.pose:
+            L = ca.SX(np.inf)
+            for e, mag in zip(robot.equations, mags):
+                d = sp.diff(e, s)
+                if d != 0:
+                    L = ca.fmin(L, mag / to_casadi_magnitude(d, absolute, abs_value))
+            scales.append(L)
+        return [ca.Function("F_magnitude", [q, X], [ca.densify(ca.vertcat(*mags))], ["q", "X"], ["F_mag"]),
+                ca.Function("X_scale", [q, X], [ca.densify(ca.vertcat(*scales))], ["q", "X"], ["L"])]
 
     def __repr__(self) -> str:
         return f"Kinematics({self.robot.name!r}, {'compiled C' if self.compiled else 'casadi VM'})"
@@ -179,6 +203,37 @@ class Kinematics:
         if "g_jacobian" not in self._f:
             raise InputError(f"robot {self.robot.name!r} has no explicit IKM g(X) (give ikm=... in its file)")
         return self._call("g_jacobian", X, shape=(self.robot.n, self.robot.n))
+
+    def F_magnitude(self, q, X) -> np.ndarray:
+        """(N, n) the magnitude of each equation at (q, X): its value with every sum taken as a
+        sum of absolute values, what a residual |F_i| is relative to."""
+        return self._call("F_magnitude", q, X)
+
+    def X_scale(self, q, X) -> np.ndarray:
+        """(N, n) the length scale of each pose axis at (q, X), min_i |F_i|~ / |dF_i/dX_j|~: what a
+        difference of poses is relative to (`analyser.numerics.tolerances`)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self._call("X_scale", q, X)
+
+    def relative_residual(self, q, X) -> np.ndarray:
+        """(N,) max_i |F_i(q, X)| / |F_i|~, NaN and infinite values as inf."""
+        F = np.abs(self._call("F", q, X))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.max(F / self._call("F_magnitude", q, X), axis=-1, initial=0.0)
+        return np.where(np.isfinite(r), r, np.inf)
+
+    def condition(self, q, X, A: np.ndarray | None = None) -> np.ndarray:
+        """(N,) the condition number of A with its rows divided by the equations' magnitudes and
+        its columns multiplied by the pose axes' length scales: a number without units, the
+        same for F and for F written in other units or forms (squared or unsquared lengths)."""
+        qa, _ = as_points(q, self.robot.n, "q")
+        Xa, _ = as_points(X, self.robot.n, "X")
+        if len(Xa) == 0:
+            return np.empty(0)
+        A = self.A(qa, Xa).reshape(len(Xa), self.robot.n, self.robot.n) if A is None else A
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scaled = A / self.F_magnitude(qa, Xa)[:, :, None] * self.X_scale(qa, Xa)[:, None, :]
+        return condition_numbers(scaled)
 
     def newton_X(self, q: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One Newton step on F(q, .) = 0 from X: (X_next, F(q, X)), arrays (N, n)."""

@@ -156,3 +156,45 @@ def to_casadi_complex(expr: sp.Expr, env: Mapping[sp.Symbol, Complex]) -> Comple
     return walk(sp.sympify(expr))
 
 
+
+
+def to_casadi_magnitude(expr: sp.Expr, env: Mapping[sp.Symbol, ca.SX],
+                        abs_value: Callable[[sp.Expr], ca.SX]) -> ca.SX:
+    """The magnitude of a sympy expression: its value with every sum taken as a sum of absolute values.
+
+    The magnitude bounds the absolute value and measures what rounding and truncation errors
+    are relative to: for a polynomial it is sum |c_a| |z|^a over its terms, so a residual
+    |F| much smaller than the magnitude of F means F vanishes to working precision whatever
+    the units or the form of F (squared or unsquared lengths). ``env`` maps each symbol to the
+    SX of its absolute value. sin and cos count as 1 (their range); a node that no rule bounds
+    (a negative power, another function) counts as its absolute value, ``abs_value(node)``.
+    """
+    cache: dict = {}
+
+    def walk(e):
+        if e in cache:
+            return cache[e]
+        value = _number(e) if not e.has(sp.I) else None
+        if value is not None:
+            out = ca.SX(abs(value))
+        elif e == sp.I:
+            out = ca.SX(1.0)
+        elif e.is_Symbol:
+            out = env[e]
+        elif e.is_Add:
+            out = sum((walk(a) for a in e.args[1:]), walk(e.args[0]))
+        elif e.is_Mul:
+            out = walk(e.args[0])
+            for a in e.args[1:]:
+                out = out * walk(a)
+        elif e.is_Pow and (e.args[1].is_Rational and e.args[1] > 0):
+            p = e.args[1]
+            out = walk(e.args[0]) ** int(p) if p.is_Integer else walk(e.args[0]) ** float(p)
+        elif isinstance(e, (sp.sin, sp.cos)):
+            out = ca.SX(1.0)
+        else:
+            out = abs_value(e)
+        cache[e] = out
+        return out
+
+    return walk(sp.sympify(expr))

@@ -1,0 +1,266 @@
+"""The Krawczyk operator in C, over complex interval boxes of unknowns and boxes of parameters.
+
+The polynomial system G(z; q) and its Jacobian dG/dz are walked (after common-subexpression
+elimination) with an operation set that writes rectangular complex interval arithmetic:
+pairs of real intervals rounded outward by the runtime of `analyser.numerics.interval_c`,
+so every value computed encloses every value the expression takes on the boxes. The
+kernel `krawczyk` evaluates, per box,
+
+    K = c - Y G(c, Q) + (I - Y J(Z, Q)) (Z - c),     Y = mid J(Z, Q)^-1 (floating point),
+
+and reports whether K lies in the interior of Z (`analyser.numerics.certify`). The linear
+algebra runs in midpoint-radius form in floating point, the radii enlarged by bounds on the
+rounding errors of the sums (Higham 2002, section 3.1), in the real 2m x 2m form of the complex
+matrices: about 2 microseconds a box for the 3-RPR, against 10 with interval operations. A function of
+a parameter (sin q for a revolute actuator) is enclosed when its argument is real; on a
+complex argument it counts as unbounded (the test then fails, it does not lie).
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from ..model.errors import RobotError
+from .interval_c import RUNTIME, COps
+from .interval import walk
+
+__all__ = ["krawczyk_source"]
+
+_COMPLEX = r"""
+typedef struct { I re, im; } CI;
+static inline CI ci(I re, I im) { CI r; r.re = re; r.im = im; return r; }
+static inline I I_neg(I a) { return iv(-a.h, -a.l); }
+static const double WHOLE_L = -INFINITY, WHOLE_H = INFINITY;
+static inline CI CI_whole(void) { return ci(iv(WHOLE_L, WHOLE_H), iv(WHOLE_L, WHOLE_H)); }
+static inline int CI_isreal(CI a) { return a.im.l == 0.0 && a.im.h == 0.0; }
+static inline CI CI_real(I a) { return ci(a, iv(0.0, 0.0)); }
+/* real values stay exactly real: an imaginary part [0, 0] is never rounded outward */
+static inline CI CI_add(CI a, CI b) {
+  return ci(I_add(a.re, b.re), (CI_isreal(a) && CI_isreal(b)) ? iv(0.0, 0.0) : I_add(a.im, b.im));
+}
+static inline CI CI_mul(CI a, CI b) {
+  int ra = CI_isreal(a), rb = CI_isreal(b);
+  if (ra && rb) return CI_real(I_mul(a.re, b.re));
+  if (ra) return ci(I_mul(a.re, b.re), I_mul(a.re, b.im));
+  if (rb) return ci(I_mul(a.re, b.re), I_mul(a.im, b.re));
+  return ci(I_add(I_mul(a.re, b.re), I_neg(I_mul(a.im, b.im))), I_add(I_mul(a.re, b.im), I_mul(a.im, b.re)));
+}
+static inline CI CI_scale(double c, CI a) { return ci(I_scale(c, a.re), CI_isreal(a) ? iv(0.0, 0.0) : I_scale(c, a.im)); }
+static inline CI CI_pow(CI a, int k) {
+  if (CI_isreal(a)) return CI_real(I_pow(a.re, k));
+  if (k < 0) return CI_whole();
+  CI r = CI_real(iv(1.0, 1.0));
+  while (k-- > 0) r = CI_mul(r, a);
+  return r;
+}
+static inline CI CI_sqrt(CI a) { return (CI_isreal(a) && a.re.l >= 0) ? CI_real(I_sqrt(a.re)) : CI_whole(); }
+static inline CI CI_recip(CI a) { return CI_isreal(a) ? CI_real(I_recip(a.re)) : CI_whole(); }
+#define CI_FUNC(name) static inline CI CI_##name(CI a) { return CI_isreal(a) ? CI_real(I_##name(a.re)) : CI_whole(); }
+CI_FUNC(sin) CI_FUNC(cos) CI_FUNC(exp) CI_FUNC(atan)
+static inline CI CI_log(CI a) { return (CI_isreal(a) && a.re.l > 0) ? CI_real(I_log(a.re)) : CI_whole(); }
+
+"""
+
+_KERNEL = r"""
+#define KM %(m)d
+#define KN %(n)d
+
+/* Y = A^-1 for a complex KM x KM matrix (Gauss-Jordan, partial pivoting); 0 if singular */
+static int cinv(double Ar[KM][KM], double Ai[KM][KM], double Yr[KM][KM], double Yi[KM][KM]) {
+  int i, j, k;
+  for (i = 0; i < KM; ++i) for (j = 0; j < KM; ++j) { Yr[i][j] = (i == j); Yi[i][j] = 0; }
+  for (k = 0; k < KM; ++k) {
+    int p = k; double best = Ar[k][k] * Ar[k][k] + Ai[k][k] * Ai[k][k];
+    for (i = k + 1; i < KM; ++i) {
+      double g = Ar[i][k] * Ar[i][k] + Ai[i][k] * Ai[i][k];
+      if (g > best) { best = g; p = i; }
+    }
+    if (!(best > 0) || !isfinite(best)) return 0;
+    if (p != k) for (j = 0; j < KM; ++j) {
+      double t;
+      t = Ar[k][j]; Ar[k][j] = Ar[p][j]; Ar[p][j] = t; t = Ai[k][j]; Ai[k][j] = Ai[p][j]; Ai[p][j] = t;
+      t = Yr[k][j]; Yr[k][j] = Yr[p][j]; Yr[p][j] = t; t = Yi[k][j]; Yi[k][j] = Yi[p][j]; Yi[p][j] = t;
+    }
+    double ir = Ar[k][k] / best, ii = -Ai[k][k] / best;
+    for (j = 0; j < KM; ++j) {  /* row k divided by the pivot */
+      double a = Ar[k][j], b = Ai[k][j]; Ar[k][j] = a * ir - b * ii; Ai[k][j] = a * ii + b * ir;
+      a = Yr[k][j]; b = Yi[k][j]; Yr[k][j] = a * ir - b * ii; Yi[k][j] = a * ii + b * ir;
+    }
+    for (i = 0; i < KM; ++i) {
+      if (i == k) continue;
+      double fr = Ar[i][k], fi = Ai[i][k];
+      for (j = 0; j < KM; ++j) {
+        Ar[i][j] -= fr * Ar[k][j] - fi * Ai[k][j]; Ai[i][j] -= fr * Ai[k][j] + fi * Ar[k][j];
+        double yr = Yr[k][j], yi = Yi[k][j];
+        Yr[i][j] -= fr * yr - fi * yi; Yi[i][j] -= fr * yi + fi * yr;
+      }
+    }
+  }
+  return 1;
+}
+
+#define R2 (2 * KM)
+/* floating-point error allowances (Higham 2002, section 3.1): a sum of L products computed in
+   double has a relative error below L u / (1 - L u), u = 2^-53; ERR covers every sum below,
+   SAFE inflates the radii for the operations that combine them, TINY covers underflow */
+#define UNIT 1.1102230246251565e-16
+#define ERR (4.0 * (R2 + 4) * UNIT)
+#define SAFE (1.0 + 16.0 * (R2 + 4) * UNIT)
+#define TINY 1e-300
+
+/* midpoint and a radius covering the interval a: [a.l, a.h] lies in mid +- rad (a difference
+   of doubles that rounds to 0 is exactly 0: no widening then) */
+static inline double mid_rad(I a, double* rad) {
+  double m = 0.5 * (a.l + a.h), u = a.h - m, d = m - a.l;
+  *rad = fmax(u > 0 ? UP(u) : 0.0, d > 0 ? UP(d) : 0.0);
+  return m;
+}
+
+static int krawczyk_one(const double* zc, const double* zr, const double* plo, const double* phi,
+                        double* klo, double* khi, double* ratio) {
+  CI Z[KM], C[KM], Q[KN], G[KM], J[KM * KM];
+  double Ar[KM][KM], Ai[KM][KM], Yr[KM][KM], Yi[KM][KM];
+  double Y[R2][R2], JmT[R2][R2], JrT[R2][R2], gm[R2], gr[R2], c[R2], r[R2];
+  int i, j, k, inside = 1;
+  for (j = 0; j < KM; ++j) {
+    double cr = zc[j], cim = zc[KM + j], rr = zr[j], ri = zr[KM + j];
+    Z[j] = ci(iv(DN(cr - rr), UP(cr + rr)), iv(DN(cim - ri), UP(cim + ri)));
+    C[j] = ci(iv(cr, cr), iv(cim, cim));
+    c[j] = cr; c[KM + j] = cim; r[j] = rr; r[KM + j] = ri;
+  }
+  for (j = 0; j < KN; ++j) Q[j] = ci(iv(plo[j], phi[j]), iv(plo[KN + j], phi[KN + j]));
+  eval_G(C, Q, G);
+  eval_J(Z, Q, J);
+  for (j = 0; j < KM; ++j) { gm[j] = mid_rad(G[j].re, &gr[j]); gm[KM + j] = mid_rad(G[j].im, &gr[KM + j]); }
+  /* the real form of J: [[Re, -Im], [Im, Re]], transposed (columns contiguous) */
+  for (i = 0; i < KM; ++i) for (j = 0; j < KM; ++j) {
+    double rre, rim, mre = mid_rad(J[i * KM + j].re, &rre), mim = mid_rad(J[i * KM + j].im, &rim);
+    Ar[i][j] = mre; Ai[i][j] = mim;
+    JmT[j][i] = mre; JmT[KM + j][i] = -mim; JmT[j][KM + i] = mim; JmT[KM + j][KM + i] = mre;
+    JrT[j][i] = rre; JrT[KM + j][i] = rim; JrT[j][KM + i] = rim; JrT[KM + j][KM + i] = rre;
+  }
+  *ratio = INFINITY;
+  for (i = 0; i < R2; ++i) if (!isfinite(gm[i]) || !isfinite(gr[i])) return 0;
+  for (i = 0; i < R2; ++i) for (j = 0; j < R2; ++j) if (!isfinite(JmT[i][j]) || !isfinite(JrT[i][j])) return 0;
+  if (!cinv(Ar, Ai, Yr, Yi)) return 0;
+  for (i = 0; i < KM; ++i) for (j = 0; j < KM; ++j) {
+    Y[i][j] = Yr[i][j]; Y[i][KM + j] = -Yi[i][j]; Y[KM + i][j] = Yi[i][j]; Y[KM + i][KM + j] = Yr[i][j];
+  }
+  /* K = c - Y gm +- (|Y| gr + err) + (I - Y Jm +- (|Y| Jr + err)) [-r, r] */
+  double worst = 0;
+  for (i = 0; i < R2; ++i) {
+    double yg = 0, yga = 0, ygr = 0, rho = 0;
+    for (j = 0; j < R2; ++j) {
+      double y = Y[i][j], ay = fabs(y);
+      yg += y * gm[j]; yga += ay * fabs(gm[j]); ygr += ay * gr[j];
+    }
+    for (k = 0; k < R2; ++k) {
+      double a = (i == k), aa = (i == k), ar = 0;
+      for (j = 0; j < R2; ++j) {
+        double y = Y[i][j], ay = fabs(y);
+        a -= y * JmT[k][j]; aa += ay * fabs(JmT[k][j]); ar += ay * JrT[k][j];
+      }
+      rho += (fabs(a) + ar + ERR * aa) * r[k];
+    }
+    double km = c[i] - yg;
+    double kr = (ygr + ERR * yga + rho + 2 * UNIT * (fabs(c[i]) + fabs(yg))) * SAFE + TINY;
+    double lo = km - kr, hi = km + kr;
+    klo[i] = DN(lo); khi[i] = UP(hi);
+    inside &= (fabs(km - c[i]) + kr) * SAFE < r[i];
+    double w = kr / r[i];
+    if (!(w <= worst)) worst = w;
+  }
+  *ratio = worst;
+  return inside;
+}
+
+/* N boxes: centres zc and radii zr (N x 2KM, real parts then imaginary parts), parameter boxes
+   plo, phi (N x 2KN, likewise); ok (N), the Krawczyk image klo, khi (N x 2KM), and the largest
+   ratio of its widths to the box's (N) */
+int krawczyk(const double* zc, const double* zr, const double* plo, const double* phi, long long N,
+             signed char* ok, double* klo, double* khi, double* ratio, int nthreads) {
+  long long r;
+  #pragma omp parallel for num_threads(nthreads) schedule(static)
+  for (r = 0; r < N; ++r)
+    ok[r] = (signed char)krawczyk_one(zc + r * 2 * KM, zr + r * 2 * KM, plo + r * 2 * KN, phi + r * 2 * KN,
+                                      klo + r * 2 * KM, khi + r * 2 * KM, ratio + r);
+  return 0;
+}
+"""
+
+
+class ComplexCOps(COps):
+    """Complex interval operations that write C statements (values: C variable names of type CI).
+    A product with an exact constant is a scaling (two real interval products, not four)."""
+
+    def __init__(self):
+        super().__init__()
+        self.exact: dict[str, float] = {}
+
+    def _emit(self, expr: str) -> str:
+        name = f"t{self.count}"
+        self.count += 1
+        self.lines.append(f"    CI {name} = {expr};")
+        return name
+
+    def number(self, v: float, exact: bool) -> str:
+        lit = float(v).hex()
+        name = self._emit(f"CI_real(iv({lit}, {lit}))" if exact else f"CI_real(iv(DN({lit}), UP({lit})))")
+        if exact:
+            self.exact[name] = float(v)
+        return name
+
+    def add(self, a, b):
+        return self._emit(f"CI_add({a}, {b})")
+
+    def mul(self, a, b):
+        if a in self.exact or b in self.exact:
+            c, other = (self.exact[a], b) if a in self.exact else (self.exact[b], a)
+            return self.scale(c, other)
+        return self._emit(f"CI_mul({a}, {b})")
+
+    def scale(self, c, a):
+        return self._emit(f"CI_scale({float(c).hex()}, {a})")
+
+    def pow(self, a, k):
+        return self._emit(f"CI_pow({a}, {int(k)})")
+
+    def sqrt(self, a):
+        return self._emit(f"CI_sqrt({a})")
+
+    def recip(self, a):
+        return self._emit(f"CI_recip({a})")
+
+    def func(self, name, a):
+        return self._emit(f"CI_{name}({a})")
+
+
+def _function(name: str, exprs, unknowns, parameters) -> str:
+    if any(e.has(sp.I) for e in exprs):
+        raise RobotError("the Krawczyk test needs equations with real coefficients")
+    ops = ComplexCOps()
+    env = {**{u: f"z[{j}]" for j, u in enumerate(unknowns)}, **{p: f"q[{j}]" for j, p in enumerate(parameters)}}
+    replacements, reduced = sp.cse(list(exprs), optimizations="basic")
+    memo: dict = {}
+    for sym, sub in replacements:
+        env[sym] = walk(sub, env, memo, ops)
+    outs = [walk(e, env, memo, ops) for e in reduced]
+    body = "\n".join(ops.lines + [f"    out[{i}] = {o};" for i, o in enumerate(outs)])
+    return f"static void {name}(const CI* z, const CI* q, CI* out) {{\n{body}\n}}\n"
+
+
+# Rounding a zero outward to the smallest subnormal is sound but makes every later operation on
+# it take the processor's slow path (measured: 10 against 2 microseconds a box); the smallest
+# normal number is as sound.
+_RUNTIME = (RUNTIME.replace("if (a == 0.0) return -4.9406564584124654e-324;", "if (a == 0.0) return -2.2250738585072014e-308;")
+            .replace("if (a == 0.0) return 4.9406564584124654e-324;", "if (a == 0.0) return 2.2250738585072014e-308;"))
+assert _RUNTIME.count("2.2250738585072014e-308") == 2
+
+
+def krawczyk_source(equations, unknowns, parameters) -> str:
+    """The C source of `krawczyk` for the square system ``equations`` in ``unknowns``, with
+    ``parameters`` (the joints) given as boxes."""
+    m, n = len(unknowns), len(parameters)
+    jac = [sp.diff(e, u) for e in equations for u in unknowns]
+    return (_RUNTIME + _COMPLEX + _function("eval_G", equations, unknowns, parameters)
+            + _function("eval_J", jac, unknowns, parameters) + _KERNEL % dict(m=m, n=n))
