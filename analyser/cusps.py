@@ -23,7 +23,7 @@ import sympy as sp
 from .model.errors import InputError
 from .numerics.kinematics import wrap_pose
 
-__all__ = ["CuspPoints", "cusp_points", "section_curve"]
+__all__ = ["CuspPoints", "cusp_points", "section_curve", "check_section"]
 
 
 @dataclass(frozen=True)
@@ -45,17 +45,31 @@ class CuspPoints:
         return "\n".join([head, *rows]) + "\n"
 
 
-def _section(robot, section: dict) -> dict[int, float]:
+def check_section(robot, section: dict, what: str = "section") -> dict[int, float]:
+    """The fixed joints of a 2-D joint section, {joint index: value}.
+
+    Raises InputError naming ``what`` for a joint the robot lacks, a number of fixed joints
+    other than n - 2, or a value outside the joint's limits (where the section holds no
+    point of Q, so no cusp).
+    """
     names = [s.name for s in robot.joints]
     fixed = {}
     for key, value in section.items():
         name = key.name if hasattr(key, "name") else str(key)
         if name not in names:
-            raise InputError(f"section: {name!r} is not a joint of {robot.name!r} ({names})")
+            raise InputError(f"{what}: {name!r} is not a joint of {robot.name!r} ({names})")
         fixed[names.index(name)] = float(value)
     if len(fixed) != robot.n - 2:
-        raise InputError(f"section: fix {robot.n - 2} of the joints {names} (a 2-D section), got {len(fixed)}")
+        raise InputError(f"{what}: fix {robot.n - 2} of the joints {names} (a 2-D section), got {len(fixed)}")
+    for j, value in fixed.items():
+        lo, hi = robot.joint_limits[j]
+        if not lo <= value <= hi:
+            raise InputError(f"{what}: {names[j]}={value:g} lies outside the joint limits of {names[j]} "
+                             f"({lo:g} .. {hi:g}): the section holds no joint vector of Q")
     return fixed
+
+
+_section = check_section
 
 
 def _systems(kinematics, fixed: dict[int, float]):

@@ -37,3 +37,9 @@ def rpr3_default(rpr3):
     """The full analysis of the 3-RPR at the default depth (about half a minute)."""
     from analyser import Options, analyse
     return analyse(rpr3.robot, Options(depth=7), progress=False)
+
+
+@pytest.fixture(scope="session")
+def rpr3_unsquared():
+    """The 3-RPR with its leg equations unsquared (tests/robots/rpr3_unsquared.py)."""
+    return compile_robot(load_robot(Path(__file__).parent / "robots" / "rpr3_unsquared.py"))

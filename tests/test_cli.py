@@ -108,3 +108,72 @@ def test_bad_drawing_declaration():
         Robot(**args, drawing={"base": [(0, 0)], "platform": [(x, a)], "legs": [(0, 0)]})
     with pytest.raises(RobotError, match="all be 2-D or all 3-D"):
         Robot(**args, drawing={"base": [(0, 0, 0)], "platform": [(x, y)]})
+
+
+def _q_file(tmp_path, rows):
+    f = tmp_path / "q.txt"
+    np.savetxt(f, rows)
+    return f
+
+
+def test_dkm_csv_and_npz(tmp_path, capsys, rpr3):
+    q = np.random.default_rng(3).uniform(10, 32, size=(50, 3))
+    f = _q_file(tmp_path, q)
+    assert main(["dkm", "rpr3", "--q-file", str(f), "--csv", "--npz", str(tmp_path / "out.npz")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "q_index,rho1,rho2,rho3,x,y,phi,det_A,residual,status,flags"
+    rows = [line.split(",") for line in lines[1:]]
+    from analyser import solve_dkm
+    batch = solve_dkm(rpr3, q)
+    assert len(rows) == len(batch.poses)
+    np.testing.assert_array_equal([int(r[0]) for r in rows], batch.owner)
+    np.testing.assert_array_equal(np.array([r[4:7] for r in rows], dtype=float), batch.poses)
+    with np.load(tmp_path / "out.npz") as data:
+        np.testing.assert_array_equal(data["counts"], batch.counts)
+        np.testing.assert_array_equal(data["poses"], batch.poses)
+        assert list(data["flag_names"]) == ["outside-limits", "near-singular", "path-failure"]
+
+
+def test_dkm_json_streams_the_same_content_as_to_json(tmp_path, capsys, rpr3):
+    q = np.vstack([[14.98, 15.38, 12.0], [9.0, 15.0, 12.0], [10.5, 31.0, 31.0]])
+    assert main(["dkm", "rpr3", "--q-file", str(_q_file(tmp_path, q)), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    from analyser import solve_dkm
+    assert data == [r.to_json() for r in solve_dkm(rpr3, q)]
+    assert data[1]["flags"] == ["outside-limits"]
+
+
+def test_dkm_certify(capsys, rpr3):
+    assert main(["dkm", "rpr3", "--q", "14.98", "15.38", "12.0", "--certify"]) == 0
+    out = capsys.readouterr().out
+    assert "root count 6 (certified by the trace test" in out and "Bezout number 16" in out
+    assert "6 real solutions  (count certified)" in out
+    rows = [line.split() for line in out.splitlines() if line.strip()[:1].isdigit()]
+    assert [r[-1] for r in rows] == ["yes"] * 6
+    assert main(["dkm", "rpr3", "--q", "14.98", "15.38", "12.0", "--certify", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["start_system"]["certified"] and data["start_system"]["root_count"] == 6
+    result = data["results"][0]
+    assert result["count_certified"] and result["why"] == ""
+    assert [s["certified"] for s in result["solutions"]] == [True] * 6
+
+
+def test_a_closed_pipe_ends_quietly(tmp_path, rpr3):
+    import subprocess
+    import sys
+    f = _q_file(tmp_path, np.random.default_rng(1).uniform(10, 32, size=(3000, 3)))
+    for flag in ("--json", "--csv", None):
+        cmd = [sys.executable, "-m", "analyser", "dkm", "rpr3", "--q-file", str(f)] + ([flag] if flag else [])
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        proc.stdout.readline()
+        proc.stdout.close()                                  # as head does after its first lines
+        err = proc.stderr.read().decode()
+        proc.wait()
+        assert "Traceback" not in err and "BrokenPipe" not in err, err
+        assert proc.returncode in (0, 141)
+
+
+def test_cusps_outside_the_joint_limits_say_so(capsys):
+    assert main(["cusps", "rpr3", "--section", "rho1=50"]) == 2
+    err = capsys.readouterr().err
+    assert "--section: rho1=50 lies outside the joint limits of rho1 (10 .. 32)" in err

@@ -168,3 +168,41 @@ def test_track_stops_at_the_singular_image(rpr2):
 def test_track_refuses_a_pose_off_the_path(rpr3):
     with pytest.raises(InputError, match="does not solve"):
         track(rpr3, [0.0, 0.0, 0.0], np.linspace(TABLE_1_Q, [16, 16, 13], 5))
+
+
+def test_unsquared_leg_equations_give_the_same_solutions(rpr3, rpr3_unsquared):
+    q = np.random.default_rng(500).uniform(10, 32, size=(500, 3))
+    squared, unsquared = solve_dkm(rpr3, q), solve_dkm(rpr3_unsquared, q)
+    np.testing.assert_array_equal(unsquared.counts, squared.counts)
+    np.testing.assert_allclose(unsquared.poses, squared.poses, atol=1e-9)
+    np.testing.assert_array_equal(np.sign(unsquared.det_A), np.sign(squared.det_A))  # A differs by 2 rho > 0
+    assert rpr3_unsquared.start_system().start_system.root_count == 6
+
+
+def test_tolerances_do_not_depend_on_the_units():
+    from analyser import compile_robot, load_robot
+    mm = {k: 1000 * v for k, v in dict(c2=15.91, d3=10.0, b1b2=17.04, b2b3=16.54, b3b1=20.84,
+                                        rho_min=10.0, rho_max=32.0).items()}
+    kin = compile_robot(load_robot("rpr3", **mm))
+    q = np.random.default_rng(8).uniform(10, 32, size=(200, 3))
+    metres, millimetres = solve_dkm(kin, q * 1000), oracle_rpr3.solve(q)
+    np.testing.assert_array_equal(metres.counts, [len(s) for s in millimetres[0]])
+    res = solve_dkm(kin, np.array(TABLE_1_Q) * 1000)
+    np.testing.assert_allclose(res.poses[:, :2] / 1000, TABLE_1[:, :2], atol=0.02)
+    assert res.flags == ()
+
+
+def test_the_batch_indexes_its_joint_vectors_in_linear_time(rpr3):
+    q = np.random.default_rng(12).uniform(10, 32, size=(300, 3))
+    batch = solve_dkm(rpr3, q)
+    assert batch.offsets[-1] == len(batch.poses) and (np.diff(batch.offsets) == batch.counts).all()
+    items = list(batch)
+    assert len(items) == 300
+    for i in (0, 7, 299, -1):
+        res = batch[i]
+        np.testing.assert_array_equal(res.poses, batch.poses[batch.owner == (i % 300)])
+        np.testing.assert_array_equal(res.q, q[i])
+    assert items[5].flags == batch.flags[5] and len(items[5].cond_A) == len(items[5])
+    np.testing.assert_allclose(batch.cond_A, np.linalg.cond(batch.A), rtol=1e-8)
+    with pytest.raises(IndexError):
+        batch[300]

@@ -2,7 +2,7 @@
 
     analyser robots                                   list the shipped robots
     analyser dkm ROBOT --q 14.98 15.38 12.0           all direct-kinematic solutions
-    analyser dkm ROBOT --q-file FILE [--json]         one joint vector per line
+    analyser dkm ROBOT --q-file FILE [--json|--csv]   one joint vector per line; --npz FILE, --certify
     analyser analyse ROBOT [--depth D] [--out DIR]    the whole analysis
     analyser path ROBOT --q Q... --from I --to J      an assembly-mode changing trajectory
     analyser cusps ROBOT --section rho1=14.98         cusp points of g(S) in a section
@@ -15,22 +15,27 @@ from __future__ import annotations
 
 import argparse
 import ast
+import io
 import json
+import os
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from ..analysis import analyse
-from ..cusps import cusp_points, section_curve
+from ..cusps import check_section, cusp_points, section_curve
 from ..model.errors import AnalyserError, InputError
 from ..model.loader import list_robots, load_robot, robot_summary
 from ..numerics.cache import atomic_write_json, atomic_write_text, cache_dir
 from ..numerics.dkm import solve_dkm
+from ..numerics.homotopy import DEFAULT_START_SEED
 from ..numerics.kinematics import compile_robot, wrap_pose
 from ..options import with_options
 from ..paths import find_path
 from ..result import FORMAT_VERSION, Analysis
+from .dkmout import save_npz, write_csv, write_json
 from .export import write_graphs, write_vtu
 
 __all__ = ["main"]
@@ -50,11 +55,22 @@ def _geometry(pairs: list[str]) -> dict:
 
 
 def read_q_file(path: str, n: int) -> np.ndarray:
-    """Joint vectors from a text file: one per line, numbers separated by spaces or commas, # comments."""
+    """Joint vectors from a text file: one per line, numbers separated by spaces or commas, # comments.
+
+    numpy's reader parses a well-formed file; any other is read line by line, so that the
+    error names the line."""
     try:
         text = Path(path).read_text()
     except OSError as exc:
         raise InputError(f"--q-file {path}: {exc.strerror}") from None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            q = np.loadtxt(io.StringIO(text.replace(",", " ")), comments="#", ndmin=2)
+        if q.ndim == 2 and q.shape[1] == n and len(q) and np.isfinite(q).all():
+            return q
+    except ValueError:
+        pass
     rows = []
     for lineno, line in enumerate(text.splitlines(), 1):
         line = line.split("#", 1)[0].replace(",", " ").strip()
@@ -85,7 +101,6 @@ def _cmd_robots(args) -> int:
 
 
 def _cmd_dkm(args) -> int:
-
     robot = load_robot(args.robot, **_geometry(args.param))
     if args.q is not None:
         if len(args.q) != robot.n:
@@ -94,27 +109,54 @@ def _cmd_dkm(args) -> int:
         q = np.array([args.q])
     else:
         q = read_q_file(args.q_file, robot.n)
+    if args.plot and len(q) != 1:
+        raise InputError("--plot draws the assembly modes of one joint vector: give --q, not --q-file")
     kin = compile_robot(robot)
-    results = list(solve_dkm(kin, q))
+    seed = DEFAULT_START_SEED if args.dkm_seed is None else args.dkm_seed
+    batch = solve_dkm(kin, q, seed=seed, certify=args.certify)
+    start = kin.start_system(seed).start_system
     if args.plot:
         from .drawing import draw_assembly_modes
-        if len(results) != 1:
-            raise InputError("--plot draws the assembly modes of one joint vector: give --q, not --q-file")
-        draw_assembly_modes(robot, results[0], args.plot)
-    if args.json:
-        json.dump([r.to_json() for r in results], sys.stdout, indent=1)
-        print()
-        return 0
+        draw_assembly_modes(robot, batch[0], args.plot)
+    if args.npz:
+        save_npz(batch, args.npz)
+    if args.csv:
+        write_csv(batch, sys.stdout, [s.name for s in robot.joints], [s.name for s in robot.pose])
+    elif args.json:
+        if args.certify:  # the certified count rests on the start system: say how it was found
+            sys.stdout.write('{"start_system": ' + json.dumps(start.record()) + ',\n"results": ')
+            write_json(batch, sys.stdout)
+            sys.stdout.write("}\n")
+        else:
+            write_json(batch, sys.stdout)
+    elif not args.npz:
+        _print_dkm(robot, batch, start if args.certify else None)
+    return 0
+
+
+def _print_dkm(robot, batch, start) -> None:
+    """The solutions as a table per joint vector; with certification, the root count first."""
+    if start is not None:
+        bounds = f"Bezout number {start.bezout}" + (f", mixed volume {start.mixed_volume}"
+                                                     if start.mixed_volume is not None else "")
+        print(f"root count {start.root_count} ("
+              + (f"certified by the trace test, residual {start.trace_residual:.1e}" if start.certified
+                 else "NOT certified: " + (start.reason or "the trace test failed"))
+              + f"; {bounds}; seed {start.seed})")
     names = [s.name for s in robot.pose]
-    for r in results:
-        print(f"q = ({', '.join(f'{v:.10g}' for v in r.q)}): {len(r)} real solutions"
+    for r in batch:
+        count = "" if r.count_certified is None else ("  (count certified)" if r.count_certified
+                                                      else f"  (count not certified: {r.why})")
+        print(f"q = ({', '.join(f'{v:.10g}' for v in r.q)}): {len(r)} real solutions{count}"
               + (f"  [{', '.join(r.flags)}]" if r.flags else ""))
         if len(r):
-            print("  #  " + "".join(f"{nm:>12}" for nm in names) + "  det A   residual  status")
-        for i, (X, d, res, st) in enumerate(zip(r.poses, r.det_A, r.residual, r.status), 1):
+            print("  #  " + "".join(f"{nm:>12}" for nm in names) + "  det A   residual  status"
+                  + ("         certified" if r.certified is not None else ""))
+        cert = r.certified if r.certified is not None else [None] * len(r)
+        for i, (X, d, res, st, c) in enumerate(zip(r.poses, r.det_A, r.residual, r.status, cert), 1):
             print(f"  {i:<2} " + "".join(f"{v:12.6f}" for v in X)
-                  + f"  {'+' if d > 0 else '-':>5}  {res:9.1e}  {st}")
-    return 0
+                  + f"  {'+' if d > 0 else '-':>5}  {res:9.1e}  {st}"
+                  + ("" if c is None else f"{'':>{22 - len(st)}}{'yes' if c else 'no'}"))
 
 
 def _assignments(items: list[str] | None, what: str) -> dict[str, float]:
@@ -204,6 +246,7 @@ def _cmd_cusps(args) -> int:
 
     robot = load_robot(args.robot, **_geometry(args.param))
     section = _assignments(args.section, "--section")
+    check_section(robot, section, "--section")  # before the analysis, which takes a while
     result = _analysis(robot, args)
     kin = compile_robot(robot)
     cusps = cusp_points(result, kin, section)
@@ -265,7 +308,13 @@ def _parser() -> argparse.ArgumentParser:
     src.add_argument("--q-file", metavar="FILE", help="joint vectors, one per line")
     d.add_argument("--param", action="append", metavar="NAME=VALUE",
                    help="a geometry argument of the robot file's make(), e.g. mirrored=True")
-    d.add_argument("--json", action="store_true", help="print JSON on stdout")
+    out = d.add_mutually_exclusive_group()
+    out.add_argument("--json", action="store_true", help="print JSON on stdout (one joint vector per line)")
+    out.add_argument("--csv", action="store_true", help="print CSV on stdout, one row per solution")
+    d.add_argument("--npz", metavar="FILE", help="write the solutions' arrays to an npz file")
+    d.add_argument("--certify", action="store_true",
+                   help="prove each solution and the real count (Krawczyk test on boxes around them)")
+    d.add_argument("--dkm-seed", type=int, help="seed of the DKM start system (as for analyse)")
     d.add_argument("--plot", metavar="FILE", help="draw every assembly mode (PNG)")
     d.set_defaults(run=_cmd_dkm)
     a = sub.add_parser("analyse", help="the whole analysis: W, Q, singular sets, aspects, characteristic "
@@ -321,13 +370,22 @@ def _analysis_flags(parser) -> None:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return args.run(args)
+        code = args.run(args)
+        sys.stdout.flush()  # a closed pipe shows here, not at exit
+        return code
     except AnalyserError as exc:
         print(f"analyser: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("analyser: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader (head, say) has gone: stop quietly, and keep Python from complaining at exit
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return 141
 
 
 if __name__ == "__main__":

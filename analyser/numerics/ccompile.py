@@ -26,7 +26,7 @@ from .cache import cache_dir
 
 __all__ = ["compiler", "threads", "compile_c", "code_version"]
 
-CODEGEN_VERSION = "2"
+CODEGEN_VERSION = "3"
 
 
 def compiler() -> str | None:
@@ -73,7 +73,9 @@ def compile_c(source: str | Callable[[], str], label: str, key: str | None = Non
             src.write_text(text)
             tmp_lib = Path(tmp) / "lib.so"
             for flags in (["-fopenmp"], []):  # without libgomp, one thread
-                cmd = [cc, "-O3", "-fPIC", "-shared", *flags, str(src), "-o", str(tmp_lib), "-lm"]
+                # no semantic interposition: calls between the library's own functions can be inlined
+                cmd = [cc, "-O3", "-fPIC", "-fno-semantic-interposition", "-shared", *flags, str(src), "-o",
+                       str(tmp_lib), "-lm"]
                 if subprocess.run(cmd, capture_output=True).returncode == 0:
                     break
             else:

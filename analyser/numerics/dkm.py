@@ -90,39 +90,55 @@ def solve_dkm(kinematics: Kinematics, q, tracker: TrackerOptions = DEFAULT_TRACK
     src = np.flatnonzero(realish)
     sol_owner = owner[src]
     qc = qa[sol_owner]
-    X, rel = _polish(kinematics, qc, hom.poses_of(z[src]), 6)
+    X, rel, scale, A, mag, residual = kinematics.polish(qc, hom.poses_of(z[src]))
     slow = np.flatnonzero(rel > RESIDUAL)  # Newton converges linearly at a double point
     if slow.size:
-        X[slow], rel[slow] = _polish(kinematics, qc[slow], X[slow], 40)
+        Xs = X[slow]
+        for _ in range(40):
+            Xs, _ = kinematics.newton_X(qc[slow], Xs)
+        X[slow], rel[slow], scale[slow], A[slow], mag[slow], residual[slow] = kinematics.polish(qc[slow], Xs)
     good = rel <= RESIDUAL
     lost = np.bincount(sol_owner[~good], minlength=N) > 0
-    X, qc, sol_owner, src = wrap_pose(robot, X[good]), qc[good], sol_owner[good], src[good]
-    keep, merged = _unique(kinematics, X, qc, sol_owner, N)
-    X, qc, sol_owner, src = X[keep], qc[keep], sol_owner[keep], src[keep]
-    A = kinematics.A(qc, X).reshape(len(X), robot.n, robot.n)
+    X = wrap_pose(robot, X[good])
+    qc, sol_owner, src, scale, A, mag, residual = (a[good] for a in (qc, sol_owner, src, scale, A, mag, residual))
+    keep, merged = _unique(robot, X, scale, sol_owner, N)
+    X, qc, sol_owner, src, scale, A, mag, residual = (a[keep] for a in (X, qc, sol_owner, src, scale, A, mag,
+                                                                         residual))
     det_A = np.linalg.det(A) if len(X) else np.empty(0)
-    cond = condition_numbers(A)
-    near = (status[src] == 3) | (kinematics.condition(qc, X, A) > NEAR_SINGULAR_COND)
-    residual = np.abs(kinematics.F(qc, X)).max(axis=1, initial=0.0) if len(X) else np.empty(0)
+    near = (status[src] == 3) | _ill_conditioned(A, det_A, mag, scale)
     order = np.lexsort(_sort_keys(robot, X, sol_owner))
-    X, sol_owner, src, qc, residual, det_A, cond, near = (a[order] for a in (X, sol_owner, src, qc, residual,
-                                                                            det_A, cond, near))
+    X, sol_owner, src, qc, residual, det_A, A, near = (a[order] for a in (X, sol_owner, src, qc, residual,
+                                                                         det_A, A, near))
     outside = ~kinematics.within_limits(qa)
     near_q = (np.bincount(sol_owner, weights=near, minlength=N) > 0) | lost | merged | nearly_real | fan.double
     bits = (outside.astype(np.uint8) | (near_q.astype(np.uint8) << 1) | (fan.failed.astype(np.uint8) << 2))
     extra = {}
     if certify:
         extra = _certify(kinematics, hom, qa, z, status, L, src, X, qc, sol_owner)
-    batch = DKMBatch(q=qa, owner=sol_owner, poses=X, det_A=det_A, residual=residual, cond_A=cond,
+    batch = DKMBatch(q=qa, owner=sol_owner, poses=X, det_A=det_A, residual=residual, A=A,
                      near_singular=near, flag_bits=bits, **extra)
     return batch[0] if single else batch
 
 
-def _polish(kinematics: Kinematics, q: np.ndarray, X: np.ndarray, steps: int):
-    """Newton on the real system F(q, .) = 0: poses and their relative residuals max |F_i| / |F_i|~."""
-    for _ in range(steps):
-        X, _ = kinematics.newton_X(q, X)
-    return X, kinematics.relative_residual(q, X)
+def _ill_conditioned(A: np.ndarray, det_A: np.ndarray, magnitude: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """(M,) bool: the scaled condition number of A (`Kinematics.condition`) exceeds NEAR_SINGULAR_COND.
+
+    The singular values of the scaled matrix S satisfy, by the arithmetic-geometric mean
+    inequality, cond S <= |S|_F (|S|_F^2 / (n - 1))^((n - 1) / 2) / |det S|, and det S follows
+    from det A; only where that bound exceeds the threshold is the SVD computed.
+    """
+    M, n = A.shape[0], A.shape[-1]
+    if M == 0 or n == 1:
+        return np.zeros(M, dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        S = A / magnitude[:, :, None] * scale[:, None, :]
+        fro = np.sqrt((S * S).sum(axis=(1, 2)))
+        det_S = det_A * np.prod(scale, axis=1) / np.prod(magnitude, axis=1)
+        bound = fro * (fro * fro / (n - 1)) ** ((n - 1) / 2) / np.abs(det_S)
+    out = np.zeros(M, dtype=bool)
+    check = np.flatnonzero(~(bound <= NEAR_SINGULAR_COND))
+    out[check] = condition_numbers(S[check]) > NEAR_SINGULAR_COND
+    return out
 
 
 def _sort_keys(robot, X, owner):
@@ -133,23 +149,26 @@ def _sort_keys(robot, X, owner):
     return tuple(R[:, i] for i in reversed(periodic + others)) + (owner,)
 
 
-def _unique(kinematics: Kinematics, X, q, owner, N):
+def _unique(robot, X, scale, owner, N):
     """Which polished candidates to keep: not those that landed on the pose of an earlier one of
     the same joint vector (a near-singular pair that Newton merged: every pose axis within
     SAME_POINT length scales); and which q had such merges."""
-    robot = kinematics.robot
     keep = np.ones(len(X), dtype=bool)
     if len(X) == 0:
         return keep, np.zeros(N, dtype=bool)
-    scale = kinematics.X_scale(q, X)
+    periods = np.array([np.nan if p is None else p for p in robot.periods])
+    periodic = np.isfinite(periods)
     order = np.lexsort((X[:, 0], owner))
-    Xs, os_, Ls = X[order], owner[order], scale[order]
+    Xs, os_, tol = X[order], owner[order], SAME_POINT * scale[order]
     k = int(np.bincount(owner, minlength=N).max(initial=0))
     for lag in range(1, k):  # compare each candidate with the next ones of the same owner
-        a, b = np.arange(len(Xs) - lag), np.arange(lag, len(Xs))
-        close = (np.abs(wrap_pose(robot, Xs[a] - Xs[b])) <= SAME_POINT * Ls[a]).all(axis=1)
-        dup = (os_[a] == os_[b]) & close & keep[order[a]]
-        keep[order[b[dup]]] = False
+        a = np.flatnonzero(os_[:-lag] == os_[lag:])
+        if a.size == 0:
+            break
+        d = Xs[a] - Xs[a + lag]
+        d[:, periodic] = (d[:, periodic] + periods[periodic] / 2) % periods[periodic] - periods[periodic] / 2
+        dup = (np.abs(d) <= tol[a]).all(axis=1) & keep[order[a]]
+        keep[order[a[dup] + lag]] = False
     return keep, np.bincount(owner[~keep], minlength=N) > 0
 
 

@@ -7,6 +7,8 @@ from functools import cached_property
 
 import numpy as np
 
+from .conditioning import condition_numbers
+
 __all__ = ["DKMResult", "DKMBatch", "FLAGS"]
 
 # the joint-vector flags, in the order of their bits in DKMBatch.flag_bits
@@ -79,7 +81,9 @@ class DKMBatch:
     ----------
     q : (N, n) joint vectors.
     owner : (M,) index into q of each solution; solutions of one q are contiguous, in order.
-    poses, det_A, residual, cond_A : (M, n), (M,), (M,), (M,).
+    poses, det_A, residual : (M, n), (M,), (M,).
+    A : (M, n, n) A = dF/dX at each solution; cond_A : (M,) its condition number (computed on
+        first use).
     near_singular : (M,) bool, the solution is near a type-2 singularity (the scaled condition
         number of A above `analyser.numerics.tolerances.NEAR_SINGULAR_COND`, or its path
         stalled at a merging pair).
@@ -94,12 +98,16 @@ class DKMBatch:
     poses: np.ndarray
     det_A: np.ndarray
     residual: np.ndarray
-    cond_A: np.ndarray
+    A: np.ndarray = field(repr=False)
     near_singular: np.ndarray
     flag_bits: np.ndarray = field(repr=False)
     certified: np.ndarray | None = field(default=None, repr=False)
     count_certified: np.ndarray | None = field(default=None, repr=False)
     why: tuple[str, ...] | None = field(default=None, repr=False)
+
+    @cached_property
+    def cond_A(self) -> np.ndarray:
+        return condition_numbers(self.A)
 
     @cached_property
     def counts(self) -> np.ndarray:

@@ -108,6 +108,7 @@ class Kinematics:
             ca.Function("newton_q", [q, X], [ca.densify(q - ca.solve(B, F))], ["q", "X"], ["q_next"]),
             *self._scales(q, X, env),
         ]
+        functions.append(self._polish_function(functions, q, X))
         ikm = self.symbolic.g
         if ikm is not None:
             g = ca.vertcat(*[to_casadi(e, env) for e in ikm])
@@ -116,6 +117,15 @@ class Kinematics:
         lib = build_library(functions, f"kin_{robot.name.replace('-', '_')}", key=self.key)
         self._f = {f.name(): BatchFunction(f, lib) for f in functions}
         self.compiled = lib is not None
+
+    @staticmethod
+    def _polish_function(functions, q, X) -> ca.Function:
+        """Two Newton steps on F(q, .) = 0 from X, and at the point reached: F, the equations'
+        magnitudes, the pose axes' length scales and A (row-major): one pass for solve_dkm."""
+        f = {fn.name(): fn for fn in functions}
+        X2 = f["newton_X"](q, f["newton_X"](q, X)[0])[0]
+        return ca.Function("polish", [q, X], [X2, f["F"](q, X2), f["F_magnitude"](q, X2), f["X_scale"](q, X2),
+                                              f["A"](q, X2)], ["q", "X"], ["X_polished", "F", "F_mag", "L", "A"])
 
     def _scales(self, q, X, env) -> list[ca.Function]:
         """The magnitude of each equation and the length scale of each pose axis
@@ -215,6 +225,18 @@ class Kinematics:
         with np.errstate(divide="ignore", invalid="ignore"):
             return self._call("X_scale", q, X)
 
+    def polish(self, q: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Two Newton steps on F(q, .) = 0 from X (N, n), and at the poses reached: their relative
+        residuals (N,), length scales (N, n), A (N, n, n), the equations' magnitudes (N, n) and
+        the residuals max |F_i| (N,)."""
+        n = self.robot.n
+        with np.errstate(divide="ignore", invalid="ignore"):
+            X2, F, mag, L, A = self._f["polish"](q, X)
+            F = np.abs(F)
+            rel = np.max(F / mag, axis=1, initial=0.0)
+        residual = np.max(F, axis=1, initial=0.0)
+        return X2, np.where(np.isfinite(rel), rel, np.inf), L, A.reshape(len(X2), n, n), mag, residual
+
     def relative_residual(self, q, X) -> np.ndarray:
         """(N,) max_i |F_i(q, X)| / |F_i|~, NaN and infinite values as inf."""
         F = np.abs(self._call("F", q, X))
@@ -222,17 +244,21 @@ class Kinematics:
             r = np.max(F / self._call("F_magnitude", q, X), axis=-1, initial=0.0)
         return np.where(np.isfinite(r), r, np.inf)
 
-    def condition(self, q, X, A: np.ndarray | None = None) -> np.ndarray:
+    def condition(self, q, X, A: np.ndarray | None = None, magnitude: np.ndarray | None = None,
+                  scale: np.ndarray | None = None) -> np.ndarray:
         """(N,) the condition number of A with its rows divided by the equations' magnitudes and
         its columns multiplied by the pose axes' length scales: a number without units, the
-        same for F and for F written in other units or forms (squared or unsquared lengths)."""
+        same for F and for F written in other units or forms (squared or unsquared lengths).
+        A, the magnitudes and the scales at (q, X) may be given when already computed."""
         qa, _ = as_points(q, self.robot.n, "q")
         Xa, _ = as_points(X, self.robot.n, "X")
         if len(Xa) == 0:
             return np.empty(0)
         A = self.A(qa, Xa).reshape(len(Xa), self.robot.n, self.robot.n) if A is None else A
+        magnitude = self.F_magnitude(qa, Xa) if magnitude is None else magnitude
+        scale = self.X_scale(qa, Xa) if scale is None else scale
         with np.errstate(divide="ignore", invalid="ignore"):
-            scaled = A / self.F_magnitude(qa, Xa)[:, :, None] * self.X_scale(qa, Xa)[:, None, :]
+            scaled = A / magnitude[:, :, None] * scale[:, None, :]
         return condition_numbers(scaled)
 
     def newton_X(self, q: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -63,7 +63,7 @@ static void eval_scale(const double* Z, const double* Cp, double* L, work_t* wk)
    part, then imaginary part, row-major): Gaussian elimination with partial pivoting, the first
    row of largest modulus */
 static void csolve(const double* J, const double* b, double* x, int nrhs) {
-  double ar[NM][NM], ai[NM][NM], br[2][NM], bi[2][NM];
+  double ar[NM][NM], ai[NM][NM], br[2][NM], bi[2][NM], pr[NM], pi[NM];
   int i, j, k, c, q;
   for (i = 0; i < NM; ++i) {
     for (j = 0; j < NM; ++j) { ar[i][j] = J[i * NM + j]; ai[i][j] = J[NM * NM + i * NM + j]; }
@@ -83,7 +83,9 @@ static void csolve(const double* J, const double* b, double* x, int nrhs) {
         double tr = br[q][k], ti = bi[q][k]; br[q][k] = br[q][p]; bi[q][k] = bi[q][p]; br[q][p] = tr; bi[q][p] = ti;
       }
     }
-    double ir = ar[k][k] / best, ii = -ai[k][k] / best;
+    double inv = 1.0 / best;  /* one division per pivot: its reciprocal serves the back substitution too */
+    double ir = ar[k][k] * inv, ii = -ai[k][k] * inv;
+    pr[k] = ir; pi[k] = ii;
     for (i = k + 1; i < NM; ++i) {
       double fr = ar[i][k] * ir - ai[i][k] * ii, fi = ar[i][k] * ii + ai[i][k] * ir;
       for (c = k + 1; c < NM; ++c) {
@@ -104,8 +106,7 @@ static void csolve(const double* J, const double* b, double* x, int nrhs) {
         sr -= ar[k][c] * xq[c] - ai[k][c] * xq[NM + c];
         si -= ar[k][c] * xq[NM + c] + ai[k][c] * xq[c];
       }
-      double d = ar[k][k] * ar[k][k] + ai[k][k] * ai[k][k], ir = ar[k][k] / d, ii = -ai[k][k] / d;
-      xq[k] = sr * ir - si * ii; xq[NM + k] = sr * ii + si * ir;
+      xq[k] = sr * pr[k] - si * pi[k]; xq[NM + k] = sr * pi[k] + si * pr[k];
     }
   }
 }
