@@ -4,7 +4,7 @@ virtual-machine twin (tracker_vm.py), and the batched condition numbers against 
 import numpy as np
 
 from analyser.numerics.conditioning import condition_numbers
-from analyser.numerics.tracker import CONSERVATIVE_TRACKER, DEFAULT_TRACKER
+from analyser.numerics.tracker import CONSERVATIVE_TRACKER, DEFAULT_TRACKER, TrackerOptions
 
 
 def test_the_compiled_loop_and_the_virtual_machine_agree(rpr3):
@@ -30,14 +30,17 @@ def test_the_compiled_loop_and_the_virtual_machine_agree(rpr3):
 
 def test_collisions_are_tracked_again(rpr3):
     hom = rpr3.start_system()
-    loose = DEFAULT_TRACKER.__class__(initial_step=1.0, max_step=1.0, predictor_tol=0.5)
+    st = hom.start_system
+    # one step over the whole segment from one start for the whole box, accepted whatever the
+    # corrections: some paths jump to others; the collision is seen and tracked again
+    loose = TrackerOptions(initial_step=1.0, max_step=1.0, predictor_tol=1e3, noise=1e300)
     q = np.random.default_rng(2).uniform(10, 32, size=(2000, 3))
-    fan = hom.fan(q, tracker=loose)
-    assert fan.retried.any()                      # big steps jump paths; the retry repairs them
-    assert not fan.failed.any()
+    fan = hom.system.fan(st.solutions, st.q, q.astype(complex), loose, CONSERVATIVE_TRACKER, hom.scale, 1e-7, 1e-6)
+    again = fan.retried
+    assert again.any() and not fan.failed[again].any()
     careful = hom.fan(q)
     real = lambda f: ((np.abs(f.z.imag) <= 1e-6 * f.scale).all(axis=2) & (f.status == 0)).sum(axis=1)  # noqa: E731
-    np.testing.assert_array_equal(real(fan), real(careful))
+    np.testing.assert_array_equal(real(fan)[again], real(careful)[again])
 
 
 def test_condition_numbers_agree_with_numpy():

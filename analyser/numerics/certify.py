@@ -46,7 +46,16 @@ from .certify_np import krawczyk_numpy
 from .kinematics import Kinematics, as_points
 from .tolerances import CERTIFY_RADIUS
 
-__all__ = ["certify_boxes", "BoxCertificate", "Krawczyk", "krawczyk_operator"]
+__all__ = ["certify_boxes", "BoxCertificate", "Krawczyk", "krawczyk_operator", "certify_targets", "REASONS",
+           "CERTIFIED", "REAL", "NONREAL", "GENUINE"]
+
+# the bits of each endpoint in `certify_targets`: its box certified; real (a box symmetric under
+# conjugation); not real; a real solution of F (its square roots positive); a square root negative
+CERTIFIED, REAL, NONREAL, GENUINE, SPURIOUS = 1, 2, 4, 8, 16
+# why a joint vector's count is not certified, by the code of `certify_targets`
+REASONS = ("", "the start system is not certified", "paths did not all reach a finite solution",
+           "a box failed (a near-singular solution)", "two solutions lie in overlapping boxes",
+           "a box does not decide whether its solution is real", "a box does not decide the sign of a square root")
 
 
 @dataclass(frozen=True)
@@ -85,8 +94,10 @@ class Krawczyk:
         if lib is not None:
             self._c = lib.krawczyk
             self._c.restype = ctypes.c_int
-            vp = ctypes.c_void_p
-            self._c.argtypes = [vp, vp, vp, vp, ctypes.c_longlong, vp, vp, vp, vp, ctypes.c_int]
+            vp, ll, i = ctypes.c_void_p, ctypes.c_longlong, ctypes.c_int
+            self._c.argtypes = [vp, vp, vp, vp, ll, vp, vp, vp, vp, i]
+            lib.certify_targets.restype = i
+            lib.certify_targets.argtypes = [vp, vp, vp, vp, ll, ll, vp, i, ctypes.c_double, i, ll, i, vp, vp, vp, vp, i]
             self._lib = lib
         self.backend = "c" if self._c is not None else "numpy"
 
@@ -206,3 +217,62 @@ def certify_points(kinematics: Kinematics, q: np.ndarray, z: np.ndarray, scale: 
         if todo.size == 0:
             break
     return BoxCertificate(**out), centres, radii
+
+
+def certify_targets(kinematics: Kinematics, q: np.ndarray, z: np.ndarray, status: np.ndarray, scale: np.ndarray,
+                    root_count: int, start_certified: bool, widenings: int = 3):
+    """Certify the k endpoints of each of N real joint vectors q (N, n): z (N, k, m) complex,
+    statuses (N, k) of `analyser.numerics.tracker.Fan`, length scales (N, k, m).
+
+    Returns bits (N, k) (CERTIFIED, REAL, NONREAL, GENUINE, SPURIOUS), the boxes' centres
+    (N, k, m) complex and radii (N, k, m), and per joint vector the code (N,) of the first
+    reason (REASONS) against its count: that there are root_count finite endpoints, each in a
+    certified box, real or not, its square roots' signs decided, the boxes pairwise apart.
+    """
+    op = krawczyk_operator(kinematics)
+    N, k, m = z.shape
+    roots = np.array(op.roots, dtype=np.int64)
+    if op._c is None:
+        return _targets_numpy(kinematics, q, z, status, scale, root_count, start_certified, widenings)
+    z = np.ascontiguousarray(z, dtype=complex)
+    st, L, qa = (np.ascontiguousarray(a, dtype=t) for a, t in ((status, np.int8), (scale, float), (q, float)))
+    bits, reason = np.empty((N, k), dtype=np.int8), np.empty(N, dtype=np.int8)
+    centre, radius = np.empty((N, k, m), dtype=complex), np.empty((N, k, m))
+    op._lib.certify_targets(z.ctypes.data, st.ctypes.data, L.ctypes.data, qa.ctypes.data, N, k, roots.ctypes.data,
+                            len(roots), CERTIFY_RADIUS, widenings, root_count, int(start_certified),
+                            bits.ctypes.data, centre.ctypes.data, radius.ctypes.data, reason.ctypes.data,
+                            threads() if N >= 64 else 1)
+    return bits, centre, radius, reason
+
+
+def _targets_numpy(kinematics, q, z, status, scale, root_count, start_certified, widenings):
+    """`certify_targets` without a compiler: the same decisions, from `certify_points`."""
+    op = krawczyk_operator(kinematics)
+    N, k, m = z.shape
+    zf, Lf, owner = z.reshape(-1, m), scale.reshape(-1, m), np.repeat(np.arange(N), k)
+    finite = (np.isin(status.ravel(), (0, 3)) & np.isfinite(zf).all(axis=1) & np.isfinite(Lf).all(axis=1))
+    idx = np.flatnonzero(finite)
+    bits = np.zeros(N * k, dtype=np.int8)
+    centre, radius = zf.copy(), np.zeros((N * k, m))
+    if idx.size:
+        cert, c, r = certify_points(kinematics, q[owner[idx]], zf[idx], Lf[idx], widenings)
+        roots = list(op.roots)
+        pos = (cert.k_lo[:, roots].real > 0).all(axis=1) if roots else np.ones(len(idx), dtype=bool)
+        neg = (cert.k_hi[:, roots].real < 0).any(axis=1) if roots else np.zeros(len(idx), dtype=bool)
+        bits[idx] = (cert.ok * CERTIFIED + cert.real * REAL + cert.nonreal * NONREAL
+                     + (cert.real & pos) * GENUINE + (cert.real & neg) * SPURIOUS).astype(np.int8)
+        centre[idx], radius[idx] = c, r.real
+    per = lambda a: np.bincount(owner, weights=a, minlength=N) > 0  # noqa: E731
+    ok = (bits & CERTIFIED) > 0
+    failed = per(finite & ~ok)
+    open_real = per(ok & ((bits & (REAL | NONREAL)) == 0))
+    open_sign = per(ok & ((bits & REAL) > 0) & ((bits & (GENUINE | SPURIOUS)) == 0)) if op.roots else np.zeros(N, bool)
+    C, R, okk = centre.reshape(N, k, m), radius.reshape(N, k, m), ok.reshape(N, k)
+    gap = (R[:, :, None] + R[:, None]) * (1 + 1e-12)
+    apart = ((np.abs(C.real[:, :, None] - C.real[:, None]) > gap)
+             | (np.abs(C.imag[:, :, None] - C.imag[:, None]) > gap)).any(axis=3)
+    overlap = (okk[:, :, None] & okk[:, None] & ~apart & np.triu(np.ones((k, k), dtype=bool), 1)).any(axis=(1, 2))
+    finite_count = np.bincount(owner, weights=finite, minlength=N)
+    reason = np.select([np.full(N, not start_certified), finite_count < root_count, failed, overlap, open_real,
+                        open_sign], [1, 2, 3, 4, 5, 6], 0).astype(np.int8)
+    return bits.reshape(N, k), centre.reshape(N, k, m), radius.reshape(N, k, m), reason

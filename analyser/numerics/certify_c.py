@@ -119,8 +119,8 @@ static inline double mid_rad(I a, double* rad) {
 static int krawczyk_one(const double* zc, const double* zr, const double* plo, const double* phi,
                         double* klo, double* khi, double* ratio) {
   CI Z[KM], C[KM], Q[KN], G[KM], J[KM * KM];
-  double Ar[KM][KM], Ai[KM][KM], Yr[KM][KM], Yi[KM][KM];
-  double Y[R2][R2], JmT[R2][R2], JrT[R2][R2], gm[R2], gr[R2], c[R2], r[R2];
+  double Ar[KM][KM], Ai[KM][KM], Yr[KM][KM], Yi[KM][KM], Rr[KM][KM], Ri[KM][KM];
+  double gm[R2], gr[R2], c[R2], r[R2];
   int i, j, k, inside = 1;
   for (j = 0; j < KM; ++j) {
     double cr = zc[j], cim = zc[KM + j], rr = zr[j], ri = zr[KM + j];
@@ -131,41 +131,56 @@ static int krawczyk_one(const double* zc, const double* zr, const double* plo, c
   for (j = 0; j < KN; ++j) Q[j] = ci(iv(plo[j], phi[j]), iv(plo[KN + j], phi[KN + j]));
   eval_G(C, Q, G);
   eval_J(Z, Q, J);
+  int bad = 0;
   for (j = 0; j < KM; ++j) { gm[j] = mid_rad(G[j].re, &gr[j]); gm[KM + j] = mid_rad(G[j].im, &gr[KM + j]); }
-  /* the real form of J: [[Re, -Im], [Im, Re]], transposed (columns contiguous) */
   for (i = 0; i < KM; ++i) for (j = 0; j < KM; ++j) {
-    double rre, rim, mre = mid_rad(J[i * KM + j].re, &rre), mim = mid_rad(J[i * KM + j].im, &rim);
-    Ar[i][j] = mre; Ai[i][j] = mim;
-    JmT[j][i] = mre; JmT[KM + j][i] = -mim; JmT[j][KM + i] = mim; JmT[KM + j][KM + i] = mre;
-    JrT[j][i] = rre; JrT[KM + j][i] = rim; JrT[j][KM + i] = rim; JrT[KM + j][KM + i] = rre;
+    Ar[i][j] = mid_rad(J[i * KM + j].re, &Rr[i][j]); Ai[i][j] = mid_rad(J[i * KM + j].im, &Ri[i][j]);
+    bad |= !isfinite(Ar[i][j]) | !isfinite(Ai[i][j]) | !isfinite(Rr[i][j]) | !isfinite(Ri[i][j]);
   }
+  for (i = 0; i < R2; ++i) bad |= !isfinite(gm[i]) | !isfinite(gr[i]);
   *ratio = INFINITY;
-  for (i = 0; i < R2; ++i) if (!isfinite(gm[i]) || !isfinite(gr[i])) return 0;
-  for (i = 0; i < R2; ++i) for (j = 0; j < R2; ++j) if (!isfinite(JmT[i][j]) || !isfinite(JrT[i][j])) return 0;
-  if (!cinv(Ar, Ai, Yr, Yi)) return 0;
-  for (i = 0; i < KM; ++i) for (j = 0; j < KM; ++j) {
-    Y[i][j] = Yr[i][j]; Y[i][KM + j] = -Yi[i][j]; Y[KM + i][j] = Yi[i][j]; Y[KM + i][KM + j] = Yr[i][j];
+  if (bad) return 0;
+  double A0[KM][KM], B0[KM][KM];  /* cinv overwrites its input */
+  for (i = 0; i < KM; ++i) for (j = 0; j < KM; ++j) { A0[i][j] = Ar[i][j]; B0[i][j] = Ai[i][j]; }
+  if (!cinv(A0, B0, Yr, Yi)) return 0;
+  /* In the real 2m x 2m form, Y = [[P, -Q], [Q, P]] (P + iQ the complex inverse), J's midpoint
+     [[A, -B], [B, A]] and J's radius [[Rr, Ri], [Ri, Rr]]: so I - Y Jmid, |Y| |Jmid| and |Y| Jrad have
+     blocks [[X, Z], [Z, X]] (up to signs, which the magnitudes drop), computed once each:
+     W = Y Jmid (complex), S = |Y| |Jmid| and T = |Y| Jrad (their two distinct blocks). */
+  double Wr[KM][KM], Wi[KM][KM], S1[KM][KM], S2[KM][KM], T1[KM][KM], T2[KM][KM];
+  for (i = 0; i < KM; ++i) {
+    for (k = 0; k < KM; ++k) { Wr[i][k] = Wi[i][k] = S1[i][k] = S2[i][k] = T1[i][k] = T2[i][k] = 0; }
+    for (j = 0; j < KM; ++j) {
+      double p = Yr[i][j], qq = Yi[i][j], ap = fabs(p), aq = fabs(qq);
+      for (k = 0; k < KM; ++k) {
+        double a = Ar[j][k], b = Ai[j][k], aa = fabs(a), ab = fabs(b);
+        Wr[i][k] += p * a - qq * b; Wi[i][k] += p * b + qq * a;
+        S1[i][k] += ap * aa + aq * ab; S2[i][k] += ap * ab + aq * aa;
+        T1[i][k] += ap * Rr[j][k] + aq * Ri[j][k]; T2[i][k] += ap * Ri[j][k] + aq * Rr[j][k];
+      }
+    }
   }
-  /* K = c - Y gm +- (|Y| gr + err) + (I - Y Jm +- (|Y| Jr + err)) [-r, r] */
+  /* K = c - Y gm +- (|Y| gr + err) + (I - Y Jmid +- (|Y| Jrad + err)) [-r, r], row by row */
   double worst = 0;
   for (i = 0; i < R2; ++i) {
+    int top = i < KM, row = top ? i : i - KM;
     double yg = 0, yga = 0, ygr = 0, rho = 0;
-    for (j = 0; j < R2; ++j) {
-      double y = Y[i][j], ay = fabs(y);
-      yg += y * gm[j]; yga += ay * fabs(gm[j]); ygr += ay * gr[j];
+    for (j = 0; j < KM; ++j) {
+      double p = Yr[row][j], qq = Yi[row][j], ap = fabs(p), aq = fabs(qq);
+      double g1 = gm[j], g2 = gm[KM + j];
+      yg += top ? p * g1 - qq * g2 : qq * g1 + p * g2;
+      yga += top ? ap * fabs(g1) + aq * fabs(g2) : aq * fabs(g1) + ap * fabs(g2);
+      ygr += top ? ap * gr[j] + aq * gr[KM + j] : aq * gr[j] + ap * gr[KM + j];
     }
-    for (k = 0; k < R2; ++k) {
-      double a = (i == k), aa = (i == k), ar = 0;
-      for (j = 0; j < R2; ++j) {
-        double y = Y[i][j], ay = fabs(y);
-        a -= y * JmT[k][j]; aa += ay * fabs(JmT[k][j]); ar += ay * JrT[k][j];
-      }
-      rho += (fabs(a) + ar + ERR * aa) * r[k];
+    for (k = 0; k < KM; ++k) {
+      double d = (row == k);
+      double same = fabs(d - Wr[row][k]) + T1[row][k] + ERR * (d + S1[row][k]);  /* the diagonal blocks */
+      double cross = fabs(Wi[row][k]) + T2[row][k] + ERR * S2[row][k];         /* the off-diagonal ones */
+      rho += top ? same * r[k] + cross * r[KM + k] : cross * r[k] + same * r[KM + k];
     }
     double km = c[i] - yg;
     double kr = (ygr + ERR * yga + rho + 2 * UNIT * (fabs(c[i]) + fabs(yg))) * SAFE + TINY;
-    double lo = km - kr, hi = km + kr;
-    klo[i] = DN(lo); khi[i] = UP(hi);
+    klo[i] = DN(km - kr); khi[i] = UP(km + kr);
     inside &= (fabs(km - c[i]) + kr) * SAFE < r[i];
     double w = kr / r[i];
     if (!(w <= worst)) worst = w;
@@ -257,10 +272,83 @@ _RUNTIME = (RUNTIME.replace("if (a == 0.0) return -4.9406564584124654e-324;", "i
 assert _RUNTIME.count("2.2250738585072014e-308") == 2
 
 
+_TARGETS = r"""
+/* The DKM solutions of N real joint vectors q (N x KN), k endpoints each: z (N x k x KM complex,
+   interleaved), statuses (N x k, 0 or 3: finite), length scales L (N x k x KM). Each finite
+   endpoint gets a box of radius radius0 L_j (real and imaginary parts), centred on Re z (a box
+   symmetric under conjugation) where |Im z| <= radius / 4, else on z, widened tenfold up to
+   `widenings` times while the test fails. Per endpoint: bits (1 certified, 2 real, 4 not real,
+   8 its square roots (indices roots) are positive, 16 one is negative), the box's centre
+   (complex, interleaved) and radius. Per joint vector, the first reason against the count:
+   0 none, 1 the start system is not certified, 2 fewer than d finite endpoints, 3 a box failed,
+   4 two boxes overlap, 5 a box leaves reality open, 6 a box leaves a square root's sign open. */
+int certify_targets(const double* z, const signed char* status, const double* L, const double* q, long long N,
+                    long long k, const long long* roots, int nroots, double radius0, int widenings, long long d,
+                    int start_certified, signed char* bits, double* centre, double* radius, signed char* reason,
+                    int nthreads) {
+  long long i;
+  #pragma omp parallel for num_threads(nthreads) schedule(dynamic, 64)
+  for (i = 0; i < N; ++i) {
+    long long a, b; int j, w, finite = 0, failed = 0, overlap = 0, open_real = 0, open_sign = 0;
+    double plo[2 * KN];
+    for (j = 0; j < KN; ++j) { plo[j] = q[i * KN + j]; plo[KN + j] = 0.0; }
+    for (a = 0; a < k; ++a) {
+      long long e = i * k + a;
+      const double* ze = z + e * 2 * KM; const double* le = L + e * KM;
+      double zc[2 * KM], zr[2 * KM], klo[2 * KM], khi[2 * KM], ratio;
+      bits[e] = 0;
+      for (j = 0; j < KM; ++j) radius[e * KM + j] = 0, centre[e * 2 * KM + 2 * j] = ze[2 * j], centre[e * 2 * KM + 2 * j + 1] = ze[2 * j + 1];
+      int good = (status[e] == 0 || status[e] == 3);
+      for (j = 0; j < KM && good; ++j) good = isfinite(ze[2 * j]) && isfinite(ze[2 * j + 1]) && isfinite(le[j]);
+      if (!good) continue;
+      ++finite;
+      double rad = radius0;
+      for (w = 0; w <= widenings; ++w, rad *= 10) {
+        int symmetric = 1;
+        for (j = 0; j < KM; ++j) {
+          double r = rad * (le[j] > 0 ? le[j] : 1.0);
+          zr[j] = zr[KM + j] = r;
+          if (!(fabs(ze[2 * j + 1]) <= 0.25 * r)) symmetric = 0;
+        }
+        for (j = 0; j < KM; ++j) { zc[j] = ze[2 * j]; zc[KM + j] = symmetric ? 0.0 : ze[2 * j + 1]; }
+        if (krawczyk_one(zc, zr, plo, plo, klo, khi, &ratio)) {
+          int nonreal = 0, pos = 1, neg = 0;
+          for (j = 0; j < KM; ++j) if (klo[KM + j] > 0 || khi[KM + j] < 0) nonreal = 1;
+          for (j = 0; j < nroots; ++j) { pos &= klo[roots[j]] > 0; neg |= khi[roots[j]] < 0; }
+          bits[e] = 1 | (symmetric ? 2 : 0) | (nonreal ? 4 : 0) | (symmetric && pos ? 8 : 0) | (symmetric && neg ? 16 : 0);
+          break;
+        }
+      }
+      for (j = 0; j < KM; ++j) {
+        radius[e * KM + j] = zr[j];
+        centre[e * 2 * KM + 2 * j] = zc[j]; centre[e * 2 * KM + 2 * j + 1] = zc[KM + j];
+      }
+      if (!(bits[e] & 1)) failed = 1;
+      else if (!(bits[e] & 6)) open_real = 1;
+      else if ((bits[e] & 2) && nroots && !(bits[e] & 24)) open_sign = 1;
+    }
+    for (a = 0; a < k && !overlap; ++a) for (b = a + 1; b < k && !overlap; ++b) {
+      long long ea = i * k + a, eb = i * k + b;
+      if (!(bits[ea] & 1) || !(bits[eb] & 1)) continue;
+      int apart = 0;  /* boxes apart in one coordinate, real or imaginary part */
+      for (j = 0; j < KM && !apart; ++j) {
+        double rr = radius[ea * KM + j] + radius[eb * KM + j];
+        apart = fabs(centre[ea * 2 * KM + 2 * j] - centre[eb * 2 * KM + 2 * j]) > rr * SAFE
+                || fabs(centre[ea * 2 * KM + 2 * j + 1] - centre[eb * 2 * KM + 2 * j + 1]) > rr * SAFE;
+      }
+      overlap = !apart;
+    }
+    reason[i] = !start_certified ? 1 : finite < d ? 2 : failed ? 3 : overlap ? 4 : open_real ? 5 : open_sign ? 6 : 0;
+  }
+  return 0;
+}
+"""
+
+
 def krawczyk_source(equations, unknowns, parameters) -> str:
     """The C source of `krawczyk` for the square system ``equations`` in ``unknowns``, with
     ``parameters`` (the joints) given as boxes."""
     m, n = len(unknowns), len(parameters)
     jac = [sp.diff(e, u) for e in equations for u in unknowns]
     return (_RUNTIME + _COMPLEX + _function("eval_G", equations, unknowns, parameters)
-            + _function("eval_J", jac, unknowns, parameters) + _KERNEL % dict(m=m, n=n))
+            + _function("eval_J", jac, unknowns, parameters) + _KERNEL % dict(m=m, n=n) + _TARGETS)

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .certify import certify_points
+from .certify import GENUINE, REASONS, certify_targets
 from .conditioning import condition_numbers
 from .continuation import Track, track
 from .dkmresult import FLAGS, DKMBatch, DKMResult
@@ -114,7 +114,7 @@ def solve_dkm(kinematics: Kinematics, q, tracker: TrackerOptions = DEFAULT_TRACK
     bits = (outside.astype(np.uint8) | (near_q.astype(np.uint8) << 1) | (fan.failed.astype(np.uint8) << 2))
     extra = {}
     if certify:
-        extra = _certify(kinematics, hom, qa, z, status, L, src, X, qc, sol_owner)
+        extra = _certify(kinematics, hom, qa, fan, src, X, qc, sol_owner)
     batch = DKMBatch(q=qa, owner=sol_owner, poses=X, det_A=det_A, residual=residual, A=A,
                      near_singular=near, flag_bits=bits, **extra)
     return batch[0] if single else batch
@@ -172,56 +172,22 @@ def _unique(robot, X, scale, owner, N):
     return keep, np.bincount(owner[~keep], minlength=N) > 0
 
 
-def _certify(kinematics: Kinematics, hom: Homotopy, qa, z, status, L, src, X, qc, sol_owner) -> dict:
+def _certify(kinematics: Kinematics, hom: Homotopy, qa, fan, src, X, qc, sol_owner) -> dict:
     """The certification fields of a DKMBatch (see `analyser.numerics.certify`)."""
-    N, d = len(qa), hom.start_system.root_count
-    k = len(z) // N
-    owner = np.repeat(np.arange(N), k)
-    finite = ((status == 0) | (status == 3)) & np.isfinite(z).all(axis=1) & np.isfinite(L).all(axis=1)
-    idx = np.flatnonzero(finite)
-    cert, centre, radius = certify_points(kinematics, qa[owner[idx]], z[idx], L[idx])
-    ok, real, nonreal = (np.zeros(N * k, dtype=bool) for _ in range(3))
-    ok[idx], real[idx], nonreal[idx] = cert.ok, cert.real, cert.nonreal
-    klo = np.full((N * k, hom.m), np.nan, dtype=complex)
-    khi = klo.copy()
-    klo[idx], khi[idx] = cert.k_lo, cert.k_hi
-    roots = list(hom.roots)
-    genuine, spurious = real.copy(), np.zeros_like(real)
-    if roots:  # a real solution is one of F when its square roots are positive
-        genuine &= (klo[:, roots].real > 0).all(axis=1)
-        spurious = real & (khi[:, roots].real < 0).any(axis=1)
-    per = lambda a: np.bincount(owner, weights=a, minlength=N)  # noqa: E731
-    n_ok, n_finite = per(ok), per(finite)
-    # pairwise disjoint Krawczyk images (each holds its solution), per joint vector
-    lo, hi = klo.reshape(N, k, -1), khi.reshape(N, k, -1)
-    apart = ((hi.real[:, :, None] < lo.real[:, None]) | (hi.real[:, None] < lo.real[:, :, None])
-             | (hi.imag[:, :, None] < lo.imag[:, None]) | (hi.imag[:, None] < lo.imag[:, :, None])).any(axis=3)
-    okk = ok.reshape(N, k)
-    pairs = okk[:, :, None] & okk[:, None, :] & ~np.eye(k, dtype=bool)[None]
-    overlap = (pairs & ~apart).any(axis=(1, 2))
-    undecided = per(ok & ~real & ~nonreal) > 0
-    sign_open = per(real & ~genuine & ~spurious) > 0
-    real_count = per(genuine)
-    # each returned solution: its endpoint's box is a certified real one, and the pose lies in it
-    zbox = np.zeros(len(X), dtype=bool)
-    if len(X) and len(idx):
-        pos = np.minimum(np.searchsorted(idx, src), len(idx) - 1)
-        dz = hom.unknowns_of(X, qc) - centre[pos]
-        zbox = ((idx[pos] == src) & (np.abs(dz.real) <= radius[pos].real).all(axis=1)
-                & (np.abs(dz.imag) <= radius[pos].imag).all(axis=1))
-    certified = genuine[src] & zbox
+    N, k, m = fan.z.shape
+    st = hom.start_system
+    bits, centre, radius, reason = certify_targets(kinematics, qa, fan.z, fan.status, fan.scale, st.root_count,
+                                                   st.certified)
+    bits, centre, radius = bits.reshape(N * k), centre.reshape(N * k, m), radius.reshape(N * k, m)
+    genuine = (bits & GENUINE) > 0
+    # each returned solution: its endpoint's box is a certified real one, and its pose lies in it
+    certified = np.zeros(len(X), dtype=bool)
+    if len(X):
+        dz = hom.unknowns_of(X, qc) - centre[src]
+        certified = genuine[src] & (np.abs(dz.real) <= radius[src]).all(axis=1) & (np.abs(dz.imag) <= radius[src]).all(axis=1)
+    real_count = np.bincount(np.repeat(np.arange(N), k), weights=genuine, minlength=N)
     returned = np.bincount(sol_owner, minlength=N)
-    returned_certified = np.bincount(sol_owner, weights=certified, minlength=N)
-    reasons = [
-        (np.full(N, not hom.start_system.certified), "the start system is not certified"),
-        (n_finite < d, "paths did not all reach a finite solution"),
-        (n_ok < n_finite, "a box failed (a near-singular solution)"),
-        (overlap, "two solutions lie in overlapping boxes"),
-        (undecided, "a box does not decide whether its solution is real"),
-        (sign_open, "a box does not decide the sign of a square root"),
-        ((returned != real_count) | (returned_certified != returned), "the returned solutions are not the certified ones"),
-    ]
-    why = np.full(N, "", dtype=object)
-    for mask, text in reversed(reasons):
-        why[mask] = text
-    return dict(certified=certified, count_certified=(why == ""), why=tuple(why.tolist()))
+    differs = (returned != real_count) | (np.bincount(sol_owner, weights=certified, minlength=N) != returned)
+    reason = np.where((reason == 0) & differs, len(REASONS), reason)
+    texts = np.array(REASONS + ("the returned solutions are not the certified ones",), dtype=object)
+    return dict(certified=certified, count_certified=reason == 0, why=tuple(texts[reason].tolist()))

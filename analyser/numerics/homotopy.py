@@ -16,9 +16,12 @@ the robot, this code and how the start system is found):
    root count d, the number of solutions over a generic parameter, certified. No joint
    vector has more than d isolated solutions; the Bezout number and the mixed volume of G
    (`analyser.numerics.rootcount`) are reported beside it.
-2. the d solutions moved to p0 = (q0, 0), q0 a random complex point near the joint box.
-   When they all arrive, distinct, the DKM tracks from there along q alone: shorter paths
-   (about 3 steps each for the 3-RPR, against 5 to 9 from p*). Else it tracks from p*.
+2. the d solutions moved to p0 = (q0, 0), q0 a random complex point near the joint box, and
+   from there to a start point near each cell of a grid over the joint box (about CELLS
+   cells; the centre of the cell plus a random imaginary part of about half its half-width). When
+   they all arrive, distinct, the DKM tracks each joint vector from its cell's start along q
+   alone: short paths (1.7 steps each for the 3-RPR, against 2.9 from one start near the box
+   and 5 to 9 from p*). Else it tracks from p*.
 
 Target solutions. For a real joint vector q, the paths from the start solutions along the
 straight segment from the start parameters to (q, 0) end at every isolated solution of
@@ -48,9 +51,10 @@ from .tracker import (CONSERVATIVE_TRACKER, DEFAULT_TRACKER, FAST_TRACKER, Fan, 
 __all__ = ["Homotopy", "StartSystem", "TrackerOptions", "DEFAULT_TRACKER", "FAST_TRACKER",
            "CONSERVATIVE_TRACKER", "DEFAULT_START_SEED"]
 
-HOMOTOPY_VERSION = "2"
+HOMOTOPY_VERSION = "4"
 DEFAULT_START_SEED = 20260613  # the seed of the monodromy loops that find the start solutions
 STABLE_LOOPS = 5     # monodromy loops in a row without a new solution before each trace test
+CELLS = 27           # start points near the joint box: about this many cells (3 per axis for n = 3)
 MAX_LOOPS = 200      # monodromy loops at most, over all rounds
 ROUNDS = 6           # trace tests at most
 
@@ -71,6 +75,9 @@ class StartSystem:
     loops, paths : monodromy loops run (for the fibre and for the witnesses) and paths tracked.
     bezout, mixed_volume : bounds on the isolated solutions of any G(z; q) = 0 (None: not computed).
     moved : the solutions were moved from p* to p0 = (q0, 0).
+    cells : cells per joint axis of the grid of start points (1: none, start at (q, e) alone).
+    cell_q : (C, n) complex, the start point of each cell (C = cells^n), row-major over the axes.
+    cell_solutions : (C, d, m) complex, the solutions there.
     reason : why the trace test did not pass, or "".
     """
     q: np.ndarray
@@ -86,6 +93,9 @@ class StartSystem:
     bezout: int
     mixed_volume: int | None
     moved: bool
+    cells: int = 1
+    cell_q: np.ndarray | None = None
+    cell_solutions: np.ndarray | None = None
     reason: str = ""
 
     def __repr__(self) -> str:
@@ -101,9 +111,15 @@ class StartSystem:
     def record(self) -> dict:
         """How the start system was obtained, without the arrays (JSON)."""
         out = asdict(self)
-        for name in ("q", "e", "solutions"):
+        for name in ("q", "e", "solutions", "cell_q", "cell_solutions"):
             out.pop(name)
         return out
+
+    def cell_of(self, q: np.ndarray, joint_limits) -> np.ndarray:
+        """(N,) the index of the start cell of each joint vector q (N, n); outside the box, the nearest."""
+        lo, hi = np.array(joint_limits).T
+        ijk = np.clip(((q - lo) / (hi - lo) * self.cells).astype(np.int64), 0, self.cells - 1)
+        return np.ravel_multi_index(ijk.T, (self.cells,) * len(lo)) if len(q) else np.zeros(0, dtype=np.int64)
 
 
 class Homotopy:
@@ -161,8 +177,8 @@ class Homotopy:
         """The start solutions tracked to each real joint vector of q (N, n): a `Fan`."""
         st = self.start_system
         if st.moved:
-            return self.system.fan(st.solutions, st.q, q.astype(complex), tracker, retry, self.scale,
-                                   same_tol, real_tol)
+            return self.system.fan(st.cell_solutions, st.cell_q, q.astype(complex), tracker, retry, self.scale,
+                                   same_tol, real_tol, cell=st.cell_of(q, self.robot.joint_limits))
         targets = np.concatenate([q, np.zeros_like(q)], axis=1).astype(complex)
         return self.family.fan(st.solutions, np.concatenate([st.q, st.e]), targets, tracker, retry, self.scale,
                                same_tol, real_tol)
@@ -173,7 +189,7 @@ class Homotopy:
 
     # --- the start system -----------------------------------------------------------------
     def _cache_path(self):
-        how = f"v{HOMOTOPY_VERSION}-seed{self.seed}-stable{STABLE_LOOPS}-max{MAX_LOOPS}-rounds{ROUNDS}"
+        how = f"v{HOMOTOPY_VERSION}-seed{self.seed}-stable{STABLE_LOOPS}-max{MAX_LOOPS}-rounds{ROUNDS}-cells{CELLS}"
         return cache_dir() / "dkm" / f"{self.robot.name}-{self.robot.fingerprint()}-{how}.npz"
 
     def _load_or_find(self) -> StartSystem:
@@ -182,10 +198,12 @@ class Homotopy:
             with np.load(path) as data:
                 record = json.loads(str(data["record"]))
                 if record.get("certified"):  # an uncertified start system is found again
-                    return StartSystem(q=data["q"], e=data["e"], solutions=data["z"], **record)
+                    return StartSystem(q=data["q"], e=data["e"], solutions=data["z"], cell_q=data["cell_q"],
+                                       cell_solutions=data["cell_z"], **record)
         found = self._find()
         if found.certified:
-            save_npz_atomic(path, q=found.q, e=found.e, z=found.solutions, record=json.dumps(found.record()))
+            save_npz_atomic(path, q=found.q, e=found.e, z=found.solutions, cell_q=found.cell_q,
+                            cell_z=found.cell_solutions, record=json.dumps(found.record()))
         else:
             path.unlink(missing_ok=True)
         return found
@@ -285,6 +303,30 @@ class Homotopy:
         z0, status = self.family.track(S, c_star, c0, CONSERVATIVE_TRACKER, median_scale(self.family, S, c_star))
         arrived = z0[status == 0]
         if len(arrived) == len(S) and len(distinct(self.system, np.empty((0, self.m)), arrived, q0)) == len(S):
-            return StartSystem(q=q0, e=np.zeros(n, dtype=complex), solutions=arrived, moved=True, **common)
-        return StartSystem(q=q_star, e=c_star[n:], solutions=S, moved=False, **common)
+            cells, cell_q, cell_z = self._cells(q0, arrived, rng)
+            return StartSystem(q=q0, e=np.zeros(n, dtype=complex), solutions=arrived, moved=True, cells=cells,
+                               cell_q=cell_q, cell_solutions=cell_z, **common)
+        return StartSystem(q=q_star, e=c_star[n:], solutions=S, moved=False, cell_q=c_star[None],
+                           cell_solutions=S[None], **common)
+
+    def _cells(self, q0: np.ndarray, S: np.ndarray, rng: np.random.Generator):
+        """The start points of the cells of a grid over the joint box, and the solutions moved
+        there from q0; a cell whose solutions do not all arrive, distinct, starts from q0."""
+        n = self.robot.n
+        cells = max(1, int(round(CELLS ** (1 / n))))
+        lo, hi = np.array(self.robot.joint_limits).T
+        width = (hi - lo) / cells
+        idx = np.stack(np.unravel_index(np.arange(cells ** n), (cells,) * n), axis=1)
+        # an imaginary offset (a quarter of the cell, give or take a quarter, either sign): a nearly
+        # real start would bring the paths near the real discriminant, and cost steps
+        size = width / 4 * rng.uniform(0.75, 1.25, (len(idx), n)) * rng.choice([-1.0, 1.0], (len(idx), n))
+        cell_q = lo + (idx + 0.5) * width + 1j * size
+        scale = median_scale(self.system, S, q0)
+        z, status = self.system.track(np.tile(S, (len(idx), 1)), q0, np.repeat(cell_q, len(S), axis=0),
+                                      CONSERVATIVE_TRACKER, scale)
+        z, status = z.reshape(len(idx), len(S), self.m), status.reshape(len(idx), len(S))
+        for c in range(len(idx)):
+            if (status[c] != 0).any() or len(distinct(self.system, np.empty((0, self.m)), z[c], cell_q[c])) < len(S):
+                cell_q[c], z[c] = q0, S
+        return cells, cell_q, z
 

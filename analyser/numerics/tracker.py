@@ -55,9 +55,9 @@ class TrackerOptions:
 
 # Path jumping that loses a solution makes two paths end together, which `fan` detects and
 # tracks again with the retry options; the second Newton correction must contract tenfold.
-# From a start near the real joint box (`analyser.numerics.homotopy`) a step of the whole
-# segment often passes: 3.1 steps per path for the 3-RPR with the default options.
-DEFAULT_TRACKER = TrackerOptions(initial_step=0.5, max_step=1.0, predictor_tol=1e-2)
+# From a start near each joint vector's cell of the box (`analyser.numerics.homotopy`) a step
+# of the whole segment often passes: 1.7 steps per path for the 3-RPR with the default options.
+DEFAULT_TRACKER = TrackerOptions(initial_step=1.0, max_step=1.0, predictor_tol=1e-2)
 FAST_TRACKER = TrackerOptions(initial_step=1.0, max_step=1.0, predictor_tol=3e-2)
 CONSERVATIVE_TRACKER = TrackerOptions(initial_step=0.01, max_step=0.02, predictor_tol=1e-4)
 
@@ -125,7 +125,7 @@ class ParametricSystem:
         if lib is not None:
             vp, ll, d, i = ctypes.c_void_p, ctypes.c_longlong, ctypes.c_double, ctypes.c_int
             for fname, types in (("track_paths", [vp, vp, ll, vp, vp, vp, vp, vp, i]),
-                                 ("fan", [vp, ll, vp, vp, ll, vp, vp, vp, d, d, vp, vp, vp, vp, vp, vp, i])):
+                                 ("fan", [vp, ll, vp, vp, vp, ll, vp, vp, vp, d, d, vp, vp, vp, vp, vp, vp, i])):
                 getattr(lib, fname).restype = ctypes.c_int
                 getattr(lib, fname).argtypes = types
         self.last_steps = 0
@@ -201,21 +201,28 @@ class ParametricSystem:
         return _join(Z), status
 
     def fan(self, start: np.ndarray, c_start: np.ndarray, targets: np.ndarray, options: TrackerOptions,
-            retry: TrackerOptions, scale: np.ndarray, same_tol: float, real_tol: float) -> Fan:
-        """The start solutions (k, m) at parameters c_start (k,) tracked to each target (N, k_par).
+            retry: TrackerOptions, scale: np.ndarray, same_tol: float, real_tol: float,
+            cell: np.ndarray | None = None) -> Fan:
+        """Start solutions tracked to each target (N, k_par): `Fan` of k paths per target.
 
-        Targets whose paths collide (two endpoints of which one is not real agree to
-        ``same_tol`` times their length scales; a non-real endpoint is one whose imaginary part
-        exceeds ``real_tol`` times them), or whose paths fail early, are tracked again with
-        ``retry``. Returns a `Fan`.
+        ``start`` holds k solutions (k, m) at the parameters ``c_start`` (k_par,), or C such sets
+        (C, k, m) at (C, k_par), target i then starting from set ``cell[i]``. Targets whose paths
+        collide (two endpoints agree to ``same_tol`` times their length scales; an endpoint is
+        real when its imaginary parts are within ``real_tol`` times them), or fail early, are
+        tracked again with ``retry``.
         """
-        k, N = len(start), len(targets)
-        S0 = np.ascontiguousarray(_split(start))
-        cs = np.ascontiguousarray(_split(np.asarray(c_start)[None]))[0]
+        start = np.asarray(start)
+        sets = start[None] if start.ndim == 2 else start
+        cs_all = np.atleast_2d(np.asarray(c_start, dtype=complex))
+        C, k = sets.shape[0], sets.shape[1]
+        N = len(targets)
+        cell = np.zeros(N, dtype=np.int64) if cell is None else np.ascontiguousarray(cell, dtype=np.int64)
+        S0 = np.ascontiguousarray(_split(sets))
+        cs = np.ascontiguousarray(_split(cs_all))
         T = np.ascontiguousarray(_split(np.asarray(targets, dtype=complex)))
         S = np.ascontiguousarray(scale, dtype=float)
         if self._lib is None:
-            z, status, L, retried, failed, steps = fan_vm(self, S0, cs, T, options, retry, S, same_tol, real_tol)
+            z, status, L, retried, failed, steps = fan_vm(self, S0, cs, cell, T, options, retry, S, same_tol, real_tol)
             self.last_steps = steps
             return Fan(z, status, L, retried, (failed & 1) > 0, (failed & 2) > 0, steps)
         Z = np.empty((N, k, self.m), dtype=complex)
@@ -224,7 +231,7 @@ class ParametricSystem:
         retried, failed = np.empty(N, dtype=np.int8), np.empty(N, dtype=np.int8)
         steps = ctypes.c_longlong(0)
         o1, o2 = options.array(), retry.array()  # kept alive through the call
-        self._lib.fan(S0.ctypes.data, k, cs.ctypes.data, T.ctypes.data, N,
+        self._lib.fan(S0.ctypes.data, k, cs.ctypes.data, cell.ctypes.data, T.ctypes.data, N,
                       *_ptrs(o1, o2, S), same_tol, real_tol,
                       *_ptrs(Z, status, L, retried, failed), ctypes.addressof(steps), threads() if N >= 16 else 1)
         self.last_steps = steps.value

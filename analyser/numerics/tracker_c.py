@@ -253,12 +253,12 @@ static void track_target(const double* S0, long long k, const double* cs, const 
   }
 }
 
-/* The k start solutions S0 (k x NZ) at the parameters cs (2 NP) tracked to each of N targets
-   (N x 2 NP): endpoints Zout (N x k x NM complex, real and imaginary parts interleaved as numpy's
-   complex128), statuses (N x k), length scales L (N x k x NM) at the endpoints; retried[i]:
-   target i's paths collided and were tracked again with opt2; failed[i]: bits of `collided`
-   after that (0 when not retried). */
-int fan(const double* S0, long long k, const double* cs, const double* targets, long long N,
+/* Start sets S0 (C x k x NZ: k solutions at each of C start parameters cs, C x 2 NP) tracked to
+   each of N targets (N x 2 NP), target i from start set cell[i]: endpoints Zout (N x k x NM
+   complex, real and imaginary parts interleaved as numpy's complex128), statuses (N x k),
+   length scales L (N x k x NM) at the endpoints; retried[i]: target i's paths collided and
+   were tracked again with opt2; failed[i]: bits of `collided` after that (0 when not retried). */
+int fan(const double* S0, long long k, const double* cs, const long long* cell, const double* targets, long long N,
         const double* opt1, const double* opt2, const double* S, double same_tol, double real_tol,
         double* Zout, signed char* status, double* L, signed char* retried, signed char* failed,
         long long* steps, int nthreads) {
@@ -271,11 +271,12 @@ int fan(const double* S0, long long k, const double* cs, const double* targets, 
     double Z[k * NZ];
     signed char* st = status + i * k; double* Li = L + i * k * NM;
     const double* tg = targets + i * 2 * NP;
-    track_target(S0, k, cs, tg, &o1, S, Z, st, Li, &s, &wk);
+    const double* start = S0 + cell[i] * k * NZ; const double* c0 = cs + cell[i] * 2 * NP;
+    track_target(start, k, c0, tg, &o1, S, Z, st, Li, &s, &wk);
     retried[i] = collided(Z, st, Li, k, same_tol, real_tol) != 0;
     failed[i] = 0;
     if (retried[i]) {
-      track_target(S0, k, cs, tg, &o2, S, Z, st, Li, &s, &wk);
+      track_target(start, k, c0, tg, &o2, S, Z, st, Li, &s, &wk);
       failed[i] = (signed char)collided(Z, st, Li, k, same_tol, real_tol);
     }
     double* out = Zout + i * k * NZ;

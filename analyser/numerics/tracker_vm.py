@@ -163,15 +163,17 @@ def collisions(Z: np.ndarray, status: np.ndarray, L: np.ndarray, same_tol: float
     return (bad.astype(np.int8) | (double.astype(np.int8) << 1)).astype(np.int8)
 
 
-def fan_vm(system, S0, cs, T, options, retry, S, same_tol, real_tol):
-    """`ParametricSystem.fan` on the virtual machine (the same arguments, split complex): the
-    fields of a `Fan` (endpoints, statuses, scales, retried, failed, steps)."""
-    k, N, m = len(S0), len(T), system.m
+def fan_vm(system, S0, cs, cell, T, options, retry, S, same_tol, real_tol):
+    """`ParametricSystem.fan` on the virtual machine (the same arguments, split complex: start
+    sets S0 (C, k, 2m) at cs (C, 2 k_par), target i from set cell[i]): the fields of a `Fan`
+    (endpoints, statuses, scales, retried, failed, steps)."""
+    k, N, m = S0.shape[1], len(T), system.m
 
     def run(rows, opts):
         n = len(rows)
-        Z0 = np.tile(S0, (n, 1))
-        C = np.concatenate([np.broadcast_to(cs, (n * k, 2 * system.k)), np.repeat(T[rows], k, axis=0) - cs], axis=1)
+        Z0 = S0[cell[rows]].reshape(n * k, 2 * m)
+        c0 = np.repeat(cs[cell[rows]], k, axis=0)
+        C = np.concatenate([c0, np.repeat(T[rows], k, axis=0) - c0], axis=1)
         Z, st, steps = track_paths_vm(system, Z0, np.ascontiguousarray(C), opts, S)
         with np.errstate(divide="ignore", invalid="ignore"):
             L = system._scale(Z, np.repeat(T[rows], k, axis=0))[0]
