@@ -12,7 +12,8 @@ In a fresh cache: the compile time of the kinematics and of the homotopy, the st
   cache warm, as on a second run) against the oracle producing the same JSON in process
   (poses, det A, residuals, statuses, flags; target: the command at least as fast, >= 1x).
 
-Each timing is the best of --repeat runs (the machine may be shared). Both outputs are read
+Each timing is the best of --repeat runs, interleaved with the runs it is compared with (the
+machine may be shared: a change of load then weighs on both alike). Both outputs are read
 back and compared: the same solution counts wherever the oracle is unambiguous, the same
 poses to 1e-7.
 """
@@ -37,14 +38,16 @@ from analyser import load_robot, solve_dkm  # noqa: E402
 from analyser.numerics.kinematics import Kinematics  # noqa: E402
 
 
-def best(f, repeat):
-    """(the smallest wall time of ``repeat`` calls of f, the last result)."""
-    times, out = [], None
+def interleaved(repeat, *fs):
+    """The smallest wall time of ``repeat`` calls of each f, the calls interleaved (f1, f2, ...,
+    f1, f2, ...) so that a change of the machine's load weighs on all alike; and the last results."""
+    times, outs = [[] for _ in fs], [None] * len(fs)
     for _ in range(repeat):
-        t = time.perf_counter()
-        out = f()
-        times.append(time.perf_counter() - t)
-    return min(times), out
+        for i, f in enumerate(fs):
+            t = time.perf_counter()
+            outs[i] = f()
+            times[i].append(time.perf_counter() - t)
+    return [min(t) for t in times], outs
 
 
 def oracle_json(Q: np.ndarray, lo: float, hi: float) -> str:
@@ -88,7 +91,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=100_000)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     robot = load_robot("rpr3")
     print(f"machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f} at the start")
@@ -108,15 +111,14 @@ def main():
     X = rng.uniform(*np.array(robot.pose_bounds).T, size=(1_000_000, 3))
     q = kin.g(X)
     kin.det_A(q[:1000], X[:1000])
-    t_det, _ = best(lambda: kin.det_A(q, X), args.repeat)
+    (t_det,), _ = interleaved(args.repeat, lambda: kin.det_A(q, X))
     print(f"det A on 10^6 points: {1e6 / t_det / 1e6:.1f} M points/s")
 
     lo, hi = robot.joint_limits[0]
     Q = rng.uniform(lo, hi, size=(args.n, 3))
     solve_dkm(kin, Q[:100], certify=True)
-    t_gen, batch = best(lambda: solve_dkm(kin, Q), args.repeat)
-    t_orc, (oracle, ambiguous) = best(lambda: oracle_rpr3.solve(Q), args.repeat)
-    t_cert, cbatch = best(lambda: solve_dkm(kin, Q, certify=True), args.repeat)
+    (t_gen, t_orc, t_cert), (batch, (oracle, ambiguous), cbatch) = interleaved(
+        args.repeat, lambda: solve_dkm(kin, Q), lambda: oracle_rpr3.solve(Q), lambda: solve_dkm(kin, Q, certify=True))
     same = np.array([len(s) for s in oracle]) == batch.counts
     near = np.array(["near-singular" in f for f in batch.flags])
     print(f"\nsolver in process, {args.n} joint vectors:")
@@ -146,8 +148,7 @@ def main():
         def oracle_end_to_end():
             (Path(tmp) / "oracle.json").write_text(oracle_json(Q, lo, hi))
 
-        t_cli, _ = best(cli, args.repeat)
-        t_oj, _ = best(oracle_end_to_end, args.repeat)
+        (t_cli, t_oj), _ = interleaved(args.repeat, cli, oracle_end_to_end)
         ours, theirs = json.loads(out.read_text()), json.loads((Path(tmp) / "oracle.json").read_text())
         counts, poses = compare(ours, theirs, ambiguous)
         size = out.stat().st_size / 1e6

@@ -277,11 +277,18 @@ _TARGETS = r"""
    interleaved), statuses (N x k, 0 or 3: finite), length scales L (N x k x KM). Each finite
    endpoint gets a box of radius radius0 L_j (real and imaginary parts), centred on Re z (a box
    symmetric under conjugation) where |Im z| <= radius / 4, else on z, widened tenfold up to
-   `widenings` times while the test fails. Per endpoint: bits (1 certified, 2 real, 4 not real,
+   `widenings` times while the test fails; the endpoint in the conjugate of a certified non-real
+   box takes that box. Per endpoint: bits (1 certified, 2 real, 4 not real,
    8 its square roots (indices roots) are positive, 16 one is negative), the box's centre
    (complex, interleaved) and radius. Per joint vector, the first reason against the count:
    0 none, 1 the start system is not certified, 2 fewer than d finite endpoints, 3 a box failed,
    4 two boxes overlap, 5 a box leaves reality open, 6 a box leaves a square root's sign open. */
+static int finite_endpoint(const double* ze, const double* le) {
+  int j, good = 1;
+  for (j = 0; j < KM && good; ++j) good = isfinite(ze[2 * j]) && isfinite(ze[2 * j + 1]) && isfinite(le[j]);
+  return good;
+}
+
 int certify_targets(const double* z, const signed char* status, const double* L, const double* q, long long N,
                     long long k, const long long* roots, int nroots, double radius0, int widenings, long long d,
                     int start_certified, signed char* bits, double* centre, double* radius, signed char* reason,
@@ -292,16 +299,19 @@ int certify_targets(const double* z, const signed char* status, const double* L,
     long long a, b; int j, w, finite = 0, failed = 0, overlap = 0, open_real = 0, open_sign = 0;
     double plo[2 * KN];
     for (j = 0; j < KN; ++j) { plo[j] = q[i * KN + j]; plo[KN + j] = 0.0; }
+    signed char done[k];
+    for (a = 0; a < k; ++a) done[a] = 0;
     for (a = 0; a < k; ++a) {
       long long e = i * k + a;
       const double* ze = z + e * 2 * KM; const double* le = L + e * KM;
       double zc[2 * KM], zr[2 * KM], klo[2 * KM], khi[2 * KM], ratio;
-      bits[e] = 0;
-      for (j = 0; j < KM; ++j) radius[e * KM + j] = 0, centre[e * 2 * KM + 2 * j] = ze[2 * j], centre[e * 2 * KM + 2 * j + 1] = ze[2 * j + 1];
       int good = (status[e] == 0 || status[e] == 3);
       for (j = 0; j < KM && good; ++j) good = isfinite(ze[2 * j]) && isfinite(ze[2 * j + 1]) && isfinite(le[j]);
+      if (good) ++finite;
+      if (done[a]) continue;   /* the conjugate of a certified box */
+      bits[e] = 0;
+      for (j = 0; j < KM; ++j) radius[e * KM + j] = 0, centre[e * 2 * KM + 2 * j] = ze[2 * j], centre[e * 2 * KM + 2 * j + 1] = ze[2 * j + 1];
       if (!good) continue;
-      ++finite;
       double rad = radius0;
       for (w = 0; w <= widenings; ++w, rad *= 10) {
         int symmetric = 1;
@@ -323,7 +333,28 @@ int certify_targets(const double* z, const signed char* status, const double* L,
         radius[e * KM + j] = zr[j];
         centre[e * 2 * KM + 2 * j] = zc[j]; centre[e * 2 * KM + 2 * j + 1] = zc[KM + j];
       }
-      if (!(bits[e] & 1)) failed = 1;
+      /* G has real coefficients at a real q: the conjugate box of a certified non-real one holds
+         exactly the conjugate solution; the endpoint found there needs no test of its own */
+      if (bits[e] & 4) for (b = a + 1; b < k; ++b) {
+        long long f = i * k + b;
+        if (done[b] || !(status[f] == 0 || status[f] == 3)) continue;
+        const double* zf = z + f * 2 * KM;
+        int mirror = 1;
+        for (j = 0; j < KM && mirror; ++j)
+          mirror = fabs(zf[2 * j] - zc[j]) <= zr[j] && fabs(zf[2 * j + 1] + zc[KM + j]) <= zr[KM + j];
+        if (!mirror) continue;
+        bits[f] = bits[e]; done[b] = 1;
+        for (j = 0; j < KM; ++j) {
+          radius[f * KM + j] = zr[j];
+          centre[f * 2 * KM + 2 * j] = zc[j]; centre[f * 2 * KM + 2 * j + 1] = -zc[KM + j];
+        }
+        break;
+      }
+    }
+    for (a = 0; a < k; ++a) {
+      long long e = i * k + a;
+      if (!(status[e] == 0 || status[e] == 3)) continue;
+      if (!(bits[e] & 1)) failed |= finite_endpoint(z + e * 2 * KM, L + e * KM);
       else if (!(bits[e] & 6)) open_real = 1;
       else if ((bits[e] & 2) && nroots && !(bits[e] & 24)) open_sign = 1;
     }

@@ -75,11 +75,8 @@ def solve_dkm(kinematics: Kinematics, q, tracker: TrackerOptions = DEFAULT_TRACK
     hom = kinematics.start_system(seed)
     fan = hom.fan(qa, tracker, CONSERVATIVE_TRACKER, SAME_POINT, REAL)
     N, k, m = fan.z.shape
-    z, status, L = fan.z.reshape(N * k, m), fan.status.ravel(), fan.scale.reshape(N * k, m)
+    z, status, L, imag = fan.z.reshape(N * k, m), fan.status.ravel(), fan.scale.reshape(N * k, m), fan.imag.ravel()
     owner = np.repeat(np.arange(N), k)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        imag = np.max(np.abs(z.imag) / L, axis=1, initial=0.0)
-    imag = np.where(np.isfinite(imag), imag, np.inf)
     # endpoints of paths that stalled near t = 1 sit near a real double point: looser realness
     realish = ((status == 0) & (imag <= REAL)) | ((status == 3) & (imag <= SINGULAR_REAL))
     if hom.roots:  # a negative square root solves the polynomial system, not F
@@ -88,8 +85,7 @@ def solve_dkm(kinematics: Kinematics, q, tracker: TrackerOptions = DEFAULT_TRACK
     nearly_real = np.bincount(owner, weights=(status == 0) & (imag > REAL) & (imag < NEARLY_REAL),
                               minlength=N) > 0
     src = np.flatnonzero(realish)
-    sol_owner = owner[src]
-    qc = qa[sol_owner]
+    qc = qa[owner[src]]
     X, rel, scale, A, mag, residual = kinematics.polish(qc, hom.poses_of(z[src]))
     slow = np.flatnonzero(rel > RESIDUAL)  # Newton converges linearly at a double point
     if slow.size:
@@ -98,17 +94,19 @@ def solve_dkm(kinematics: Kinematics, q, tracker: TrackerOptions = DEFAULT_TRACK
             Xs, _ = kinematics.newton_X(qc[slow], Xs)
         X[slow], rel[slow], scale[slow], A[slow], mag[slow], residual[slow] = kinematics.polish(qc[slow], Xs)
     good = rel <= RESIDUAL
-    lost = np.bincount(sol_owner[~good], minlength=N) > 0
-    X = wrap_pose(robot, X[good])
-    qc, sol_owner, src, scale, A, mag, residual = (a[good] for a in (qc, sol_owner, src, scale, A, mag, residual))
-    keep, merged = _unique(robot, X, scale, sol_owner, N)
-    X, qc, sol_owner, src, scale, A, mag, residual = (a[keep] for a in (X, qc, sol_owner, src, scale, A, mag,
-                                                                         residual))
+    lost = np.bincount(owner[src[~good]], minlength=N) > 0
+    # which candidates remain, in their final order: solutions, not merged, sorted; each array is
+    # then indexed once
+    sel = np.flatnonzero(good)
+    X = wrap_pose(robot, X[sel])
+    keep, merged = _unique(robot, X, scale[sel], owner[src[sel]], N)
+    sel, X = sel[keep], X[keep]
+    order = np.lexsort(_sort_keys(robot, X, owner[src[sel]]))
+    sel, X = sel[order], X[order]
+    src, qc, scale, A, mag, residual = src[sel], qc[sel], scale[sel], A[sel], mag[sel], residual[sel]
+    sol_owner = owner[src]
     det_A = np.linalg.det(A) if len(X) else np.empty(0)
     near = (status[src] == 3) | _ill_conditioned(A, det_A, mag, scale)
-    order = np.lexsort(_sort_keys(robot, X, sol_owner))
-    X, sol_owner, src, qc, residual, det_A, A, near = (a[order] for a in (X, sol_owner, src, qc, residual,
-                                                                         det_A, A, near))
     outside = ~kinematics.within_limits(qa)
     near_q = (np.bincount(sol_owner, weights=near, minlength=N) > 0) | lost | merged | nearly_real | fan.double
     bits = (outside.astype(np.uint8) | (near_q.astype(np.uint8) << 1) | (fan.failed.astype(np.uint8) << 2))

@@ -51,7 +51,7 @@ from .tracker import (CONSERVATIVE_TRACKER, DEFAULT_TRACKER, FAST_TRACKER, Fan, 
 __all__ = ["Homotopy", "StartSystem", "TrackerOptions", "DEFAULT_TRACKER", "FAST_TRACKER",
            "CONSERVATIVE_TRACKER", "DEFAULT_START_SEED"]
 
-HOMOTOPY_VERSION = "4"
+HOMOTOPY_VERSION = "5"
 DEFAULT_START_SEED = 20260613  # the seed of the monodromy loops that find the start solutions
 STABLE_LOOPS = 5     # monodromy loops in a row without a new solution before each trace test
 CELLS = 27           # start points near the joint box: about this many cells (3 per axis for n = 3)

@@ -68,7 +68,8 @@ class Fan:
 
     z : (N, k, m) complex endpoints; status : (N, k) int8 (0 reached t = 1, 1 diverged,
     2 step size too small, 3 too small after t = 0.9: a singular endpoint); scale : (N, k, m)
-    length scales at the endpoints; retried : (N,) bool, the target's paths collided and
+    length scales at the endpoints; imag : (N, k) the largest |Im z_j| / L_j of each endpoint
+    (inf where undefined); retried : (N,) bool, the target's paths collided and
     were tracked again with the retry options; failed : (N,) bool, a path with a non-real
     end collided again, or failed early (a path failure); double : (N,) bool, two real
     endpoints still agree (a real double point: the target is singular); steps : the
@@ -81,6 +82,7 @@ class Fan:
     failed: np.ndarray
     double: np.ndarray
     steps: int
+    imag: np.ndarray
 
 
 def _flat(M):
@@ -125,7 +127,7 @@ class ParametricSystem:
         if lib is not None:
             vp, ll, d, i = ctypes.c_void_p, ctypes.c_longlong, ctypes.c_double, ctypes.c_int
             for fname, types in (("track_paths", [vp, vp, ll, vp, vp, vp, vp, vp, i]),
-                                 ("fan", [vp, ll, vp, vp, vp, ll, vp, vp, vp, d, d, vp, vp, vp, vp, vp, vp, i])):
+                                 ("fan", [vp, ll, vp, vp, vp, ll, vp, vp, vp, d, d, vp, vp, vp, vp, vp, vp, vp, i])):
                 getattr(lib, fname).restype = ctypes.c_int
                 getattr(lib, fname).argtypes = types
         self.last_steps = 0
@@ -224,19 +226,23 @@ class ParametricSystem:
         if self._lib is None:
             z, status, L, retried, failed, steps = fan_vm(self, S0, cs, cell, T, options, retry, S, same_tol, real_tol)
             self.last_steps = steps
-            return Fan(z, status, L, retried, (failed & 1) > 0, (failed & 2) > 0, steps)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                imag = np.max(np.abs(z.imag) / L, axis=2, initial=0.0)
+            return Fan(z, status, L, retried, (failed & 1) > 0, (failed & 2) > 0, steps,
+                       np.where(np.isnan(imag), np.inf, imag))
         Z = np.empty((N, k, self.m), dtype=complex)
         status = np.empty((N, k), dtype=np.int8)
-        L = np.empty((N, k, self.m))
+        L, imag = np.empty((N, k, self.m)), np.empty((N, k))
         retried, failed = np.empty(N, dtype=np.int8), np.empty(N, dtype=np.int8)
         steps = ctypes.c_longlong(0)
         o1, o2 = options.array(), retry.array()  # kept alive through the call
         self._lib.fan(S0.ctypes.data, k, cs.ctypes.data, cell.ctypes.data, T.ctypes.data, N,
                       *_ptrs(o1, o2, S), same_tol, real_tol,
-                      *_ptrs(Z, status, L, retried, failed), ctypes.addressof(steps), threads() if N >= 16 else 1)
+                      *_ptrs(Z, status, L, imag, retried, failed), ctypes.addressof(steps),
+                      threads() if N >= 16 else 1)
         self.last_steps = steps.value
         return Fan(z=Z, status=status, scale=L, retried=retried.astype(bool), failed=(failed & 1) > 0,
-                   double=(failed & 2) > 0, steps=steps.value)
+                   double=(failed & 2) > 0, steps=steps.value, imag=imag)
 
 
 def _split(z: np.ndarray) -> np.ndarray:

@@ -156,6 +156,18 @@ static void step(const double* Z, const double* k1, const double* C, double t, d
   r[1] = rel_size(d, Zn, S);
 }
 
+/* two Newton corrections at t, in place: the endpoint's polish */
+static void correct(double* Z, const double* C, double t, work_t* wk) {
+  double P[NZ], J[2 * NM * NM], b[NZ], d[NZ];
+  int j, it;
+  for (it = 0; it < 2; ++it) {
+    eval_p(Z, C, t, P, J, 0, wk);
+    for (j = 0; j < NZ; ++j) b[j] = -P[j];
+    csolve(J, b, d, 1);
+    for (j = 0; j < NZ; ++j) Z[j] += d[j];
+  }
+}
+
 static double max_rel(const double* Z, const double* S) {
   double r = 0; int j;
   for (j = 0; j < NM; ++j) {
@@ -189,10 +201,7 @@ static int track_one(double* Z, const double* C, const opts_t* o, const double* 
   }
   if (status < 0) status = 2;
   if (status == 2 && t > 0.9) status = 3;
-  if (status == 0) {  /* a zero-length step: two Newton corrections at t = 1 */
-    step(Z, k1, C, 1.0, 0.0, S, Zn, k1n, r, wk);
-    memcpy(Z, Zn, sizeof(Zn));
-  }
+  if (status == 0) correct(Z, C, 1.0, wk);
   return status;
 }
 
@@ -256,11 +265,12 @@ static void track_target(const double* S0, long long k, const double* cs, const 
 /* Start sets S0 (C x k x NZ: k solutions at each of C start parameters cs, C x 2 NP) tracked to
    each of N targets (N x 2 NP), target i from start set cell[i]: endpoints Zout (N x k x NM
    complex, real and imaginary parts interleaved as numpy's complex128), statuses (N x k),
-   length scales L (N x k x NM) at the endpoints; retried[i]: target i's paths collided and
-   were tracked again with opt2; failed[i]: bits of `collided` after that (0 when not retried). */
+   length scales L (N x k x NM) at the endpoints, imag (N x k) the largest |Im z_j| / L_j of each
+   endpoint; retried[i]: target i's paths collided and were tracked again with opt2; failed[i]:
+   bits of `collided` after that (0 when not retried). */
 int fan(const double* S0, long long k, const double* cs, const long long* cell, const double* targets, long long N,
         const double* opt1, const double* opt2, const double* S, double same_tol, double real_tol,
-        double* Zout, signed char* status, double* L, signed char* retried, signed char* failed,
+        double* Zout, signed char* status, double* L, double* imag, signed char* retried, signed char* failed,
         long long* steps, int nthreads) {
   opts_t o1, o2; read_opts(opt1, &o1); read_opts(opt2, &o2);
   long long i, total = 0;
@@ -280,8 +290,14 @@ int fan(const double* S0, long long k, const double* cs, const long long* cell, 
       failed[i] = (signed char)collided(Z, st, Li, k, same_tol, real_tol);
     }
     double* out = Zout + i * k * NZ;
-    for (j = 0; j < k; ++j) for (c = 0; c < NM; ++c) {
-      out[j * NZ + 2 * c] = Z[j * NZ + c]; out[j * NZ + 2 * c + 1] = Z[j * NZ + NM + c];
+    for (j = 0; j < k; ++j) {
+      double worst = 0;
+      for (c = 0; c < NM; ++c) {
+        out[j * NZ + 2 * c] = Z[j * NZ + c]; out[j * NZ + 2 * c + 1] = Z[j * NZ + NM + c];
+        double v = fabs(Z[j * NZ + NM + c]) / Li[j * NM + c];
+        if (!(v <= worst)) worst = v;
+      }
+      imag[i * k + j] = isnan(worst) ? INFINITY : worst;
     }
     total += s;
   }

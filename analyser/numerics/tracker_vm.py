@@ -57,9 +57,10 @@ def csolve_graph(Jr, Ji, br, bi):
 
 
 def _step_functions(eval_fun: ca.Function, m: int, k: int) -> tuple[ca.Function, ca.Function]:
-    """The C code's `velocity` and `step` as casadi graphs: (Z, t, C) -> dz/dt, and (Z, k1, (t, h),
-    C, S) -> (the point at t + h after an RK4 predictor and two Newton corrections, the
-    velocity from the last correction's Jacobian, the corrections' sizes relative to S + |z|)."""
+    """The C code's `velocity`, `step` and `correct` as casadi graphs: (Z, t, C) -> dz/dt; (Z, k1,
+    (t, h), C, S) -> (the point at t + h after an RK4 predictor and two Newton corrections, the
+    velocity from the last correction's Jacobian, the corrections' sizes relative to S + |z|);
+    (Z, t, C) -> Z after two Newton corrections at t."""
     Z, K1, th, C, S = (ca.SX.sym(nm, size) for nm, size in (("Z", 2 * m), ("K1", 2 * m), ("th", 2),
                                                               ("C", 4 * k), ("S", m)))
     t, h = th[0], th[1]
@@ -93,13 +94,19 @@ def _step_functions(eval_fun: ca.Function, m: int, k: int) -> tuple[ca.Function,
     r2 = rel(dr, di, pr, pi)
     tau = ca.SX.sym("tau")
     v = velocity(zr, zi, tau)
+    cr, cim = zr, zi
+    for _ in range(2):
+        P, Jr, Ji, _ = parts(cr, cim, tau)
+        dr, di = csolve_graph(Jr, Ji, -P[:m], -P[m:])
+        cr, cim = cr + dr, cim + di
     return (ca.Function("track_velocity", [Z, tau, C], [ca.densify(ca.vertcat(*v))]),
             ca.Function("track_step", [Z, K1, th, C, S], [ca.densify(ca.vertcat(pr, pi)),
                                                           ca.densify(ca.vertcat(vr, vi)),
-                                                          ca.densify(ca.vertcat(r1, r2))]))
+                                                          ca.densify(ca.vertcat(r1, r2))]),
+            ca.Function("track_correct", [Z, tau, C], [ca.densify(ca.vertcat(cr, cim))]))
 
 
-def _steppers(system) -> tuple[BatchFunction, BatchFunction]:
+def _steppers(system) -> tuple[BatchFunction, BatchFunction, BatchFunction]:
     if getattr(system, "_vm_step", None) is None:
         system._vm_step = tuple(BatchFunction(f, None)
                                 for f in _step_functions(system._functions[0], system.m, system.k))
@@ -108,7 +115,7 @@ def _steppers(system) -> tuple[BatchFunction, BatchFunction]:
 
 def track_paths_vm(system, Z0: np.ndarray, C: np.ndarray, options, S: np.ndarray):
     """Paths from Z0 (P, 2m) along the segments C (P, 4k): (endpoints (P, 2m), statuses (P,), steps)."""
-    velocity, step = _steppers(system)
+    velocity, step, correct = _steppers(system)
     P, m = len(Z0), system.m
     Z = Z0.copy()
     K1 = velocity(Z, np.zeros(P), C)[0]
@@ -142,9 +149,8 @@ def track_paths_vm(system, Z0: np.ndarray, C: np.ndarray, options, S: np.ndarray
     status[status < 0] = 2
     status[(status == 2) & (t > 0.9)] = 3
     done = np.flatnonzero(status == 0)
-    if done.size:  # a zero-length step: two Newton corrections at t = 1
-        Z[done] = step(Z[done], K1[done], np.stack([np.ones(done.size), np.zeros(done.size)], axis=1),
-                       C[done], S[None])[0]
+    if done.size:  # the endpoint's polish: two Newton corrections at t = 1
+        Z[done] = correct(Z[done], np.ones(done.size), C[done])[0]
     return Z, status, steps
 
 
