@@ -208,46 +208,26 @@ class ComplexCOps(COps):
     """Complex interval operations that write C statements (values: C variable names of type CI).
     A product with an exact constant is a scaling (two real interval products, not four)."""
 
+    TYPE, PREFIX = "CI", "CI_"
+
     def __init__(self):
         super().__init__()
         self.exact: dict[str, float] = {}
 
-    def _emit(self, expr: str) -> str:
-        name = f"t{self.count}"
-        self.count += 1
-        self.lines.append(f"    CI {name} = {expr};")
-        return name
+    def literal(self, interval: str) -> str:
+        return f"CI_real({interval})"
 
     def number(self, v: float, exact: bool) -> str:
-        lit = float(v).hex()
-        name = self._emit(f"CI_real(iv({lit}, {lit}))" if exact else f"CI_real(iv(DN({lit}), UP({lit})))")
+        name = super().number(v, exact)
         if exact:
             self.exact[name] = float(v)
         return name
-
-    def add(self, a, b):
-        return self._emit(f"CI_add({a}, {b})")
 
     def mul(self, a, b):
         if a in self.exact or b in self.exact:
             c, other = (self.exact[a], b) if a in self.exact else (self.exact[b], a)
             return self.scale(c, other)
-        return self._emit(f"CI_mul({a}, {b})")
-
-    def scale(self, c, a):
-        return self._emit(f"CI_scale({float(c).hex()}, {a})")
-
-    def pow(self, a, k):
-        return self._emit(f"CI_pow({a}, {int(k)})")
-
-    def sqrt(self, a):
-        return self._emit(f"CI_sqrt({a})")
-
-    def recip(self, a):
-        return self._emit(f"CI_recip({a})")
-
-    def func(self, name, a):
-        return self._emit(f"CI_{name}({a})")
+        return super().mul(a, b)
 
 
 def _function(name: str, exprs, unknowns, parameters) -> str:

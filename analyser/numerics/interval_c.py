@@ -85,7 +85,12 @@ static inline I I_atan(I a) { return iv(DNk(atan(a.l), 4), UPk(atan(a.h), 4)); }
 
 
 class COps:
-    """Interval operations that write C statements; values are C variable names."""
+    """Interval operations that write C statements; values are C variable names.
+
+    ``TYPE`` is the C type of the values and ``PREFIX`` that of the runtime's operations
+    (complex intervals: `analyser.numerics.certify_c`)."""
+
+    TYPE, PREFIX = "I", "I_"
 
     def __init__(self):
         self.lines: list[str] = []
@@ -94,33 +99,40 @@ class COps:
     def _emit(self, expr: str) -> str:
         name = f"t{self.count}"
         self.count += 1
-        self.lines.append(f"    I {name} = {expr};")
+        self.lines.append(f"    {self.TYPE} {name} = {expr};")
         return name
+
+    def _op(self, op: str, *args) -> str:
+        return self._emit(f"{self.PREFIX}{op}({', '.join(map(str, args))})")
+
+    def literal(self, interval: str) -> str:
+        """The C value of a number, given as a real interval expression."""
+        return interval
 
     def number(self, v: float, exact: bool) -> str:
         lit = float(v).hex()
-        return self._emit(f"iv({lit}, {lit})" if exact else f"iv(DN({lit}), UP({lit}))")
+        return self._emit(self.literal(f"iv({lit}, {lit})" if exact else f"iv(DN({lit}), UP({lit}))"))
 
     def add(self, a, b):
-        return self._emit(f"I_add({a}, {b})")
+        return self._op("add", a, b)
 
     def mul(self, a, b):
-        return self._emit(f"I_mul({a}, {b})")
+        return self._op("mul", a, b)
 
     def scale(self, c, a):
-        return self._emit(f"I_scale({float(c).hex()}, {a})")
+        return self._op("scale", float(c).hex(), a)
 
     def pow(self, a, k):
-        return self._emit(f"I_pow({a}, {int(k)})")
+        return self._op("pow", a, int(k))
 
     def sqrt(self, a):
-        return self._emit(f"I_sqrt({a})")
+        return self._op("sqrt", a)
 
     def recip(self, a):
-        return self._emit(f"I_recip({a})")
+        return self._op("recip", a)
 
     def func(self, name, a):
-        return self._emit(f"I_{name}({a})")
+        return self._op(name, a)
 
 
 def _emit_plan(ops: COps, plan, env: dict) -> list[str]:

@@ -26,6 +26,7 @@ from .codegen import BatchFunction, build_library
 from .conditioning import condition_numbers
 from .enclosure import IntervalFunction
 from .homotopy import DEFAULT_START_SEED, Homotopy
+from .tolerances import RESIDUAL
 from .translate import to_casadi, to_casadi_magnitude
 
 __all__ = ["Kinematics", "compile_robot", "as_points", "wrap_pose"]
@@ -195,17 +196,19 @@ class Kinematics:
     def g(self, X) -> np.ndarray:
         """The IKM q = g(X), (N, n): the robot's explicit ikm (or one solved from F by sympy),
         else Newton on F(., X) = 0 in q from the centre of the joint box (one IKM solution,
-        the paper's hypothesis)."""
+        the paper's hypothesis), stopped once every row solves F to RESIDUAL relative to the
+        equations' magnitude; a row that does not within 50 steps is NaN."""
         if "g" in self._f:
             return self._call("g", X)
         Xa, single = as_points(X, self.robot.n, "X")
         q = np.tile([(lo + hi) / 2 for lo, hi in self.robot.joint_limits], (len(Xa), 1))
-        for _ in range(30):
-            q_next = self._f["newton_q"](q, Xa)[0]
-            done = np.abs(q_next - q).max() <= 1e-13 * (1 + np.abs(q).max())
-            q = q_next
-            if done:
+        converged = np.zeros(len(Xa), dtype=bool)
+        for _ in range(50):
+            q = self._f["newton_q"](q, Xa)[0]
+            converged = self.relative_residual(q, Xa) <= RESIDUAL
+            if converged.all():
                 break
+        q[~converged] = np.nan
         return q[0] if single else q
 
     def g_jacobian(self, X) -> np.ndarray:

@@ -30,45 +30,63 @@ def _number(expr) -> float | None:
     return None
 
 
-def to_casadi(expr: sp.Expr, env: Mapping[sp.Symbol, ca.SX]) -> ca.SX:
-    """The casadi SX graph of a real sympy expression, with symbols replaced through ``env``."""
+def _fold(expr, leaf: Callable, node: Callable):
+    """Evaluate a sympy tree bottom up, each distinct node once: ``leaf(e)`` gives the value of a
+    number, of I or of a symbol (None for any other node), ``node(e, values of e.args)`` the
+    value of the others."""
     cache: dict = {}
 
     def walk(e):
         if e in cache:
             return cache[e]
-        value = _number(e)
-        if value is not None:
-            out = ca.SX(value)
-        elif e.is_Symbol:
-            if e not in env:
-                raise RobotError(f"symbol {e} has no value in this expression")
-            out = env[e]
-        elif e.is_Add:
-            out = sum((walk(a) for a in e.args[1:]), walk(e.args[0]))
-        elif e.is_Mul:
-            out = walk(e.args[0])
-            for a in e.args[1:]:
-                out = out * walk(a)
-        elif e.is_Pow:
-            base, p = e.args
-            if p == sp.Rational(1, 2):
-                out = ca.sqrt(walk(base))
-            elif p == 2:
-                b = walk(base)
-                out = b * b
-            else:
-                out = walk(base) ** walk(p)
-        elif isinstance(e, sp.atan2):
-            out = ca.atan2(walk(e.args[0]), walk(e.args[1]))
-        elif type(e) in _REAL_FUNCS:
-            out = _REAL_FUNCS[type(e)](walk(e.args[0]))
-        else:
-            raise RobotError(f"analyser cannot compile {type(e).__name__} in {e}")
+        out = leaf(e)
+        if out is None:
+            out = node(e, [walk(a) for a in e.args])
         cache[e] = out
         return out
 
     return walk(sp.sympify(expr))
+
+
+def _arithmetic(e, args):
+    """The value of a sum or a product from the values of its terms (None for another node)."""
+    if e.is_Add:
+        return sum(args[1:], args[0])
+    if e.is_Mul:
+        out = args[0]
+        for v in args[1:]:
+            out = out * v
+        return out
+    return None
+
+
+def _lookup(env, e):
+    if e not in env:
+        raise RobotError(f"symbol {e} has no value in this expression")
+    return env[e]
+
+
+def to_casadi(expr: sp.Expr, env: Mapping[sp.Symbol, ca.SX]) -> ca.SX:
+    """The casadi SX graph of a real sympy expression, with symbols replaced through ``env``."""
+    def leaf(e):
+        value = _number(e)
+        if value is not None:
+            return ca.SX(value)
+        return _lookup(env, e) if e.is_Symbol else None
+
+    def node(e, args):
+        if e.is_Add or e.is_Mul:
+            return _arithmetic(e, args)
+        if e.is_Pow:
+            p = e.args[1]
+            return ca.sqrt(args[0]) if p == sp.Rational(1, 2) else args[0] * args[0] if p == 2 else args[0] ** args[1]
+        if isinstance(e, sp.atan2):
+            return ca.atan2(args[0], args[1])
+        if type(e) in _REAL_FUNCS:
+            return _REAL_FUNCS[type(e)](args[0])
+        raise RobotError(f"analyser cannot compile {type(e).__name__} in {e}")
+
+    return _fold(expr, leaf, node)
 
 
 class Complex:
@@ -115,6 +133,17 @@ class Complex:
 _COMPLEX_FUNCS = {sp.sin: Complex.sin, sp.cos: Complex.cos, sp.exp: Complex.exp}
 
 
+def _complex_leaf(env):
+    def leaf(e):
+        value = _number(e) if not e.has(sp.I) else None
+        if value is not None:
+            return Complex(value)
+        if e == sp.I:
+            return Complex(0.0, 1.0)
+        return _lookup(env, e) if e.is_Symbol else None
+    return leaf
+
+
 def to_casadi_complex(expr: sp.Expr, env: Mapping[sp.Symbol, Complex]) -> Complex:
     """The split complex graph of an analytic sympy expression (polynomials, sin, cos, exp).
 
@@ -123,39 +152,17 @@ def to_casadi_complex(expr: sp.Expr, env: Mapping[sp.Symbol, Complex]) -> Comple
     RobotError
         For a node that is not analytic everywhere (sqrt, abs, a non-integer power, ...).
     """
-    cache: dict = {}
+    def node(e, args):
+        if e.is_Add or e.is_Mul:
+            return _arithmetic(e, args)
+        if e.is_Pow and e.args[1].is_Integer:
+            return args[0].power(int(e.args[1]))
+        if type(e) in _COMPLEX_FUNCS:
+            return _COMPLEX_FUNCS[type(e)](args[0])
+        raise RobotError(f"the direct-kinematics solver needs equations analytic in the joints; "
+                         f"{e} is not (use polynomials, sin, cos, exp)")
 
-    def walk(e):
-        if e in cache:
-            return cache[e]
-        value = _number(e) if not e.has(sp.I) else None
-        if value is not None:
-            out = Complex(value)
-        elif e == sp.I:
-            out = Complex(0.0, 1.0)
-        elif e.is_Symbol:
-            out = env[e]
-        elif e.is_Add:
-            out = walk(e.args[0])
-            for a in e.args[1:]:
-                out = out + walk(a)
-        elif e.is_Mul:
-            out = walk(e.args[0])
-            for a in e.args[1:]:
-                out = out * walk(a)
-        elif e.is_Pow and e.args[1].is_Integer:
-            out = walk(e.args[0]).power(int(e.args[1]))
-        elif type(e) in _COMPLEX_FUNCS:
-            out = _COMPLEX_FUNCS[type(e)](walk(e.args[0]))
-        else:
-            raise RobotError(f"the direct-kinematics solver needs equations analytic in the joints; "
-                             f"{e} is not (use polynomials, sin, cos, exp)")
-        cache[e] = out
-        return out
-
-    return walk(sp.sympify(expr))
-
-
+    return _fold(expr, _complex_leaf(env), node)
 
 
 def to_casadi_magnitude(expr: sp.Expr, env: Mapping[sp.Symbol, ca.SX],
@@ -169,32 +176,22 @@ def to_casadi_magnitude(expr: sp.Expr, env: Mapping[sp.Symbol, ca.SX],
     SX of its absolute value. sin and cos count as 1 (their range); a node that no rule bounds
     (a negative power, another function) counts as its absolute value, ``abs_value(node)``.
     """
-    cache: dict = {}
-
-    def walk(e):
-        if e in cache:
-            return cache[e]
+    def leaf(e):
         value = _number(e) if not e.has(sp.I) else None
         if value is not None:
-            out = ca.SX(abs(value))
-        elif e == sp.I:
-            out = ca.SX(1.0)
-        elif e.is_Symbol:
-            out = env[e]
-        elif e.is_Add:
-            out = sum((walk(a) for a in e.args[1:]), walk(e.args[0]))
-        elif e.is_Mul:
-            out = walk(e.args[0])
-            for a in e.args[1:]:
-                out = out * walk(a)
-        elif e.is_Pow and (e.args[1].is_Rational and e.args[1] > 0):
-            p = e.args[1]
-            out = walk(e.args[0]) ** int(p) if p.is_Integer else walk(e.args[0]) ** float(p)
-        elif isinstance(e, (sp.sin, sp.cos)):
-            out = ca.SX(1.0)
-        else:
-            out = abs_value(e)
-        cache[e] = out
-        return out
+            return ca.SX(abs(value))
+        if e == sp.I:
+            return ca.SX(1.0)
+        return _lookup(env, e) if e.is_Symbol else None
 
-    return walk(sp.sympify(expr))
+    def node(e, args):
+        if e.is_Add or e.is_Mul:
+            return _arithmetic(e, args)
+        if e.is_Pow and e.args[1].is_Rational and e.args[1] > 0:
+            p = e.args[1]
+            return args[0] ** int(p) if p.is_Integer else args[0] ** float(p)
+        if isinstance(e, (sp.sin, sp.cos)):
+            return ca.SX(1.0)
+        return abs_value(e)
+
+    return _fold(expr, leaf, node)
