@@ -119,12 +119,15 @@ def main():
     solve_dkm(kin, Q[:100], certify=True)
     (t_gen, t_orc, t_cert), (batch, (oracle, ambiguous), cbatch) = interleaved(
         args.repeat, lambda: solve_dkm(kin, Q), lambda: oracle_rpr3.solve(Q), lambda: solve_dkm(kin, Q, certify=True))
+    steps = hom.system.last_steps / (len(Q) * hom.start_system.root_count)  # of the last solve
     same = np.array([len(s) for s in oracle]) == batch.counts
     near = np.array(["near-singular" in f for f in batch.flags])
     print(f"\nsolver in process, {args.n} joint vectors:")
     print(f"  solve_dkm:                {args.n / t_gen:9.0f} joint vectors/s ({t_gen:.2f} s)")
     print(f"  elimination oracle:       {args.n / t_orc:9.0f} joint vectors/s ({t_orc:.2f} s)")
     print(f"  ratio solve_dkm / oracle: {t_orc / t_gen:.2f}x (target >= 1.5x)")
+    print(f"  tracker: {steps:.2f} predictor-corrector steps a path, {hom.start_system.cells} start cells "
+          f"per joint axis")
     print(f"  same solution count: {same.sum()} of {args.n} (differences at {(~same & ~ambiguous).sum()} joint "
           f"vectors the oracle finds unambiguous); flagged near-singular: {near.sum()}, "
           f"path-failure: {sum('path-failure' in f for f in batch.flags)}")

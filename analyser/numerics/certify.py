@@ -40,7 +40,7 @@ import numpy as np
 
 from ..model.errors import InputError
 from .ccompile import compile_c, code_version, threads
-from . import certify_c, certify_np, interval, interval_c
+from . import certify_c, interval, interval_c
 from .certify_c import krawczyk_source
 from .certify_np import krawczyk_numpy
 from .kinematics import Kinematics, as_points

@@ -44,7 +44,7 @@ from ..model.symbolic import SymbolicModel
 from .cache import cache_dir, save_npz_atomic
 from .monodromy import distinct, median_scale, monodromy, trace_test
 from .rootcount import bezout_number, mixed_volume
-from .tolerances import SAME_POINT
+from .tolerances import REAL, SAME_POINT
 from .tracker import (CONSERVATIVE_TRACKER, DEFAULT_TRACKER, FAST_TRACKER, Fan, ParametricSystem,
                       TrackerOptions)
 
@@ -173,7 +173,7 @@ class Homotopy:
 
     def fan(self, q: np.ndarray, tracker: TrackerOptions = DEFAULT_TRACKER,
             retry: TrackerOptions = CONSERVATIVE_TRACKER, same_tol: float = SAME_POINT,
-            real_tol: float = 1e-6) -> Fan:
+            real_tol: float = REAL) -> Fan:
         """The start solutions tracked to each real joint vector of q (N, n): a `Fan`."""
         st = self.start_system
         if st.moved:

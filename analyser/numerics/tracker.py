@@ -216,7 +216,7 @@ class ParametricSystem:
         start = np.asarray(start)
         sets = start[None] if start.ndim == 2 else start
         cs_all = np.atleast_2d(np.asarray(c_start, dtype=complex))
-        C, k = sets.shape[0], sets.shape[1]
+        k = sets.shape[1]
         N = len(targets)
         cell = np.zeros(N, dtype=np.int64) if cell is None else np.ascontiguousarray(cell, dtype=np.int64)
         S0 = np.ascontiguousarray(_split(sets))
