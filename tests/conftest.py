@@ -42,3 +42,9 @@ def rpr3_fast(rpr3):
 def rpr3_default(rpr3):
     """The analysis of the 3-RPR at the default preset (depth 7), the one the README reports."""
     return analyse(rpr3.robot, Options(), progress=False)
+
+
+@pytest.fixture(scope="session")
+def rpr3_unsquared():
+    """The 3-RPR with its leg equations unsquared (tests/robots/rpr3_unsquared.py)."""
+    return compile_robot(load_robot(Path(__file__).parent / "robots" / "rpr3_unsquared.py"))

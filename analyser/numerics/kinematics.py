@@ -21,20 +21,22 @@ import sympy as sp
 from ..model.errors import InputError
 from ..model.robot import Robot
 from ..model.symbolic import SymbolicModel
-from . import ccompile, codegen, enclosure, homotopy, interval, interval_c, tolerances, translate
+from . import ccompile, codegen, enclosure, homotopy, interval, interval_c, tolerances, tracker, tracker_c, \
+    tracker_vm, translate
 from .codegen import BatchFunction, build_library
+from .conditioning import condition_numbers
 from .enclosure import IntervalFunction
 from .homotopy import DEFAULT_START_SEED, Homotopy
-from .tolerances import CONTRACTION, LAST_STEP_TOL
-from .translate import to_casadi
+from .tolerances import CONTRACTION, LAST_STEP_TOL, RESIDUAL
+from .translate import to_casadi, to_casadi_magnitude
 
 __all__ = ["Kinematics", "compile_robot", "as_points", "wrap_pose"]
 
 
 def generator_version() -> str:
     """Changes whenever the code that writes compiled functions changes (a cache key part)."""
-    return ccompile.code_version(codegen, translate, interval, interval_c, enclosure, homotopy, tolerances,
-                                 sys.modules[__name__])
+    return ccompile.code_version(codegen, translate, interval, interval_c, enclosure, homotopy, tolerances, tracker,
+                                 tracker_c, tracker_vm, sys.modules[__name__])
 
 
 def as_points(value, n: int, what: str) -> tuple[np.ndarray, bool]:
@@ -107,7 +109,9 @@ class Kinematics:
                         ["q", "X"], ["X_next", "F"]),
             ca.Function("newton_q", [q, X], [ca.densify(q - ca.solve(B, F))], ["q", "X"], ["q_next"]),
             self._corrector(q, X, F, A),
+            *self._scales(q, X, env),
         ]
+        functions.append(self._polish_function(functions, q, X))
         ikm = self.symbolic.g
         if ikm is not None:
             g = ca.vertcat(*[to_casadi(e, env) for e in ikm])
@@ -147,6 +151,36 @@ class Kinematics:
         return ca.Function("corrector", [q, q1, X], [ca.densify(Xk), ca.densify(bad), ca.densify(det0),
                                                      ca.densify(det1)],
                            ["q0", "q1", "X"], ["X_next", "bad", "det_A_start", "det_A_end"])
+
+    @staticmethod
+    def _polish_function(functions, q, X) -> ca.Function:
+        """Two Newton steps on F(q, .) = 0 from X, and at the point reached: F, the equations'
+        magnitudes, the pose axes' length scales and A (row-major): one pass for solve_dkm."""
+        f = {fn.name(): fn for fn in functions}
+        X2 = f["newton_X"](q, f["newton_X"](q, X)[0])[0]
+        return ca.Function("polish", [q, X], [X2, f["F"](q, X2), f["F_magnitude"](q, X2), f["X_scale"](q, X2),
+                                              f["A"](q, X2)], ["q", "X"], ["X_polished", "F", "F_mag", "L", "A"])
+
+    def _scales(self, q, X, env) -> list[ca.Function]:
+        """The magnitude of each equation and the length scale of each pose axis
+        (`analyser.numerics.tolerances`), as casadi Functions of (q, X)."""
+        robot = self.robot
+        absolute = {s: ca.fabs(v) for s, v in env.items()}
+
+        def abs_value(node):
+            return ca.fabs(to_casadi(node, env))
+
+        mags = [to_casadi_magnitude(e, absolute, abs_value) for e in robot.equations]
+        scales = []
+        for s in robot.pose:
+            L = ca.SX(np.inf)
+            for e, mag in zip(robot.equations, mags):
+                d = sp.diff(e, s)
+                if d != 0:
+                    L = ca.fmin(L, mag / to_casadi_magnitude(d, absolute, abs_value))
+            scales.append(L)
+        return [ca.Function("F_magnitude", [q, X], [ca.densify(ca.vertcat(*mags))], ["q", "X"], ["F_mag"]),
+                ca.Function("X_scale", [q, X], [ca.densify(ca.vertcat(*scales))], ["q", "X"], ["L"])]
 
     def __repr__(self) -> str:
         return f"Kinematics({self.robot.name!r}, {'compiled C' if self.compiled else 'casadi VM'})"
@@ -195,17 +229,19 @@ class Kinematics:
     def g(self, X) -> np.ndarray:
         """The IKM q = g(X), (N, n): the robot's explicit ikm (or one solved from F by sympy),
         else Newton on F(., X) = 0 in q from the centre of the joint box (one IKM solution,
-        the paper's hypothesis)."""
+        the paper's hypothesis), stopped once every row solves F to RESIDUAL relative to the
+        equations' magnitude; a row that does not within 50 steps is NaN."""
         if "g" in self._f:
             return self._call("g", X)
         Xa, single = as_points(X, self.robot.n, "X")
         q = np.tile([(lo + hi) / 2 for lo, hi in self.robot.joint_limits], (len(Xa), 1))
-        for _ in range(30):
-            q_next = self._f["newton_q"](q, Xa)[0]
-            done = np.abs(q_next - q).max() <= 1e-13 * (1 + np.abs(q).max())
-            q = q_next
-            if done:
+        converged = np.zeros(len(Xa), dtype=bool)
+        for _ in range(50):
+            q = self._f["newton_q"](q, Xa)[0]
+            converged = self.relative_residual(q, Xa) <= RESIDUAL
+            if converged.all():
                 break
+        q[~converged] = np.nan
         return q[0] if single else q
 
     def g_jacobian(self, X) -> np.ndarray:
@@ -213,6 +249,53 @@ class Kinematics:
         if "g_jacobian" not in self._f:
             raise InputError(f"robot {self.robot.name!r} has no explicit IKM g(X) (give ikm=... in its file)")
         return self._call("g_jacobian", X, shape=(self.robot.n, self.robot.n))
+
+    def F_magnitude(self, q, X) -> np.ndarray:
+        """(N, n) the magnitude of each equation at (q, X): its value with every sum taken as a
+        sum of absolute values, what a residual |F_i| is relative to."""
+        return self._call("F_magnitude", q, X)
+
+    def X_scale(self, q, X) -> np.ndarray:
+        """(N, n) the length scale of each pose axis at (q, X), min_i |F_i|~ / |dF_i/dX_j|~: what a
+        difference of poses is relative to (`analyser.numerics.tolerances`)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self._call("X_scale", q, X)
+
+    def polish(self, q: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Two Newton steps on F(q, .) = 0 from X (N, n), and at the poses reached: their relative
+        residuals (N,), length scales (N, n), A (N, n, n), the equations' magnitudes (N, n) and
+        the residuals max |F_i| (N,)."""
+        n = self.robot.n
+        with np.errstate(divide="ignore", invalid="ignore"):
+            X2, F, mag, L, A = self._f["polish"](q, X)
+            F = np.abs(F)
+            rel = np.max(F / mag, axis=1, initial=0.0)
+        residual = np.max(F, axis=1, initial=0.0)
+        return X2, np.where(np.isfinite(rel), rel, np.inf), L, A.reshape(len(X2), n, n), mag, residual
+
+    def relative_residual(self, q, X) -> np.ndarray:
+        """(N,) max_i |F_i(q, X)| / |F_i|~, NaN and infinite values as inf."""
+        F = np.abs(self._call("F", q, X))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.max(F / self._call("F_magnitude", q, X), axis=-1, initial=0.0)
+        return np.where(np.isfinite(r), r, np.inf)
+
+    def condition(self, q, X, A: np.ndarray | None = None, magnitude: np.ndarray | None = None,
+                  scale: np.ndarray | None = None) -> np.ndarray:
+        """(N,) the condition number of A with its rows divided by the equations' magnitudes and
+        its columns multiplied by the pose axes' length scales: a number without units, the
+        same for F and for F written in other units or forms (squared or unsquared lengths).
+        A, the magnitudes and the scales at (q, X) may be given when already computed."""
+        qa, _ = as_points(q, self.robot.n, "q")
+        Xa, _ = as_points(X, self.robot.n, "X")
+        if len(Xa) == 0:
+            return np.empty(0)
+        A = self.A(qa, Xa).reshape(len(Xa), self.robot.n, self.robot.n) if A is None else A
+        magnitude = self.F_magnitude(qa, Xa) if magnitude is None else magnitude
+        scale = self.X_scale(qa, Xa) if scale is None else scale
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scaled = A / magnitude[:, :, None] * scale[:, None, :]
+        return condition_numbers(scaled)
 
     def newton_X(self, q: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One Newton step on F(q, .) = 0 from X: (X_next, F(q, X)), arrays (N, n)."""
