@@ -1,5 +1,5 @@
 """The package's layout: no import cycles between analyser's modules, and no import hidden in
-a function, except of the modules that need matplotlib (heavy, and only for figures)."""
+a function, except of the modules that need matplotlib (heavy, and only for figures and reports)."""
 
 import ast
 from pathlib import Path
@@ -10,7 +10,9 @@ import analyser
 from analyser import robots
 
 ROOT = Path(analyser.__file__).parent
-LAZY_ALLOWED = {"analyser.io.plot", "analyser.io.drawing"}
+LAZY_ALLOWED = {"analyser.io.plot", "analyser.io.drawing",
+                "analyser.io.report",          # its figures need matplotlib (report_figures)
+                "analyser.io.report_sweep"}    # its figures need matplotlib (sweep_figures)
 
 
 def _modules() -> dict[str, Path]:

@@ -6,6 +6,8 @@
     analyser analyse ROBOT [--depth D] [--out DIR]    the whole analysis
     analyser path ROBOT --q Q... --from I --to J      an assembly-mode changing trajectory
     analyser cusps ROBOT --section rho1=14.98         cusp points of g(S) in a section
+    analyser sweep ROBOT --param b1b2=15:20:11 --out DIR   a design study over a grid of geometries
+    analyser report DIR                               the HTML page of an analysis or a sweep folder
 
 Errors in the input (a malformed robot file, a wrong number of joints, NaN) print one
 line on stderr and exit with code 2.
@@ -24,13 +26,14 @@ import numpy as np
 from ..analysis import analyse
 from ..cusps import cusp_points, section_curve
 from ..model.errors import AnalyserError, InputError
-from ..model.loader import list_robots, load_robot, robot_summary
+from ..model.loader import list_robots, load_robot, robot_file, robot_summary
 from ..numerics.cache import atomic_write_json, atomic_write_text, cache_dir
 from ..numerics.dkm import solve_dkm
 from ..numerics.kinematics import compile_robot, wrap_pose
 from ..options import with_options
 from ..paths import find_path
 from ..result import FORMAT_VERSION, Analysis
+from ..study import sweep
 from .export import write_graphs, write_vtu
 
 __all__ = ["main"]
@@ -249,8 +252,46 @@ def _cmd_analyse(args) -> int:
                   aspect=result.aspects.label.astype("int32"), region=result.domains.region.astype("int32"),
                   uniqueness_domain=result.domains.uniqueness_domain.astype("int32"))
         write_vtu(result.joint_space.tree, out / "joint_space.vtu", domain=result.joint_space.domain)
-    print(f"written to {out}/ (summary.json, summary.txt, analysis.npz, analysis.json, graphs"
-          f"{', figures/' if not args.no_figures else ''}{', *.vtu' if args.vtu else ''})")
+    atomic_write_json(out / "robot.json", {"robot_file": str(robot_file(args.robot)), "params": _geometry(args.param)})
+    if args.report:
+        from .report import write_report
+        print(f"report: {write_report(result, out / 'report.html', out)}")
+    print(f"written to {out}/ (summary.json, summary.txt, analysis.npz, analysis.json, robot.json, graphs"
+          f"{', figures/' if not args.no_figures else ''}{', *.vtu' if args.vtu else ''}"
+          f"{', report.html' if args.report else ''})")
+    return 0
+
+
+def _cmd_sweep(args) -> int:
+    options = with_options(args.preset, depth=args.depth, joint_depth=args.joint_depth, seed=args.seed,
+                           dkm_seed=args.dkm_seed)
+    if not args.param:
+        raise InputError("sweep: give at least one --param NAME=LO:HI:COUNT or NAME=V1,V2,...")
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers must be at least 1, got {args.workers}")
+    out = Path(args.out or Path("out") / f"sweep-{Path(args.robot).stem}")
+    table = sweep(args.robot, args.param, out, options, workers=args.workers, scheduler=args.scheduler,
+                  time_budget=args.time_budget,
+                  memory_budget=args.memory_budget * 2**30 if args.memory_budget else None,
+                  retry_failed=args.retry_failed, report=not args.no_report, progress=True)
+    print(table.without("reason").to_csv(), end="")
+    for r in table.failed:
+        print(f"failed: {r['design']}: {r['reason']}")
+    print(f"written to {out}/ (table.csv, table.json, designs/"
+          f"{', figures/, report.html' if not args.no_report and len(table) else ''})")
+    return 0
+
+
+def _cmd_report(args) -> int:
+    folder = Path(args.dir)
+    if not folder.is_dir():
+        raise InputError(f"report: {folder}: no such folder")
+    if (folder / "sweep.json").exists():
+        from .report_sweep import write_sweep_report
+        print(write_sweep_report(folder))
+        return 0
+    from .report import load_for_report, write_report
+    print(write_report(load_for_report(folder), folder / "report.html", folder))
     return 0
 
 
@@ -285,7 +326,24 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     a.add_argument("--vtu", action="store_true", help="also export the trees as VTU for ParaView")
     a.add_argument("--no-cache", action="store_true", help="recompute even if a cached result exists")
+    a.add_argument("--report", action="store_true", help="also write report.html, one self-contained page")
     a.set_defaults(run=_cmd_analyse)
+    sw = sub.add_parser("sweep", help="a design study: analyse a grid of geometries, each in its own process")
+    sw.add_argument("robot", help="a shipped robot's name or the path of a robot file")
+    sw.add_argument("--param", action="append", metavar="NAME=LO:HI:COUNT|V1,V2",
+                    help="a geometry argument of make() and its values (repeat for a grid)")
+    sw.add_argument("--out", metavar="DIR", help="the sweep's folder (default out/sweep-ROBOT); a rerun resumes it")
+    sw.add_argument("--workers", type=int, help="processes of the local pool (default: the cores)")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed cluster instead")
+    sw.add_argument("--time-budget", type=float, metavar="SECONDS", help="per design; over it, the design fails")
+    sw.add_argument("--memory-budget", type=float, metavar="GIB", help="per design; over it, the design fails")
+    sw.add_argument("--retry-failed", action="store_true", help="analyse again the designs that failed")
+    sw.add_argument("--no-report", action="store_true", help="skip the pages and figures")
+    _analysis_flags(sw, geometry=False)
+    sw.set_defaults(run=_cmd_sweep)
+    rp = sub.add_parser("report", help="one self-contained HTML page for an analysis folder or a sweep folder")
+    rp.add_argument("dir", metavar="DIR", help="a folder written by analyse --out or by sweep")
+    rp.set_defaults(run=_cmd_report)
     pa = sub.add_parser("path", help="a non-singular trajectory between two DKM solutions of one aspect")
     pa.add_argument("robot")
     pa.add_argument("--q", type=float, nargs="+", required=True, metavar="Q", help="the joint vector")
@@ -310,11 +368,14 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _analysis_flags(parser) -> None:
-    """The options that choose the analysis a command works on (as for analyse)."""
-    for flag, kw in (("--preset", dict(default="default")), ("--depth", dict(type=int)),
-                     ("--joint-depth", dict(type=int)), ("--seed", dict(type=int)), ("--dkm-seed", dict(type=int)),
-                     ("--param", dict(action="append")), ("--no-cache", dict(action="store_true"))):
+def _analysis_flags(parser, geometry: bool = True) -> None:
+    """The options that choose the analysis a command works on (as for analyse); with
+    ``geometry``, also --param and --no-cache."""
+    flags = [("--preset", dict(default="default")), ("--depth", dict(type=int)), ("--joint-depth", dict(type=int)),
+             ("--seed", dict(type=int)), ("--dkm-seed", dict(type=int))]
+    if geometry:
+        flags += [("--param", dict(action="append")), ("--no-cache", dict(action="store_true"))]
+    for flag, kw in flags:
         parser.add_argument(flag, **kw, help="as for analyse")
 
 

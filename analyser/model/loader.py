@@ -16,7 +16,7 @@ from .. import robots
 from .errors import AnalyserError, RobotError
 from .robot import Robot
 
-__all__ = ["load_robot", "list_robots", "robots_dir"]
+__all__ = ["load_robot", "list_robots", "robots_dir", "robot_file", "geometry_parameters"]
 
 
 def robots_dir() -> Path:
@@ -55,6 +55,22 @@ def _module(path: Path):
     except Exception as exc:
         raise RobotError(f"{path}: importing the file raised {type(exc).__name__}: {exc}") from None
     return module
+
+
+def robot_file(name_or_path: str | Path) -> Path:
+    """The file of a shipped robot's name or of a path (RobotError if there is none)."""
+    return _resolve(name_or_path).resolve()
+
+
+def geometry_parameters(name_or_path: str | Path) -> dict[str, object]:
+    """The keyword arguments of a robot file's ``make`` with their defaults (None if it has none)."""
+    path = _resolve(name_or_path)
+    make = getattr(_module(path), "make", None)
+    if make is None or not callable(make):
+        raise RobotError(f"{path}: defines no function make(**geometry) -> Robot")
+    return {name: (None if p.default is inspect.Parameter.empty else p.default)
+            for name, p in inspect.signature(make).parameters.items()
+            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
 
 
 def load_robot(name_or_path: str | Path, **geometry) -> Robot:
