@@ -1,0 +1,170 @@
+"""Design studies (analyser.study): the grid, the table, the two engines giving one table,
+resuming after an interruption, failing designs recorded with their reasons."""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from analyser import InputError, Options
+from analyser.io.cli import main
+from analyser.io.sweep_figures import sweep_figures
+from analyser.study import SweepTable, design_row, load_table, make_grid, parse_param, sweep
+
+QUICK = Options(depth=5, joint_depth=5, check_samples=100)
+
+
+def test_parse_param_ranges_and_lists():
+    assert parse_param("b1b2=15:20:11") == ("b1b2", [15.0, 15.5, 16.0, 16.5, 17.0, 17.5, 18.0, 18.5, 19.0, 19.5, 20.0])
+    assert parse_param("rho_max=30,32") == ("rho_max", [30, 32])
+    assert parse_param("mirrored=True,False") == ("mirrored", [True, False])
+    assert parse_param("b1b2=17:17:1") == ("b1b2", [17.0])
+
+
+@pytest.mark.parametrize("spec, words", [("b1b2", "NAME=LO:HI:COUNT"), ("b1b2=15:20", "LO:HI:COUNT"),
+                                         ("b1b2=15:20:x", "'x' is not an integer"), ("b1b2=a:20:3", "not a number"),
+                                         ("b1b2=15:20:0", "at least 1"), ("b1b2=", "no values"),
+                                         ("1x=3", "NAME=")])
+def test_parse_param_names_the_argument(spec, words):
+    with pytest.raises(InputError, match=words):
+        parse_param(spec)
+
+
+def test_grid_is_the_product_checked_against_make():
+    designs = make_grid("rpr3", ["b1b2=15:16:2", "rho_max=30,32"])
+    assert [d.params for d in designs] == [{"b1b2": 15.0, "rho_max": 30}, {"b1b2": 15.0, "rho_max": 32},
+                                           {"b1b2": 16.0, "rho_max": 30}, {"b1b2": 16.0, "rho_max": 32}]
+    assert designs[0].id == "b1b2=15.0,rho_max=30"
+    with pytest.raises(InputError, match="has no argument 'l2'.*b1b2"):
+        make_grid("rpr3", ["l2=15,16"])
+    with pytest.raises(InputError, match="given twice"):
+        make_grid("rpr3", ["b1b2=15", "b1b2=16"])
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["sweep", "rpr3", "--param", "b1b2=15:20"], "--param b1b2=15:20"),
+    (["sweep", "rpr3", "--param", "bogus=1,2"], "--param bogus"),
+    (["sweep", "rpr3"], "--param"),
+    (["sweep", "rpr3", "--param", "b1b2=15", "--workers", "0"], "--workers"),
+    (["report", "/nonexistent/folder"], "no such folder")])
+def test_bad_input_is_one_line_and_exit_2(argv, words, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and words in err
+
+
+def _summary(counts: list[tuple[int, float]], domains: list[int]) -> dict:
+    return {"workspace": {"volume": 10.0}, "aspects": [{}, {}],
+            "joint_space": {"box_volume": 8.0, "components": [{"solutions": k, "volume": v} for k, v in counts]},
+            "joint_space_domains": [{"solutions": 99, "dkm_solutions": k} for k in domains],
+            "basic_regions": [{}] * 5, "uniqueness_domains": [{}] * 3}
+
+
+def test_design_row_reads_the_summary():
+    row = design_row(_summary([(2, 3.0), (4, 1.0), (2, 1.0), (0, 2.0)], [2, 4, 4]))
+    assert row == {"W_volume": 10.0, "aspects": 2, "joint_space_domains": 3, "domains[2]": 1, "domains[4]": 2,
+                   "basic_regions": 5, "uniqueness_domains": 3, "Q_share[2]": 0.5, "Q_share[4]": 0.125,
+                   "Q_share[0]": 0.25}
+
+
+def _table(params: dict) -> SweepTable:
+    rows = []
+    for i, p in enumerate(params):
+        status = "failed" if i == 1 else "done"
+        row = {"design": f"d{i}", **p, "status": status, "reason": "make() raised" if i == 1 else "",
+               "time_s": 1.0 + i}
+        if status == "done":
+            row.update(design_row(_summary([(2, 4.0 + i), (6, 1.0)], [2] * (i % 3) + [6])))
+        rows.append(row)
+    return SweepTable(list(params[0]), rows)
+
+
+def test_table_columns_csv_and_json():
+    table = _table([{"b": 1.0}, {"b": 2.0}, {"b": 3.0}])
+    assert table.columns[:4] == ["design", "b", "status", "reason"]
+    assert table.columns.index("domains[2]") < table.columns.index("domains[6]") < table.columns.index("basic_regions")
+    records = table.records()
+    assert records[0]["domains[2]"] == 0                     # a finished design without such domains: zero
+    assert math.isnan(records[1]["W_volume"])                # a failed design: no number
+    lines = table.to_csv().splitlines()
+    assert lines[0].startswith("design,b,status,reason,W_volume") and len(lines) == 4
+    assert lines[2].split(",")[2:4] == ["failed", "make() raised"]
+    assert SweepTable.from_json(json.loads(json.dumps(table.to_json()))) == table
+
+
+def test_figures_lines_for_one_parameter_heat_maps_for_two(tmp_path):
+    one = sweep_figures(_table([{"b": 1.0}, {"b": 2.0}, {"b": 3.0}]), tmp_path / "one")
+    two = sweep_figures(_table([{"b": b, "r": r} for b in (1.0, 2.0) for r in (30, 32)]), tmp_path / "two")
+    for figs in (one, two):
+        names = {p.stem for _, p in figs}
+        assert {"W_volume", "domains", "Q_share", "uniqueness_domains", "time_s"} <= names
+        assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for _, p in figs)
+
+
+# b1b2 = 40 cannot close the platform triangle (b2b3 + b3b1 = 37.38): make() raises
+GRID = {"b1b2": [15.5, 17.04, 18.5, 40.0], "rho_max": [30.0, 32.0]}
+
+
+def test_pool_and_dask_give_one_table(tmp_path):
+    """6 geometries of the 3-RPR (and 2 impossible ones) on the process pool and on a dask
+    LocalCluster: the same table but the timings; the impossible designs have their reason."""
+    distributed = pytest.importorskip("distributed")
+    pool = sweep("rpr3", GRID, tmp_path / "pool", QUICK, workers=2, report=False, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        dask = sweep("rpr3", GRID, tmp_path / "dask", QUICK, scheduler=c.scheduler_address, report=False,
+                     progress=False)
+    assert len(pool) == 8 and [r["status"] for r in pool.rows].count("done") == 6
+    assert pool.without("time_s") == dask.without("time_s")
+    for r in pool.failed:
+        assert r["b1b2"] == 40.0 and "math domain error" in r["reason"]
+    assert all(r["uniqueness_domains"] > 0 and r["W_volume"] > 0 for r in pool.rows if r["status"] == "done")
+    assert load_table(tmp_path / "pool") == pool
+    workers = {json.loads(p.read_text())["worker"].split(":")[1]
+               for p in (tmp_path / "pool" / "designs").glob("*/result.json") if "40.0" not in p.parent.name}
+    assert str(os.getpid()) not in workers                        # analysed in other processes
+
+
+def _results(folder: Path) -> dict[str, int]:
+    return {p.parent.name: p.stat().st_mtime_ns for p in folder.glob("designs/*/result.json")}
+
+
+def test_interrupted_sweep_resumes_with_the_missing_designs(tmp_path):
+    """Ctrl-C halfway through a sweep leaves the finished designs on disk; the rerun analyses
+    only the others (and skips everything on a third run)."""
+    out = tmp_path / "study"
+    argv = [sys.executable, "-m", "analyser", "sweep", "rpr2", "--param", "d=7:12:6", "--depth", "6",
+            "--workers", "1", "--no-report", "--out", str(out)]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while len(_results(out)) < 2 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err.decode()
+    before = _results(out)
+    assert 2 <= len(before) < 6, before
+    assert len(load_table(out)) == len(before)                    # the table of what finished
+    table = sweep("rpr2", ["d=7:12:6"], out, Options(depth=6), workers=1, report=False, progress=False)
+    after = _results(out)
+    assert len(table) == 6 and not table.failed
+    assert {k: after[k] for k in before} == before                # finished designs were not redone
+    assert len(set(after) - set(before)) == 6 - len(before)
+    again = sweep("rpr2", ["d=7:12:6"], out, Options(depth=6), workers=1, report=False, progress=False)
+    assert _results(out) == after and again.without("time_s") == table.without("time_s")
+    other = sweep("rpr2", ["d=7:12:6"], out, Options(depth=6, seed=1), workers=1, report=False, progress=False)
+    assert all(_results(out)[k] > after[k] for k in after) and len(other) == 6   # other options: redone
+
+
+def test_budget_failure_is_recorded_and_the_sweep_goes_on(tmp_path):
+    table = sweep("rpr2", {"d": [9.0, 10.0]}, tmp_path, Options(depth=6), workers=2, time_budget=0.05,
+                  report=False, progress=False)
+    assert [r["status"] for r in table.rows] == ["failed", "failed"]
+    assert all("time budget of 0.05 s" in r["reason"] for r in table.rows)
+    redo = sweep("rpr2", {"d": [9.0, 10.0]}, tmp_path, Options(depth=6), workers=2, report=False, progress=False)
+    assert not redo.failed                                          # another budget: analysed again
