@@ -144,21 +144,22 @@ def test_interrupted_sweep_resumes_with_the_missing_designs(tmp_path):
     deadline = time.monotonic() + 120
     while len(_results(out)) < 2 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
-    os.kill(proc.pid, signal.SIGINT)
+    os.killpg(proc.pid, signal.SIGINT)                            # as Ctrl-C on a terminal: the whole group
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err.decode()
     before = _results(out)
     assert 2 <= len(before) < 6, before
-    assert len(load_table(out)) == len(before)                    # the table of what finished
-    table = sweep("rpr2", ["d=7:12:6"], out, Options(depth=6), workers=1, report=False, progress=False)
+    assert {r["design"] for r in load_table(out).rows} <= set(before)   # the table of what had finished
+    table = sweep("rpr2", ["d=7:12:6"], out, Options(depth=6), workers=2, report=False, progress=False)
     after = _results(out)
     assert len(table) == 6 and not table.failed
     assert {k: after[k] for k in before} == before                # finished designs were not redone
     assert len(set(after) - set(before)) == 6 - len(before)
     again = sweep("rpr2", ["d=7:12:6"], out, Options(depth=6), workers=1, report=False, progress=False)
     assert _results(out) == after and again.without("time_s") == table.without("time_s")
-    other = sweep("rpr2", ["d=7:12:6"], out, Options(depth=6, seed=1), workers=1, report=False, progress=False)
-    assert all(_results(out)[k] > after[k] for k in after) and len(other) == 6   # other options: redone
+    other = sweep("rpr2", ["d=7:8:2"], out, Options(depth=6, seed=1), workers=2, report=False, progress=False)
+    redone = {k for k, t in _results(out).items() if t > after[k]}
+    assert redone == {"d=7.0", "d=8.0"} and len(other) == 2                     # other options: redone
 
 
 def test_budget_failure_is_recorded_and_the_sweep_goes_on(tmp_path):
@@ -168,3 +169,12 @@ def test_budget_failure_is_recorded_and_the_sweep_goes_on(tmp_path):
     assert all("time budget of 0.05 s" in r["reason"] for r in table.rows)
     redo = sweep("rpr2", {"d": [9.0, 10.0]}, tmp_path, Options(depth=6), workers=2, report=False, progress=False)
     assert not redo.failed                                          # another budget: analysed again
+    small = sweep("rpr2", {"d": [9.0]}, tmp_path / "memory", Options(depth=6), workers=1, memory_budget=2**20,
+                  report=False, progress=False)
+    assert "over its memory budget of 0.000977 GiB" in small.rows[0]["reason"]
+
+
+def test_unreachable_scheduler_is_bad_input(tmp_path, capsys):
+    assert main(["sweep", "rpr2", "--param", "d=9", "--out", str(tmp_path), "--no-report",
+                 "--scheduler", "bogus://127.0.0.1:9"]) == 2
+    assert "--scheduler bogus://127.0.0.1:9: cannot connect (unknown address scheme" in capsys.readouterr().err

@@ -19,6 +19,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from ..numerics.cache import atomic_write_bytes  # noqa: E402
 from ..study.table import QUANTITIES, SweepTable, count_columns  # noqa: E402
@@ -73,6 +74,12 @@ def _lines(table: SweepTable, rows: list[dict], param: str, title: str, series, 
     if failed:
         ax.plot(x[failed], np.zeros(len(failed)), "x", color="#d62728", ms=8, mew=2, label="failed",
                 transform=ax.get_xaxis_transform())
+    if all(float(_number(table, r, c)).is_integer() for r in rows for c, _ in series
+           if not math.isnan(_number(table, r, c))):
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    finite = [v for c, _ in series for r in rows if not math.isnan(v := _number(table, r, c))]
+    if finite and min(finite) == max(finite):  # a constant: one unit either side, not a zoom on nothing
+        ax.set_ylim(min(finite) - 1, max(finite) + 1)
     if ticks:
         ax.set_xticks(x, ticks)
     ax.set_xlabel(param)

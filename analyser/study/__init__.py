@@ -6,6 +6,6 @@
 
 from .grid import Design, make_grid, parse_param
 from .sweep import load_table, sweep
-from .table import SweepTable, design_row
+from .table import SweepTable, count_columns, design_row
 
-__all__ = ["sweep", "load_table", "SweepTable", "design_row", "make_grid", "parse_param", "Design"]
+__all__ = ["sweep", "load_table", "SweepTable", "design_row", "count_columns", "make_grid", "parse_param", "Design"]

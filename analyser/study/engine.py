@@ -22,11 +22,11 @@ import os
 import socket
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..analysis import analyse
-from ..model.errors import AnalyserError
+from ..model.errors import AnalyserError, InputError
 from ..model.loader import load_robot
 from ..numerics.cache import atomic_write_json, atomic_write_text, cache_dir
 from ..options import Options
@@ -53,6 +53,7 @@ class DesignTask:
     time_budget: float | None = None
     memory_budget: float | None = None
     report: bool = True
+    threads: int | None = None   # OpenMP threads of the compiled kernels (None: as the worker has them)
 
 
 def _rss() -> int | None:
@@ -129,6 +130,8 @@ def run_design(task: DesignTask) -> dict:
     """
     folder = Path(task.folder)
     record = dict(task.record)
+    if task.threads is not None and "ANALYSER_THREADS" not in os.environ:
+        os.environ["ANALYSER_THREADS"] = str(task.threads)  # read at each batch call
     start = time.perf_counter()
     budget = _Budget(task.time_budget, task.memory_budget)
     try:
@@ -161,23 +164,29 @@ def run_design(task: DesignTask) -> dict:
 
 
 class PoolEngine:
-    """A local process pool (concurrent.futures): each design runs in a worker process.
+    """A local process pool (concurrent.futures): each design in a fresh worker process.
 
-    Workers are forked from this process, which has imported analyser already, so they start
-    in milliseconds, and a script calling `sweep` needs no ``if __name__ == "__main__"``
-    guard (forkserver and spawn re-run the script; a fresh process per design,
-    max_tasks_per_child, needs one of those in Python 3.11).
+    Workers are forked from a server process that has imported analyser once
+    (multiprocessing's forkserver), so a design starts in milliseconds with no state left
+    by the previous one. Not forked from the caller: its OpenMP threads (any analysis run
+    in it before) would deadlock the child's first parallel loop. So, as for any
+    multiprocessing pool, a script that calls `sweep` puts the call under
+    ``if __name__ == "__main__":`` (the workers import the script's module).
     """
     name = "process pool"
 
     def __init__(self, workers: int | None = None):
         self.workers = workers or os.cpu_count() or 1
         methods = multiprocessing.get_all_start_methods()
-        ctx = multiprocessing.get_context("fork" if "fork" in methods else None)
-        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=ctx)
+        ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+        if ctx.get_start_method() == "forkserver":
+            ctx.set_forkserver_preload(["analyser.study.engine"])
+        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=ctx, max_tasks_per_child=1)
 
     def submit(self, task: DesignTask):
-        return self._pool.submit(run_design, task)
+        # W workers on C cores: C // W threads each, not C each (oversubscribed OpenMP spins)
+        threads = max(1, (os.cpu_count() or 1) // self.workers)
+        return self._pool.submit(run_design, replace(task, threads=threads))
 
     def as_completed(self, futures):
         return cf.as_completed(futures)
@@ -191,8 +200,11 @@ class PoolEngine:
         self.__init__(self.workers)
 
     def close(self, cancel: bool = False) -> None:
-        if cancel:  # Ctrl-C: stop the running designs too (their finished files stay)
-            for proc in list(getattr(self._pool, "_processes", {}).values()):
+        if cancel:
+            # Ctrl-C: stop the running designs too (their finished files stay). Killing a worker
+            # breaks the pool: its manager fails the pending futures and kills the other workers
+            # (a worker replaced after its task, even while shutting down, is killed with them).
+            for proc in list((getattr(self._pool, "_processes", None) or {}).values()):
                 proc.terminate()
         self._pool.shutdown(wait=True, cancel_futures=cancel)
 
@@ -208,15 +220,16 @@ class DaskEngine:
         import distributed  # only for clusters: the pool needs no dask
 
         try:
-            self._client = distributed.Client(address, timeout="20s")
-        except OSError as exc:
-            raise AnalyserError(f"--scheduler {address}: cannot connect ({exc})") from None
+            self._client = distributed.Client(address, timeout="10s")
+        except (OSError, ValueError, TypeError) as exc:
+            raise InputError(f"--scheduler {address}: cannot connect ({exc})") from None
         self._distributed = distributed
         info = self._client.scheduler_info()
         self.workers = max(1, sum(w.get("nthreads", 1) for w in info.get("workers", {}).values()))
 
     def submit(self, task: DesignTask):
-        return self._client.submit(run_design, task, pure=False, key=f"design-{task.record['id']}-{time.time_ns()}")
+        # one kernel thread per worker thread: a cluster runs a worker thread per core
+        return self._client.submit(run_design, replace(task, threads=1), pure=False, key=f"design-{task.record['id']}-{time.time_ns()}")
 
     def as_completed(self, futures):
         return self._distributed.as_completed(futures)

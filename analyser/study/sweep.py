@@ -8,9 +8,9 @@
       figures/*.png            each quantity against the swept parameters
       report.html              the table, the figures, links to each design's page
 
-A rerun skips the designs already done with the same robot (its fingerprint: the file and
-the geometry) and the same options (their key, which holds the seeds), and the designs that
-failed under the same budgets (``retry_failed`` tries those again). Ctrl-C stops the sweep
+A rerun skips the designs already done with the same robot (its fingerprint: the equations,
+limits and geometry) and the same options (their key, which holds the seeds), and the designs
+that failed with the same robot file and budgets (``retry_failed`` tries those again). Ctrl-C stops the sweep
 and leaves every finished design on disk.
 """
 
@@ -90,10 +90,12 @@ def _finished(old: dict | None, new: dict, retry_failed: bool) -> bool:
     """Whether a record on disk answers the design as it is asked now."""
     if old is None or old.get("format") != FORMAT:
         return False
-    same = all(old.get(k) == new.get(k) for k in ("fingerprint", "options_key", "source_sha"))
+    same = all(old.get(k) == new.get(k) for k in ("fingerprint", "options_key"))
     if old.get("status") == "done":
         return same and old.get("summary") is not None
-    return same and not retry_failed and old.get("budget") == new.get("budget")
+    # a failure is kept for the same file (make() may have raised: no fingerprint) and budgets
+    return (same and old.get("source_sha") == new.get("source_sha") and old.get("budget") == new.get("budget")
+            and not retry_failed)
 
 
 def _engine(workers: int | None, scheduler: str | None):
@@ -217,7 +219,7 @@ def _run(engine, tasks: list[DesignTask], records: dict, log: SweepProgress) -> 
                     queue.append(task)
                     continue
                 record = {**task.record, "status": "failed", "elapsed_s": None,
-                          "reason": f"the worker process died ({type(exc).__name__}: {exc})".rstrip(": )") + ")"}
+                          "reason": _died(exc, engine.broken(exc))}
                 atomic_write_json(Path(task.folder) / RESULT_FILE, record)
             records[record["id"]] = record
             if record["status"] == "done":
@@ -227,6 +229,13 @@ def _run(engine, tasks: list[DesignTask], records: dict, log: SweepProgress) -> 
             log.update(record)
         if broken:
             engine.restart()
+
+
+def _died(exc: BaseException, broken: bool) -> str:
+    if broken:
+        return ("its worker process died twice (killed, e.g. for memory, or crashed; or a script calls sweep() "
+                "outside an `if __name__ == \"__main__\":` block)")
+    return f"its task failed on the worker ({type(exc).__name__}: {exc})"
 
 
 def _write_table(table: SweepTable, out: Path, report: bool) -> None:
