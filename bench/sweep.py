@@ -82,7 +82,8 @@ def main():
     same = dask_table.without("time_s") == table.without("time_s")
     print(f"dask: LocalCluster of {w} workers started in {started:.2f} s; the sweep {on_dask:.2f} s "
           f"(+{on_dask + started - pool:.2f} s over the pool, start-up included); same table: {same}")
-    print("target: pool ratio about 1; dask within a few seconds of the pool")
+    print(f"target: pool ratio about 1; dask within a few seconds of the pool "
+          f"(load average over the run: {os.getloadavg()[1]:.2f} on {os.cpu_count()} cores, this run included)")
 
 
 if __name__ == "__main__":

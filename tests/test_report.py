@@ -4,13 +4,12 @@ self-contained (no network), and as headless Chromium shows them: no console err
 
 import json
 from html.parser import HTMLParser
-from pathlib import Path
 
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from analyser import Options, load_robot
+from analyser import Options
 from analyser.io.cli import main
 from analyser.io.report import report_tables
 from analyser.io.view3d import voxel_faces

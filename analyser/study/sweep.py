@@ -170,14 +170,18 @@ def sweep(robot: str | Path, grid: dict[str, list] | list[str], out: str | Path,
         except KeyboardInterrupt:
             engine.close(cancel=True)
             log.close()
-            _write_table(SweepTable(names, [record_row(records[d.id]) for d in designs if d.id in records]),
-                         out, report=False)
+            _write_table(_table(names, designs, records), out, report=False)
             raise
         engine.close()
     log.close()
-    table = SweepTable(names, [record_row(records[d.id]) for d in designs if d.id in records])
+    table = _table(names, designs, records)
     _write_table(table, out, report)
     return table
+
+
+def _table(names: list[str], designs: list[Design], records: dict[str, dict]) -> SweepTable:
+    """The rows of the designs that have a record, in the grid's order."""
+    return SweepTable(names, [record_row(records[d.id]) for d in designs if d.id in records])
 
 
 def _order(value):
