@@ -156,6 +156,35 @@ def test_analysis_page_in_chromium(analysed, chromium, tmp_path):
     assert _ink(sections) > 0.05         # figures, not a blank page
 
 
+# appended to a copy of the page: drag on the canvas, then colour by uniqueness domains
+INTERACT = """<script>
+window.addEventListener('load', function () {
+  var c = document.getElementById('view3d-canvas'), before = c.toDataURL();
+  c.dispatchEvent(new PointerEvent('pointerdown', {clientX: 300, clientY: 300, pointerId: 7, bubbles: true}));
+  c.dispatchEvent(new PointerEvent('pointermove', {clientX: 420, clientY: 260, pointerId: 7, bubbles: true}));
+  c.dispatchEvent(new PointerEvent('pointerup', {clientX: 420, clientY: 260, pointerId: 7, bubbles: true}));
+  var s = document.getElementById('view3d-layer');
+  s.value = 'uniqueness';
+  s.dispatchEvent(new Event('change'));
+  requestAnimationFrame(function () { requestAnimationFrame(function () {
+    document.body.dataset.rotated = String(c.toDataURL() !== before);
+    document.body.dataset.legend = String(document.querySelectorAll('#view3d-legend label').length);
+  }); });
+});
+</script></body>"""
+
+
+def test_the_3d_view_rotates_and_switches_layers(analysed, chromium, tmp_path):
+    page = tmp_path / "interact.html"
+    page.write_text((analysed / "report.html").read_text().replace("</body>", INTERACT))
+    dom, console, _ = render(chromium, page, tmp_path)
+    assert console == [], console
+    body = Page(dom).attrs["body"]
+    summary = json.loads((analysed / "summary.json").read_text())
+    assert body.get("data-rotated") == "true"
+    assert body.get("data-legend") == str(len(summary["uniqueness_domains"]))
+
+
 def test_sweep_page_in_chromium(chromium, tmp_path):
     out = tmp_path / "study"
     table = sweep("rpr2", {"d": [9.0, 10.0], "rho_min": [4.0, 13.0]}, out, Options(depth=5, check_samples=100),

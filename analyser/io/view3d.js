@@ -147,7 +147,10 @@
   select.addEventListener("change", function () { state.layer = select.value; legend(); redraw(); });
 
   var drag = null;
-  canvas.addEventListener("pointerdown", function (e) { drag = [e.clientX, e.clientY]; canvas.setPointerCapture(e.pointerId); });
+  canvas.addEventListener("pointerdown", function (e) {
+    drag = [e.clientX, e.clientY];
+    try { canvas.setPointerCapture(e.pointerId); } catch (err) { /* a synthetic event has no pointer */ }
+  });
   canvas.addEventListener("pointerup", function () { drag = null; });
   canvas.addEventListener("pointermove", function (e) {
     if (!drag) { return; }
