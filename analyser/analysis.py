@@ -75,7 +75,7 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | None 
         js = js.with_counts(counts)
     with log.step("sheets"):
         seeds = lambda q: _solutions_per_point(kin, q, o.dkm_seed)
-        sheets = carry_sheets(kin, js, seeds, kept, aspect_of, o.crossings_per_pair, rng)
+        sheets = carry_sheets(kin, js, seeds, kept, aspect_of, o.crossings_per_pair, rng, counts.counts)
     with log.step("basic regions and domains"):
         domains = find_domains(kin, ws, aspects, image_domain, js, counts, sheets, o.speck_fraction)
     with log.step("checks"):

@@ -30,6 +30,10 @@ __all__ = ["Analysis", "FORMAT_VERSION"]
 
 FORMAT_VERSION = 4
 
+# disagreements between the steps that no resolution explains: the analysis contradicts itself
+CONTRADICTIONS = ("regions_differ_from_dkm_count", "sheets_differ_from_dkm_count", "fragment_holds_two_regions",
+                  "orbit_spans_aspects", "sheet_in_two_aspects")
+
 
 def _r(v: float) -> float:
     """Volumes rounded to 10 significant digits: the summary reads the same on every machine."""
@@ -63,6 +67,13 @@ class Analysis:
                 "q_band_cells": _r(js.band_volume() / js.reachable_volume()) if js.reachable_volume() else 0.0,
                 "q_in_no_domain_sampled": _r(c["in_band_and_q"] / c["in_q"]) if c.get("in_q") else 0.0}
 
+    def notes(self) -> list[str]:
+        """What the W side does not resolve at this depth (regions too thin for its leaves, hence
+        adjacencies it cannot see), and what is a finding rather than a contradiction (a loop that
+        permutes sheets: Theorem 1's gap): reported, with where it lies."""
+        return ["; ".join(f"{k} {v}" for k, v in item.items())
+                for item in self.domains.disagreements if item["kind"] not in CONTRADICTIONS]
+
     def problems(self) -> list[str]:
         """What the steps say about each other that is not as it should be: empty when the analysis
         is consistent. Each item is one sentence."""
@@ -77,9 +88,8 @@ class Analysis:
             if c[k]:
                 out.append(f"checks: {c[k]} joint vectors with {k.replace('_', ' ')} (by domain: {c['by_domain'][k]})")
         for item in d.disagreements:
-            if item["kind"] in ("adjacency_only_on_w_side",):
-                continue  # the W side's thick S_c band joins territories: reported, not a contradiction
-            out.append("inventory: " + ", ".join(f"{k} {v}" for k, v in item.items()))
+            if item["kind"] in CONTRADICTIONS:
+                out.append("inventory: " + ", ".join(f"{k} {v}" for k, v in item.items()))
         for jd in d.joint_domains:
             if jd.solutions and not any(r.domain == jd.id for r in d.regions):
                 out.append(f"D{jd.id} has {jd.solutions} DKM solutions but no basic region")
@@ -134,6 +144,7 @@ class Analysis:
             "fragments": {"labelled": d.fragments, "joined_by_continuation": dict(d.joined)},
             "sheets": self.sheets_summary,
             "disagreements": list(d.disagreements),
+            "notes": self.notes(),
             "problems": self.problems(),
             "checks": self.checks,
             "timings": dict(self.timings),
@@ -197,6 +208,10 @@ class Analysis:
                      + ", ".join(f"{k.replace('_', ' ')} {c[k]}" for k in
                                  ("count_mismatch", "wrong_domain", "two_in_one_region",
                                   "two_in_one_uniqueness_domain", "w_q_disagreement", "unresolved")))
+        notes = self.notes()
+        if notes:
+            lines.append(f"notes ({len(notes)}): what this depth does not resolve, and findings")
+            lines += [f"  - {x}" for x in notes]
         problems = self.problems()
         lines.append("consistency: " + ("every count confirmed, no contradiction" if not problems else
                                         f"{len(problems)} PROBLEMS:"))

@@ -98,7 +98,7 @@ def test_a_loop_around_a_cusp_changes_the_assembly_mode(rpr3, cusps):
 
 
 def test_cli_cusps(tmp_path, capsys, monkeypatch, rpr3_fast):
-    from analyser.io import cli
+    from analyser.io import commands as cli
     monkeypatch.setattr(cli, "_analysis", lambda robot, args: rpr3_fast)
     csv, png = tmp_path / "c.csv", tmp_path / "c.png"
     assert main(["cusps", "rpr3", "--section", "rho1=14.98", "--json", "--csv", str(csv), "--plot", str(png)]) == 0

@@ -384,7 +384,11 @@ def find_domains(kin: Kinematics, ws: Workspace, aspects: Aspects, image_domain:
         disagreements.append({"kind": "adjacency_only_on_w_side", "pairs": [list(p) for p in w_only]})
     for d, u, v, perm in sheets.nontrivial:
         disagreements.append({"kind": "loop_permutes_sheets", "domain": d, "permutation": perm})
+    for d, s_, aspects_seen in sheets.mixed_aspects:
+        disagreements.append({"kind": "sheet_in_two_aspects", "domain": d, "sheet": s_, "aspects": aspects_seen})
     for r in regions:
+        if r.aspect < 0:
+            disagreements.append({"kind": "region_in_no_aspect", "region": r.id, "domain": r.domain})
         if len({int(sheets.sheet_aspect[r.domain][s_]) for s_ in r.sheets}) > 1:
             disagreements.append({"kind": "orbit_spans_aspects", "region": r.id, "domain": r.domain,
                                   "sheets": list(r.sheets)})

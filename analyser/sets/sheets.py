@@ -49,12 +49,14 @@ class Sheets:
     reached : (N,) bool, the leaf carries its domain's sheets (the seed's component).
     solutions : (N, K, n) the sheets at each reached leaf's centre (NaN where absent).
     seeds : {domain: leaf index}.
-    sheet_aspect : {domain: (k,) aspect of each sheet}.
+    sheet_aspect : {domain: (k,) aspect of each sheet, where its poses lie in W's aspect leaves
+        (-1: in none at the cells looked at)}.
     orbit : {domain: (k,) orbit of each sheet: the basic regions over the domain}.
     loops : {domain: number of loops (non-tree edges) checked}.
     nontrivial : list of (domain, leaf u, leaf v, permutation) where a loop permuted the sheets.
     failures : {domain: continuations that failed (tree or loop edges)}.
     unreached_volume : {domain: volume of its clean coarse cells outside the seed's component}.
+    mixed_aspects : (domain, sheet, aspects) where one sheet's poses lay in several aspects.
     adjacency : set of ((domain, sheet), (domain, sheet)) pairs joined across g(S) by a
         regular solution (the two ends in one aspect).
     crossings : number of crossings tracked.
@@ -72,6 +74,7 @@ class Sheets:
     unreached_volume: dict
     adjacency: set = field(default_factory=set)
     crossings: int = 0
+    mixed_aspects: list = field(default_factory=list)
 
     def summary(self) -> dict:
         """What the carrying did, JSON-ready: per domain the seed cell, the loops checked, the
@@ -82,6 +85,7 @@ class Sheets:
                                      "seed": self.tree.centres(np.array([self.seeds[d]]))[0].round(6).tolist()}
                             for d in sorted(self.seeds)},
                 "nontrivial_loops": [{"domain": d, "permutation": p} for d, _, _, p in self.nontrivial],
+                "sheets_in_two_aspects": [{"domain": d, "sheet": s_, "aspects": a} for d, s_, a in self.mixed_aspects],
                 "crossings": int(self.crossings), "adjacent_sheets": len(self.adjacency),
                 "cells": int(self.reached.sum())}
 
@@ -127,6 +131,28 @@ def _match(robot, X: np.ndarray, S: np.ndarray) -> np.ndarray:
     return np.where(best <= MATCH_TOL * (1 + np.abs(X).max(axis=1)), k, -1)
 
 
+def _node_tree(js: JointSpace, domains) -> tuple[Tree, np.ndarray]:
+    """The cells that carry the sheets: the clean leaves of the compressed coarse grid, and, for a
+    domain without any (thinner than a coarse cell everywhere), its fine cells. A tree with holes
+    where the other fine cells are; returns it and the domain of each leaf."""
+    tree, dom = js.coarse_tree
+    has_coarse = np.zeros(js.n_domains + 1, dtype=bool)
+    has_coarse[dom[dom >= 0]] = True
+    thin = [int(d) for d in domains if not has_coarse[int(d)]]
+    keep = dom >= 0
+    level, coords, labels = [tree.level[keep]], [tree.coords[keep]], [dom[keep]]
+    if thin:
+        blk, loc = np.nonzero(np.isin(js.block_domain, thin))
+        n, s_lev = js.n, js.fine - js.coarse
+        b_c = np.stack(np.unravel_index(js.blocks[blk], (1 << js.coarse,) * n), axis=1)
+        level.append(np.full(len(blk), js.fine, dtype=np.int8))
+        coords.append((b_c << s_lev) + np.stack(np.unravel_index(loc, (js.sub,) * n), axis=1))
+        labels.append(js.block_domain[blk, loc].astype(np.int64))
+    nodes = Tree(lo=js.lo, hi=js.hi, periodic=tree.periodic, depth=js.fine, level=np.concatenate(level),
+                 coords=np.concatenate(coords))
+    return nodes, np.concatenate(labels)[nodes.build_order]
+
+
 def _graph(tree: Tree, dom: np.ndarray):
     i, j, _ = tree.adjacency()
     same = (dom[i] >= 0) & (dom[i] == dom[j])
@@ -134,7 +160,8 @@ def _graph(tree: Tree, dom: np.ndarray):
 
 
 def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains, aspect_of_pose,
-                 crossings_per_pair: int = 12, rng: np.random.Generator | None = None) -> Sheets:
+                 crossings_per_pair: int = 12, rng: np.random.Generator | None = None,
+                 expected: np.ndarray | None = None) -> Sheets:
     """Carry each domain's sheets over its clean coarse cells (see the module docstring).
 
     Parameters
@@ -143,11 +170,12 @@ def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains, aspec
         pose box (the one definition of the DKM count, `analyser.sets.sampling`).
     domains : the domains to carry (the others get no sheets).
     aspect_of_pose : callable (X (M, n)) -> (M,) aspect of each pose (-1: in no aspect).
+    expected : the measured DKM count of each domain: the seed is a cell with that count.
     """
     rng = np.random.default_rng(0) if rng is None else rng
     robot = kin.robot
     n = robot.n
-    tree, dom = js.coarse_tree
+    tree, dom = _node_tree(js, domains)
     N = len(tree)
     i, j = _graph(tree, dom)
     G = coo_matrix((np.ones(len(i), dtype=bool), (i, j)), shape=(N, N)).tocsr()
@@ -155,22 +183,24 @@ def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains, aspec
     vol = tree.volumes()
     K = 1
     seeds, solutions_at_seed = {}, {}
-    for d in domains:
+    for d in (int(v) for v in domains):
         members = np.flatnonzero(dom == d)
         if members.size == 0:
             continue
-        # the seed: a large cell of the largest component whose solutions all lie in an aspect
+        # the seed: a large cell of the largest component, whose DKM count is the domain's measured one
         cvol = np.bincount(comp[members], weights=vol[members])
         main = np.argmax(cvol)
         cand = members[comp[members] == main]
         cand = cand[np.argsort(-vol[cand], kind="stable")][:8]
         sols = seed_solutions(tree.centres(cand))
-        for leaf, S in zip(cand, sols):
-            asp = aspect_of_pose(S) if len(S) else np.empty(0, dtype=int)
-            if (asp >= 0).all():
-                seeds[d], solutions_at_seed[d] = int(leaf), (S, asp)
-                K = max(K, len(S))
-                break
+        want = None if expected is None else int(expected[d])
+        pick = next((k for k, S in enumerate(sols) if len(S) == want), None) if want is not None else 0
+        if pick is None:   # no cell with the measured count: the most common count among them
+            lens = [len(S) for S in sols]
+            pick = lens.index(max(set(lens), key=lens.count))
+        if len(sols[pick]):
+            seeds[d], solutions_at_seed[d] = int(cand[pick]), sols[pick]
+            K = max(K, len(sols[pick]))
     solutions = np.full((N, K, n), np.nan)
     reached = np.zeros(N, dtype=bool)
     sheet_aspect, orbit, loops, failures, unreached = {}, {}, {}, {}, {}
@@ -178,9 +208,9 @@ def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains, aspec
     parent = np.full(N, -1, dtype=np.int64)
     depth = np.full(N, -1, dtype=np.int64)
     for d, leaf in seeds.items():
-        S, asp = solutions_at_seed[d]
+        S = solutions_at_seed[d]
         solutions[leaf, :len(S)] = S
-        sheet_aspect[d] = asp
+        sheet_aspect[d] = np.zeros(len(S), dtype=np.int64)   # placeholders: the aspects come below
         dist, pred = dijkstra(G, directed=False, indices=leaf, unweighted=True, return_predecessors=True)
         order = np.flatnonzero(np.isfinite(dist))
         reached[order] = True
@@ -195,7 +225,7 @@ def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains, aspec
     centres = tree.centres()
     k_of = np.zeros(N, dtype=np.int64)
     for d, leaf in seeds.items():
-        k_of[dom == d] = len(sheet_aspect[d])
+        k_of[dom == d] = len(solutions_at_seed[d])
     fail_node = np.zeros(N, dtype=bool)
     for level in range(1, int(depth.max(initial=0)) + 1):
         v = np.flatnonzero(depth == level)
@@ -249,9 +279,30 @@ def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains, aspec
     for d in seeds:
         roots = np.array([_find(union[d], a) for a in range(len(union[d]))])
         orbit[d] = np.unique(roots, return_inverse=True)[1]
+    # the aspect of each sheet: where its poses lie in aspect leaves of W, at up to 256 of the
+    # domain's cells (a sheet stays in one aspect: det A keeps its sign along it)
+    mixed_aspects = []
+    for d, leaf in seeds.items():
+        cells = np.flatnonzero((dom == d) & reached)
+        if len(cells) > 256:
+            cells = rng.choice(cells, 256, replace=False)
+        k = len(solutions_at_seed[d])
+        X = solutions[cells, :k].reshape(-1, n)
+        asp = np.full(len(X), -1, dtype=np.int64)
+        ok = np.isfinite(X).all(axis=1)
+        asp[ok] = aspect_of_pose(X[ok])
+        asp = asp.reshape(len(cells), k)
+        found = []
+        for s_ in range(k):
+            labels = asp[:, s_][asp[:, s_] >= 0]
+            values, freq = np.unique(labels, return_counts=True)
+            found.append(int(values[np.argmax(freq)]) if len(values) else -1)
+            if len(values) > 1:
+                mixed_aspects.append((d, s_, values.tolist()))
+        sheet_aspect[d] = np.array(found, dtype=np.int64)
     sheets = Sheets(tree=tree, node_domain=dom, reached=reached, solutions=solutions, seeds=seeds,
                     sheet_aspect=sheet_aspect, orbit=orbit, loops=loops, nontrivial=nontrivial,
-                    failures=failures, unreached_volume=unreached)
+                    failures=failures, unreached_volume=unreached, mixed_aspects=mixed_aspects)
     adjacency, count = _cross(kin, js, sheets, crossings_per_pair, rng)
     return replace(sheets, adjacency=adjacency, crossings=count)
 

@@ -1,0 +1,329 @@
+"""The commands of the `analyser` command line: each takes the parsed arguments and returns the
+exit code (`analyser.io.cli` parses and dispatches)."""
+
+from __future__ import annotations
+
+import ast
+import io
+import json
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis import analyse
+from ..cusps import check_section, cusp_points, section_curve
+from ..model.errors import InputError
+from ..model.loader import list_robots, load_robot, robot_file, robot_summary
+from ..numerics.cache import atomic_write_json, atomic_write_text, cache_dir
+from ..numerics.dkm import solve_dkm
+from ..numerics.homotopy import DEFAULT_START_SEED
+from ..numerics.kinematics import compile_robot, wrap_pose
+from ..options import with_options
+from ..paths import find_path
+from ..result import FORMAT_VERSION, Analysis
+from ..study import sweep
+from .dkmout import save_npz, write_csv, write_json
+from .export import write_graphs, write_vtu
+
+__all__ = ["cmd_robots", "cmd_dkm", "cmd_analyse", "cmd_path", "cmd_cusps", "cmd_sweep", "cmd_report"]
+
+
+def _geometry(pairs: list[str]) -> dict:
+    out = {}
+    for item in pairs or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.isidentifier():
+            raise InputError(f"--param takes NAME=VALUE, got {item!r}")
+        try:
+            out[key] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            out[key] = value
+    return out
+
+
+def read_q_file(path: str, n: int) -> np.ndarray:
+    """Joint vectors from a text file: one per line, numbers separated by spaces or commas, # comments.
+
+    numpy's reader parses a well-formed file; any other is read line by line, so that the
+    error names the line."""
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise InputError(f"--q-file {path}: {exc.strerror}") from None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            q = np.loadtxt(io.StringIO(text.replace(",", " ")), comments="#", ndmin=2)
+        if q.ndim == 2 and q.shape[1] == n and len(q) and np.isfinite(q).all():
+            return q
+    except ValueError:
+        pass
+    rows = []
+    for lineno, line in enumerate(text.splitlines(), 1):
+        line = line.split("#", 1)[0].replace(",", " ").strip()
+        if not line:
+            continue
+        try:
+            row = [float(v) for v in line.split()]
+        except ValueError:
+            raise InputError(f"{path}:{lineno}: not a list of numbers: {line!r}") from None
+        if len(row) != n:
+            raise InputError(f"{path}:{lineno}: {len(row)} values, the robot has {n} joints")
+        if not np.isfinite(row).all():
+            raise InputError(f"{path}:{lineno}: NaN or infinite value")
+        rows.append(row)
+    if not rows:
+        raise InputError(f"--q-file {path}: no joint vectors in the file")
+    return np.array(rows)
+
+
+def cmd_robots(args) -> int:
+    robots = list_robots()
+    width = max(len(name) for name in robots)
+    for name, path in robots.items():
+        robot = load_robot(path)
+        print(f"{name:<{width}}  {robot.n} DOF  pose ({', '.join(s.name for s in robot.pose)})  "
+              f"joints ({', '.join(s.name for s in robot.joints)})  {robot_summary(path)}")
+    return 0
+
+
+def cmd_dkm(args) -> int:
+    robot = load_robot(args.robot, **_geometry(args.param))
+    if args.q is not None:
+        if len(args.q) != robot.n:
+            raise InputError(f"--q has {len(args.q)} values, robot {robot.name!r} has {robot.n} joints "
+                             f"({', '.join(s.name for s in robot.joints)})")
+        q = np.array([args.q])
+    else:
+        q = read_q_file(args.q_file, robot.n)
+    if args.plot and len(q) != 1:
+        raise InputError("--plot draws the assembly modes of one joint vector: give --q, not --q-file")
+    kin = compile_robot(robot)
+    seed = DEFAULT_START_SEED if args.dkm_seed is None else args.dkm_seed
+    batch = solve_dkm(kin, q, seed=seed, certify=args.certify)
+    start = kin.start_system(seed).start_system
+    if args.plot:
+        from .drawing import draw_assembly_modes
+        draw_assembly_modes(robot, batch[0], args.plot)
+    if args.npz:
+        save_npz(batch, args.npz)
+    if args.csv:
+        write_csv(batch, sys.stdout, [s.name for s in robot.joints], [s.name for s in robot.pose])
+    elif args.json:
+        if args.certify:  # the certified count rests on the start system: say how it was found
+            sys.stdout.write('{"start_system": ' + json.dumps(start.record()) + ',\n"results": ')
+            write_json(batch, sys.stdout)
+            sys.stdout.write("}\n")
+        else:
+            write_json(batch, sys.stdout)
+    elif not args.npz:
+        _print_dkm(robot, batch, start if args.certify else None)
+    return 0
+
+
+def _print_dkm(robot, batch, start) -> None:
+    """The solutions as a table per joint vector; with certification, the root count first."""
+    if start is not None:
+        bounds = f"Bezout number {start.bezout}" + (f", mixed volume {start.mixed_volume}"
+                                                     if start.mixed_volume is not None else "")
+        print(f"root count {start.root_count} ("
+              + (f"certified by the trace test, residual {start.trace_residual:.1e}" if start.certified
+                 else "NOT certified: " + (start.reason or "the trace test failed"))
+              + f"; {bounds}; seed {start.seed})")
+    names = [s.name for s in robot.pose]
+    for r in batch:
+        count = "" if r.count_certified is None else ("  (count certified)" if r.count_certified
+                                                      else f"  (count not certified: {r.why})")
+        print(f"q = ({', '.join(f'{v:.10g}' for v in r.q)}): {len(r)} real solutions{count}"
+              + (f"  [{', '.join(r.flags)}]" if r.flags else ""))
+        if len(r):
+            print("  #  " + "".join(f"{nm:>12}" for nm in names) + "  det A   residual  status"
+                  + ("         certified" if r.certified is not None else ""))
+        cert = r.certified if r.certified is not None else [None] * len(r)
+        for i, (X, d, res, st, c) in enumerate(zip(r.poses, r.det_A, r.residual, r.status, cert), 1):
+            print(f"  {i:<2} " + "".join(f"{v:12.6f}" for v in X)
+                  + f"  {'+' if d > 0 else '-':>5}  {res:9.1e}  {st}"
+                  + ("" if c is None else f"{'':>{22 - len(st)}}{'yes' if c else 'no'}"))
+
+
+def _assignments(items: list[str] | None, what: str) -> dict[str, float]:
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        try:
+            out[key] = float(value)
+        except ValueError:
+            raise InputError(f"{what} takes SYMBOL=NUMBER, got {item!r}") from None
+        if not sep or not key:
+            raise InputError(f"{what} takes SYMBOL=NUMBER, got {item!r}")
+    return out
+
+
+def _analysis(robot, args):
+    """The analysis the options ask for: from the cache (keyed by robot, options and format), or computed."""
+
+    options = with_options(args.preset, depth=args.depth, joint_depth=args.joint_depth, seed=args.seed,
+                           dkm_seed=args.dkm_seed)
+    cached = cache_dir() / "analysis" / f"{robot.name}-{robot.fingerprint()}-{options.key()}-v{FORMAT_VERSION}"
+    if not args.no_cache and (cached / "analysis.json").exists():
+        try:
+            return Analysis.load(cached, robot)
+        except (InputError, KeyError, ValueError):
+            pass  # an unreadable cache entry is recomputed
+    result = analyse(robot, options)
+    result.save(cached)
+    return result
+
+
+def _solution_index(kin, q, index, pose, flag) -> int:
+    """The 1-based DKM solution index given directly, or the solution nearest to a given pose."""
+    if pose is None:
+        if index is None:
+            raise InputError(f"give {flag.replace('-pose', '')} INDEX or {flag} POSE")
+        return index
+    robot = kin.robot
+    if len(pose) != robot.n:
+        raise InputError(f"{flag} has {len(pose)} values, the pose has {robot.n} ({', '.join(s.name for s in robot.pose)})")
+    sols = solve_dkm(kin, q)
+    if len(sols) == 0:
+        raise InputError(f"the joint vector has no real DKM solution (it lies outside Q)")
+    d = wrap_pose(robot, sols.poses - np.asarray(pose))
+    return int(np.argmin(np.abs(d).max(axis=1))) + 1
+
+
+def cmd_path(args) -> int:
+
+    robot = load_robot(args.robot, **_geometry(args.param))
+    if len(args.q) != robot.n:
+        raise InputError(f"--q has {len(args.q)} values, robot {robot.name!r} has {robot.n} joints")
+    kin = compile_robot(robot)
+    start, goal = (_solution_index(kin, args.q, idx, pose, flag)
+                   for idx, pose, flag in ((args.from_, args.from_pose, "--from-pose"),
+                                           (args.to, args.to_pose, "--to-pose")))
+    result = _analysis(robot, args)
+    path = find_path(result, kin, args.q, start, goal, margin=args.margin)
+    args.from_, args.to = start, goal
+    counts = {d.id: d.solutions for d in result.domains.joint_domains}
+    data = path.to_json()
+    data["domain_solutions"] = [counts.get(d) for d in path.domains]
+    if args.plot and path.found:
+        from .plot import path_figure
+        path_figure(result, path, args.plot)
+        if robot.drawing is not None:  # and the manipulator along the path
+            from .drawing import draw_frames
+            frames = Path(args.plot).with_name(Path(args.plot).stem + "_frames.png")
+            sign = int(np.sign(compile_robot(robot).det_A(path.start)))
+            draw_frames(robot, path.poses, sign, frames)
+    if args.json:
+        json.dump(data, sys.stdout, indent=1)
+        print()
+    elif path.found:
+        print(f"path from solution {args.from_} to {args.to}: {len(path.waypoints)} waypoints, "
+              f"smallest |det A| {path.min_abs_det_A:.4g}, joints within "
+              f"[{', '.join(f'{v:.3f}' for v in path.q_min)}] .. [{', '.join(f'{v:.3f}' for v in path.q_max)}]")
+        print("joint-space domains crossed: " + " -> ".join(f"D{d} ({counts.get(d, '?')} solutions)"
+                                                           for d in path.domains))
+        print("checked densely (det A of one sign, joint limits) and by continuation: arrives at the goal")
+    else:
+        print(f"no path from solution {args.from_} to {args.to}: {path.reason}")
+    return 0 if path.found else 1
+
+
+def cmd_cusps(args) -> int:
+
+    robot = load_robot(args.robot, **_geometry(args.param))
+    section = _assignments(args.section, "--section")
+    check_section(robot, section, "--section")  # before the analysis, which takes a while
+    result = _analysis(robot, args)
+    kin = compile_robot(robot)
+    cusps = cusp_points(result, kin, section)
+    if args.csv:
+        atomic_write_text(Path(args.csv), cusps.to_csv([s.name for s in robot.pose], [s.name for s in robot.joints]))
+    if args.plot:
+        from .plot import cusp_figure
+        _, curve_q = section_curve(result, kin, section)
+        cusp_figure(result, curve_q, cusps, args.plot)
+    if args.json:
+        json.dump(cusps.to_json(), sys.stdout, indent=1)
+        print()
+        return 0
+    print(f"{len(cusps.poses)} cusp points of g(S) in the section "
+          + ", ".join(f"{k} = {v:g}" for k, v in cusps.section.items()))
+    names = [s.name for s in robot.joints] + [s.name for s in robot.pose]
+    print("  #  " + "".join(f"{nm:>11}" for nm in names) + "   residual")
+    for i, (X, q, r) in enumerate(zip(cusps.poses, cusps.q, cusps.residual), 1):
+        print(f"  {i:<2} " + "".join(f"{v:11.5f}" for v in [*q, *X]) + f"   {r:.1e}")
+    return 0
+
+
+def cmd_analyse(args) -> int:
+
+    robot = load_robot(args.robot, **_geometry(args.param))
+    result = _analysis(robot, args)
+    out = Path(args.out or Path("out") / robot.name)
+    out.mkdir(parents=True, exist_ok=True)
+    result.save(out)
+    atomic_write_json(out / "summary.json", result.summary())
+    text = result.summary_text()
+    atomic_write_text(out / "summary.txt", text + "\n")
+    print(text)
+    if not args.no_figures:
+        from .plot import figures
+        paths = figures(result, out / "figures", _assignments(args.w_section, "--w-section"),
+                        _assignments(args.q_section, "--q-section"))
+        print(f"figures: {', '.join(str(p) for p in paths)}")
+    graphs = write_graphs(result.domains, out)
+    print(f"graphs: {', '.join(str(p) for p in graphs)}")
+    if args.vtu:
+        write_vtu(result.workspace.tree, out / "workspace.vtu", cls=result.workspace.cls,
+                  aspect=result.aspects.label.astype("int32"), region=result.domains.region.astype("int32"),
+                  uniqueness_domain=result.domains.uniqueness_domain.astype("int32"))
+        q_tree, q_domain = result.joint_space.coarse_tree   # coarse cells; -1 where the band's fine cells lie
+        write_vtu(q_tree, out / "joint_space.vtu", domain=q_domain.astype("int32"))
+    atomic_write_json(out / "robot.json", {"robot_file": str(robot_file(args.robot)), "params": _geometry(args.param)})
+    if args.report:
+        from .report import write_report
+        print(f"report: {write_report(result, out / 'report.html', out)}")
+    print(f"written to {out}/ (summary.json, summary.txt, analysis.npz, analysis.json, robot.json, graphs"
+          f"{', figures/' if not args.no_figures else ''}{', *.vtu' if args.vtu else ''}"
+          f"{', report.html' if args.report else ''})")
+    problems = result.problems()
+    if problems:   # the analysis contradicts itself: say so loudly, and exit with a code of its own
+        print(f"analyser: the analysis reports {len(problems)} problems (see 'consistency' above)", file=sys.stderr)
+        return 3
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    options = with_options(args.preset, depth=args.depth, joint_depth=args.joint_depth, seed=args.seed,
+                           dkm_seed=args.dkm_seed)
+    if not args.param:
+        raise InputError("sweep: give at least one --param NAME=LO:HI:COUNT or NAME=V1,V2,...")
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers must be at least 1, got {args.workers}")
+    out = Path(args.out or Path("out") / f"sweep-{Path(args.robot).stem}")
+    table = sweep(args.robot, args.param, out, options, workers=args.workers, scheduler=args.scheduler,
+                  time_budget=args.time_budget,
+                  memory_budget=args.memory_budget * 2**30 if args.memory_budget else None,
+                  retry_failed=args.retry_failed, report=not args.no_report, progress=True)
+    print(table.without("reason").to_csv(), end="")
+    for r in table.failed:
+        print(f"failed: {r['design']}: {r['reason']}")
+    print(f"written to {out}/ (table.csv, table.json, designs/"
+          f"{', figures/, report.html' if not args.no_report and len(table) else ''})")
+    return 0
+
+
+def cmd_report(args) -> int:
+    folder = Path(args.dir)
+    if not folder.is_dir():
+        raise InputError(f"report: {folder}: no such folder")
+    if (folder / "sweep.json").exists():
+        from .report_sweep import write_sweep_report
+        print(write_sweep_report(folder))
+        return 0
+    from .report import load_for_report, write_report
+    print(write_report(load_for_report(folder), folder / "report.html", folder))
+    return 0
