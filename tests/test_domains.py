@@ -131,18 +131,27 @@ def test_a_loop_that_permutes_sheets_is_reported(monkeypatch, rpr2):
     (injected here into the first matching, the loops'), the orbit joins them, the domain has
     fewer regions in an aspect than DKM solutions there, and the analysis says so."""
     from analyser.sets import sheets as sheets_module
-    real = sheets_module._match
-    state = {"first": True}
+    real_same, real_match = sheets_module._same, sheets_module._match
+    state = {"same": True, "match": True}
+
+    def same(robot, X, Y):
+        out = real_same(robot, X, Y)
+        if state["same"]:        # the loops' identity check: the first loop's two sheets are not "the same"
+            state["same"] = False
+            assert out[:2].all()
+            out = out.copy()
+            out[:2] = False
+        return out
 
     def match(robot, X, S):
-        out = real(robot, X, S)
-        if state["first"]:
-            state["first"] = False
-            assert out[0] >= 0 and out[1] >= 0          # the first loop's two sheets
+        out = real_match(robot, X, S)
+        if state["match"]:       # and their full matching comes back swapped
+            state["match"] = False
             out = out.copy()
             out[[0, 1]] = out[[1, 0]]
         return out
 
+    monkeypatch.setattr(sheets_module, "_same", same)
     monkeypatch.setattr(sheets_module, "_match", match)
     a = analyse(rpr2.robot, Options(depth=6, check_samples=200), progress=False)
     kinds = {x["kind"] for x in a.domains.disagreements}

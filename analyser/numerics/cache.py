@@ -6,6 +6,7 @@ import io
 import json
 import os
 import tempfile
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -50,7 +51,11 @@ def atomic_write_json(path: Path, value) -> None:
 
 
 def save_npz_atomic(path: Path, **arrays) -> None:
-    """np.savez_compressed, written atomically."""
+    """The arrays as an .npz file (deflate level 1: big label arrays compress well and fast), written
+    atomically; np.load reads it."""
     buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+        for name, value in arrays.items():
+            with zf.open(f"{name}.npy", "w", force_zip64=True) as fh:
+                np.lib.format.write_array(fh, np.asanyarray(value), allow_pickle=False)
     atomic_write_bytes(path, buf.getvalue())

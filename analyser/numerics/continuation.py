@@ -5,7 +5,7 @@
   every tolerance is relative to the equations' own scale (`analyser.numerics.tolerances`).
 - `continue_along(kin, q0, q1, X0)` follows many solutions at once, each along its own
   straight segment q0[i] -> q1[i], in equal steps, each a tangent predictor
-  (dX/dq = -A^-1 B) and three Newton steps, two steps per compiled call
+  (dX/dq = -A^-1 B) and three Newton steps, one step per compiled call
   (`Kinematics.corrector`). A step converges when its last Newton step is below
   LAST_STEP_TOL and a tenth of its first; rows that fail at some step are retried with twice
   as many steps, up to ``max_refinements`` times; what still fails is reported, never
@@ -138,7 +138,12 @@ CONVERGED, FAILED, CROSSED = 0, 1, 2
 
 
 def _run(kin: Kinematics, q0, q1, X0, pieces: int):
-    """``pieces`` equal parts from q0 to q1, each continued by one compiled call (two steps)."""
+    """``pieces`` equal parts from q0 to q1, each continued by one compiled call (one step)."""
+    if pieces == 1:   # the common case: one call, no bookkeeping
+        Xn, bad, d0, d1 = kin.corrector(q0, q1, X0)
+        ok = bad <= 1.0           # False for NaN
+        status = np.where(ok, np.where(np.sign(d1) != np.sign(d0), CROSSED, CONVERGED), FAILED).astype(np.int8)
+        return np.where(ok[:, None], Xn, X0), status
     X = X0.copy()
     status = np.full(len(X), CONVERGED, dtype=np.int8)
     sign0 = None
@@ -168,17 +173,19 @@ def continue_along(kin: Kinematics, q0: np.ndarray, q1: np.ndarray, X0: np.ndarr
     """Follow the solutions X0 (M, n) of F(q0, .) = 0 along the segments q0 -> q1 (M, n).
 
     Returns the poses at q1 (M, n) and a status per row: CONVERGED, FAILED (the corrector did
-    not converge even with 2^max_refinements times more steps) or CROSSED (det A changed sign:
-    the solution met the singular surface; its pose is the last one before).
+    not converge even with 2^max_refinements times more steps, or X0 is not finite) or CROSSED
+    (det A changed sign: the solution met the singular surface; its pose is the last one before).
     """
-    q0, q1, X0 = (np.asarray(a, dtype=float) for a in (q0, q1, X0))
-    X = X0.copy()
-    status = np.full(len(X0), FAILED, dtype=np.int8)
-    fine = np.flatnonzero(np.isfinite(X0).all(axis=1) & np.isfinite(q0).all(axis=1) & np.isfinite(q1).all(axis=1))
-    X[fine], status[fine] = _run(kin, q0[fine], q1[fine], X0[fine], steps)
-    X[status == FAILED] = X0[status == FAILED]
+    q0, q1, X0 = (np.ascontiguousarray(a, dtype=float) for a in (q0, q1, X0))
+    finite = np.isfinite(X0).all(axis=1)
+    if finite.all():
+        X, status = _run(kin, q0, q1, X0, steps)
+    else:
+        fine = np.flatnonzero(finite)
+        X, status = X0.copy(), np.full(len(X0), FAILED, dtype=np.int8)
+        X[fine], status[fine] = _run(kin, q0[fine], q1[fine], X0[fine], steps)
     for r in range(max_refinements):
-        redo = fine[status[fine] == FAILED]
+        redo = np.flatnonzero((status == FAILED) & finite)
         if redo.size == 0:
             break
         X[redo], status[redo] = _run(kin, q0[redo], q1[redo], X0[redo], steps << (r + 1))

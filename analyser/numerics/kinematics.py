@@ -122,7 +122,7 @@ class Kinematics:
         self.compiled = lib is not None
 
     @staticmethod
-    def _corrector(q, X, F, A, substeps: int = 2, newton: int = 3) -> ca.Function:
+    def _corrector(q, X, F, A, substeps: int = 1, newton: int = 3) -> ca.Function:
         """Continuation from a solution X of F(q0, .) = 0 to q1 in one call: ``substeps`` equal steps,
         each a tangent predictor X - A^-1 B dq and ``newton`` Newton steps. Returns the pose at q1,
         ``bad`` (at most 1 where every step converged: its last Newton step below LAST_STEP_TOL
@@ -302,8 +302,8 @@ class Kinematics:
         return tuple(self._f["newton_X"](q, X))
 
     def corrector(self, q0: np.ndarray, q1: np.ndarray, X: np.ndarray):
-        """Continuation of solutions X (N, n) of F(q0, .) = 0 to q1 in one compiled call (two
-        predictor-corrector steps), no input checks. Returns (X at q1, bad: <= 1 where every step
+        """Continuation of solutions X (N, n) of F(q0, .) = 0 to q1 in one compiled call (one
+        predictor-corrector step), no input checks. Returns (X at q1, bad: <= 1 where every step
         converged, det A at (q0, X), det A at (q1, X at q1))."""
         Xn, bad, d0, d1 = self._f["corrector"](q0, q1, X)
         return Xn, bad[:, 0], d0[:, 0], d1[:, 0]

@@ -66,7 +66,7 @@ def characteristic_surfaces(kinematics: Kinematics, ws: Workspace, js: JointSpac
         comp = domain_of(lo, hi, labels["cls"], labels["sign"])
         labels["image_domain"] = comp
         labels["w_decided"] = w_decided
-        return labels, (comp != -1) | final
+        return labels, (comp != -1) | (level >= depth) | final
 
     lo, hi = ws.tree.bounds()
     comp = domain_of(lo, hi, ws.cls, ws.sign)

@@ -151,32 +151,38 @@ class JointSpace:
         among the domains of its clean face neighbours in its block (band cells with none go to
         none). An estimate of the domain's volume whose error shrinks with the band."""
         D, n, s = self.n_domains, self.n, self.sub
-        grid = self.block_domain.reshape((-1,) + (s,) * n)
-        band = grid < 0
-        share = np.zeros(grid.shape)
-        labels, weights = [], []
-        for axis in range(1, n + 1):
-            for shift in (1, -1):
-                nb = np.roll(grid, shift, axis=axis)
-                edge = [slice(None)] * (n + 1)
-                edge[axis] = 0 if shift == 1 else s - 1   # no wrap-around inside a block
-                nb[tuple(edge)] = -1
-                hit = band & (nb >= 0)
-                share += hit
-                labels.append(np.where(hit, nb, -1))
-        total = np.zeros(D)
-        for lab in labels:
-            ok = lab >= 0
-            total += np.bincount(lab[ok], weights=1.0 / share[ok], minlength=D)
-        return self.clean_volumes + total * self.cell_volume(self.fine)
+        bd = self.block_domain
+        local = np.stack(np.unravel_index(np.arange(s ** n), (s,) * n), axis=1)      # (s^n, n)
+        total = np.zeros(D + 1)
+        bdT = np.ascontiguousarray(bd.T)   # (s^n, M): a local position of every block, contiguous
+        for p in range(s ** n):
+            rows = np.flatnonzero(bdT[p] < 0)
+            labels = []
+            for axis in range(n):
+                for step in (-1, 1):
+                    c = local[p].copy()
+                    c[axis] += step
+                    if 0 <= c[axis] < s:
+                        labels.append(bdT[np.ravel_multi_index(c, (s,) * n)][rows])
+            labels = np.stack(labels, axis=1)
+            clean = labels >= 0
+            share = clean.sum(axis=1)
+            weight = np.where(clean, 1.0 / np.maximum(share, 1)[:, None], 0.0)
+            total += np.bincount(np.where(clean, labels, D).ravel(), weights=weight.ravel(), minlength=D + 1)
+        return self.clean_volumes + total[:D] * self.cell_volume(self.fine)
 
     def reachable_volume(self) -> float:
         """vol Q: the band (g(S) lies in Q) and the domains with solutions."""
         return float(self.clean_volumes[self.counts > 0].sum()) + self.band_volume()
 
     def with_counts(self, measured) -> "JointSpace":
-        """This joint space with the DKM counts measured in its domains (`measure_domains`)."""
-        return replace(self, counts=np.asarray(measured.counts), count_disagreements=np.asarray(measured.disagreements))
+        """This joint space with the DKM counts measured in its domains (`measure_domains`); what is
+        derived from the cells alone is kept, not derived again."""
+        new = replace(self, counts=np.asarray(measured.counts), count_disagreements=np.asarray(measured.disagreements))
+        for name in ("clean_volumes", "band_cells", "territory_volumes", "coarse_tree", "label_pyramid"):
+            if name in self.__dict__:
+                new.__dict__[name] = self.__dict__[name]
+        return new
 
     # --- storage ----------------------------------------------------------------------
     def arrays(self) -> dict[str, np.ndarray]:
@@ -210,6 +216,16 @@ def _blocks_of(band: np.ndarray, n: int, coarse: int, fine: int):
     return flat[order], mask[order]
 
 
+def _first_of_runs(a: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
+    """(m, k) bool: the cells of each face where the pair (a, b) differs from the face's previous
+    cell: the same edge many times over is given once per run."""
+    out = np.ones(a.shape, dtype=bool)
+    out[:, 1:] = a[:, 1:] != a[:, :-1]
+    if b is not None:
+        out[:, 1:] |= b[:, 1:] != b[:, :-1]
+    return out
+
+
 def build_domains(band: np.ndarray, lo: np.ndarray, hi: np.ndarray, fine: int) -> JointSpace:
     """The joint-space domains: components of the joint box minus the band cells (sorted Morton
     indices of fine cells). Returns a `JointSpace` whose counts are still empty."""
@@ -226,15 +242,13 @@ def build_domains(band: np.ndarray, lo: np.ndarray, hi: np.ndarray, fine: int) -
     # clean coarse cells: components by face connectivity
     clab, nc = ndimage.label(~mixed.reshape(shape_c), structure=_FACE(n, 1))
     clab = clab.ravel().astype(np.int64) - 1                       # -1: mixed
-    # clean fine cells inside each block: components, stacked with a separating layer of band
-    stack = np.ones((M, s + 1) + (s,) * (n - 1), dtype=bool)
-    stack[:, :s] = mask.reshape((M,) + (s,) * n)
+    # clean fine cells inside each block: components, the blocks stacked along a first axis that
+    # the structure does not connect
+    structure = np.zeros((3,) * (n + 1), dtype=bool)
+    structure[1] = _FACE(n, 1)
+    fl = np.empty((M,) + (s,) * n, dtype=np.int32)
+    nf = ndimage.label(~mask.reshape((M,) + (s,) * n), structure=structure, output=fl)
     del mask
-    flab = np.empty(stack.shape, dtype=np.int32)
-    nf = ndimage.label(~stack.reshape((M * (s + 1),) + (s,) * (n - 1)), structure=_FACE(n, 1),
-                       output=flab.reshape((M * (s + 1),) + (s,) * (n - 1)))
-    del stack
-    fl = flab[:, :s]                                   # (M, s, ..., s): 0 band, k > 0 component k - 1
     # nodes: coarse components 1..nc, fine components nc+1..nc+nf (0: none); edges across block faces
     ei, ej = [], []
     grid_c = np.stack(np.unravel_index(blocks, shape_c), axis=1)
@@ -252,7 +266,7 @@ def build_domains(band: np.ndarray, lo: np.ndarray, hi: np.ndarray, fine: int) -
             bb = np.flatnonzero(clean_nb)                              # next to a clean coarse cell
             a_ = mine[bb]
             other = np.broadcast_to((clab[nbi[bb]] + 1)[:, None], a_.shape)
-            keep = a_ > 0
+            keep = (a_ > 0) & _first_of_runs(a_)
             ei.append(a_[keep].astype(np.int64) + nc)
             ej.append(other[keep])
             if step > 0:  # next to a block: once per pair
@@ -262,7 +276,7 @@ def build_domains(band: np.ndarray, lo: np.ndarray, hi: np.ndarray, fine: int) -
                 oface[axis] = 0
                 theirs = fl[(pos,) + tuple(oface)].reshape(len(mb), s ** (n - 1))
                 a_ = mine[mb]
-                keep = (a_ > 0) & (theirs > 0)
+                keep = (a_ > 0) & (theirs > 0) & _first_of_runs(a_, theirs)
                 ei.append(a_[keep].astype(np.int64) + nc)
                 ej.append(theirs[keep].astype(np.int64) + nc)
     ei = np.concatenate(ei) if ei else np.empty(0, dtype=np.int64)
@@ -272,7 +286,7 @@ def build_domains(band: np.ndarray, lo: np.ndarray, hi: np.ndarray, fine: int) -
     nd, comp = connected_components(G, directed=False)
     # domains numbered by decreasing clean volume, ties by first node: reproducible ids
     node_vol = np.concatenate([[0.0], np.bincount(clab[clab >= 0], minlength=nc) * float(1 << (n * s_lev)),
-                               np.bincount(fl.ravel(), minlength=nf + 1)[1:].astype(float)])
+                               np.bincount(fl.reshape(-1), minlength=nf + 1)[1:].astype(float)])
     comp = np.where(np.arange(N) == 0, -1, comp)
     real = comp >= 0
     _, comp_r = np.unique(comp[real], return_inverse=True)

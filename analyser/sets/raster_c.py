@@ -353,6 +353,51 @@ int domains(int n, long long P, const double* z, const double* G, const double* 
   return 0;
 }
 
+/* the fine cells met by each zonotope {z + G v} (+) [-r, r], set in the bitmap: the axes computed
+   here, the thinnest against a fine cell first (they separate most cells), then `piece` */
+int mark_pieces(int n, long long P, const double* z, const double* G, const double* r, const double* lo,
+                const double* span, int start, int fine, uint64_t* bm, int nthreads) {
+  long long p;
+  #pragma omp parallel for num_threads(nthreads) schedule(dynamic, 64)
+  for (p = 0; p < P; ++p) {
+    double ax[800 * MAXN], zr[800], key[800];
+    int A = make_axes(n, G + p * n * n, r + p * n, ax, zr);
+    double cell[MAXN];
+    for (int k = 0; k < n; ++k) cell[k] = 0.5 * ldexp(span[k], -fine);
+    for (int a = 0; a < A; ++a) {
+      double e = 0;
+      for (int k = 0; k < n; ++k) e += fabs(ax[a * n + k]) * cell[k];
+      key[a] = zr[a] / (e + 1e-300);
+    }
+    for (int a = 1; a < A; ++a) {     /* insertion sort of the axes by key */
+      double kk = key[a], zz = zr[a], v[MAXN];
+      for (int k = 0; k < n; ++k) v[k] = ax[a * n + k];
+      int b = a - 1;
+      while (b >= 0 && key[b] > kk) {
+        key[b + 1] = key[b]; zr[b + 1] = zr[b];
+        for (int k = 0; k < n; ++k) ax[(b + 1) * n + k] = ax[b * n + k];
+        --b;
+      }
+      key[b + 1] = kk; zr[b + 1] = zz;
+      for (int k = 0; k < n; ++k) ax[(b + 1) * n + k] = v[k];
+    }
+    const double* zp = z + p * n;
+    long long res = 1LL << start, a0[MAXN], b0[MAXN];
+    int outside = 0;
+    for (int k = 0; k < n; ++k) {
+      double half = r[p * n + k];
+      for (int j = 0; j < n; ++j) half += fabs(G[p * n * n + k * n + j]);
+      double w = span[k] / res;
+      double lo_k = floor((zp[k] - half - lo[k]) / w), hi_k = floor((zp[k] + half - lo[k]) / w);
+      if (hi_k < 0 || lo_k > res - 1) outside = 1;
+      a0[k] = lo_k < 0 ? 0 : (long long)lo_k;
+      b0[k] = hi_k > res - 1 ? res - 1 : (long long)hi_k;
+    }
+    if (!outside) piece(n, A, zp, ax, zr, lo, span, start, fine, a0, b0, bm);
+  }
+  return 0;
+}
+
 /* the set bits of a bitmap, in increasing order (Morton indices of the fine cells) */
 long long extract(const uint64_t* bm, long long words, long long* out) {
   long long m = 0;
@@ -412,6 +457,9 @@ def _library():
     lib.domains.argtypes = [ctypes.c_int, ctypes.c_longlong] + [ctypes.c_void_p] * 5 \
         + [ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong,
            ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int]
+    lib.mark_pieces.restype = ctypes.c_int
+    lib.mark_pieces.argtypes = [ctypes.c_int, ctypes.c_longlong] + [ctypes.c_void_p] * 5 \
+        + [ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_int]
     lib.extract.restype = ctypes.c_longlong
     lib.extract.argtypes = [ctypes.c_void_p, ctypes.c_longlong, ctypes.c_void_p]
     return lib
@@ -431,27 +479,24 @@ def start_cells(z, half, lo, span, level):
     return a, b, inside
 
 
-def mark_zonotopes(z: np.ndarray, axes: np.ndarray, zrad: np.ndarray, half: np.ndarray, lo: np.ndarray,
-                   span: np.ndarray, fine: int, start: int) -> np.ndarray:
+def mark_zonotopes(z: np.ndarray, G: np.ndarray, r: np.ndarray, lo: np.ndarray, span: np.ndarray, fine: int,
+                   start: int) -> np.ndarray:
     """Sorted Morton indices (bit b of axis k at position b n + k) of the fine cells (2^fine per
-    axis) met by the zonotopes.
-
-    z (P, n) centres; axes (P, A, n) separating axes; zrad (P, A) the zonotope's radius on each
-    axis (generators and box remainder); half (P, n) half-widths of each zonotope's box hull.
-    """
+    axis) met by the zonotopes {z + G v : |v| <= 1} ⊕ [-r, r] (z, r (P, n); G (P, n, n)), each
+    descending from the cells of its box hull at level ``start``."""
     P, n = z.shape
-    a, b, inside = start_cells(z, half, lo, span, start)
-    z, axes, zrad, a, b = z[inside], axes[inside], zrad[inside], a[inside], b[inside]
     lib = _library()
     if lib is None or n > 6 or n * fine > 36:
-        return mark_numpy(z, axes, zrad, a, b, lo, span, fine, start)
+        axes = separating_axes(G)
+        zrad = np.abs(np.einsum("pak,pkj->paj", axes, G)).sum(axis=2) + np.einsum("pak,pk->pa", np.abs(axes), r)
+        half = np.abs(G).sum(axis=2) + r
+        a, b, inside = start_cells(z, half, lo, span, start)
+        return mark_numpy(z[inside], axes[inside], zrad[inside], a[inside], b[inside], lo, span, fine, start)
     words = ((1 << (n * fine)) + 63) // 64
     bm = np.zeros(words, dtype=np.uint64)
-    z, axes, zrad = _c(z), _c(axes), _c(zrad)
-    a, b = _c(a, np.int64), _c(b, np.int64)
-    lo, span = _c(lo), _c(span)
-    lib.mark(n, len(z), axes.shape[1], z.ctypes.data, axes.ctypes.data, zrad.ctypes.data, a.ctypes.data,
-             b.ctypes.data, lo.ctypes.data, span.ctypes.data, start, fine, bm.ctypes.data, threads())
+    z, G, r, lo, span = _c(z), _c(G), _c(r), _c(lo), _c(span)
+    lib.mark_pieces(n, len(z), z.ctypes.data, G.ctypes.data, r.ctypes.data, lo.ctypes.data, span.ctypes.data,
+                    start, fine, bm.ctypes.data, threads())
     m = lib.extract(bm.ctypes.data, len(bm), None)
     out = np.empty(m, dtype=np.int64)
     lib.extract(bm.ctypes.data, len(bm), out.ctypes.data)

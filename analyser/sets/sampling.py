@@ -76,6 +76,7 @@ def sample_domains(js, domains: np.ndarray, per_domain: int, rng: np.random.Gene
     a domain too small to be hit that way gets points uniform in its fine clean cells."""
     n = js.n
     want = {int(d): k for k, d in enumerate(domains)}
+    table = _row_table(want, js.n_domains)
     out = np.full((len(domains), per_domain, n), np.nan)
     have = np.zeros(len(domains), dtype=np.int64)
     for _ in range(batches):
@@ -83,8 +84,7 @@ def sample_domains(js, domains: np.ndarray, per_domain: int, rng: np.random.Gene
             break
         q = js.lo + rng.random((batch, n)) * js.span
         d = js.locate(q)
-        rows = np.array([want.get(int(v), -1) for v in d]) if len(want) < 64 else \
-            lookup(_row_table(want, js.n_domains), d)
+        rows = lookup(table, d)
         ok = rows >= 0
         rows, q = rows[ok], q[ok]
         order = np.argsort(rows, kind="stable")

@@ -36,6 +36,7 @@ from .tree import Tree
 __all__ = ["Sheets", "carry_sheets", "MATCH_TOL"]
 
 MATCH_TOL = 1e-6     # two poses are one solution when they agree to this, relative to 1 + |X|
+LOOP_CHUNK = 200_000  # loops checked together
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,15 +115,26 @@ class Sheets:
         return out
 
 
-def _match(robot, X: np.ndarray, S: np.ndarray) -> np.ndarray:
-    """For each pose X[i] (M, n), the index of the candidate S[i, k] (M, K, n) it equals, else -1."""
-    diff = S - X[:, None, :]
+def _periodic_difference(robot, d: np.ndarray) -> np.ndarray:
+    """The difference of poses d (..., n) with each periodic coordinate wrapped, in place."""
     for axis, period in enumerate(robot.periods):
-        if period is not None:   # the periodic difference, in place
-            v = diff[..., axis]
+        if period is not None:
+            v = d[..., axis]
             v += period / 2
             np.mod(v, period, out=v)
             v -= period / 2
+    return d
+
+
+def _same(robot, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """(M,) bool: the poses X[i] and Y[i] (M, n) are one solution (to MATCH_TOL)."""
+    d = np.abs(_periodic_difference(robot, Y - X)).max(axis=1)
+    return d <= MATCH_TOL * (1 + np.abs(X).max(axis=1))
+
+
+def _match(robot, X: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """For each pose X[i] (M, n), the index of the candidate S[i, k] (M, K, n) it equals, else -1."""
+    diff = _periodic_difference(robot, S - X[:, None, :])
     np.abs(diff, out=diff)
     d = diff.max(axis=2)
     d[np.isnan(d)] = np.inf
@@ -227,8 +239,10 @@ def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains, aspec
     for d, leaf in seeds.items():
         k_of[dom == d] = len(solutions_at_seed[d])
     fail_node = np.zeros(N, dtype=bool)
+    by_depth = np.argsort(depth, kind="stable")
+    bounds = np.searchsorted(depth[by_depth], np.arange(int(depth.max(initial=0)) + 2))
     for level in range(1, int(depth.max(initial=0)) + 1):
-        v = np.flatnonzero(depth == level)
+        v = np.sort(by_depth[bounds[level]:bounds[level + 1]])
         if v.size == 0:
             continue
         p = parent[v]
@@ -250,13 +264,17 @@ def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains, aspec
     perms = np.empty((0, K), dtype=np.int64)
     if loop.size:
         u, w = i[loop], j[loop]
-        rows_e, rows_k = _slots(np.arange(len(loop)), k_of[u])
-        X1, status = continue_along(kin, centres[u[rows_e]], centres[w[rows_e]], solutions[u[rows_e], rows_k])
-        target = solutions[w[rows_e]]
-        got = _match(robot, X1, target)
-        got = np.where(status == CONVERGED, got, -1)
         perms = np.full((len(loop), K), -1, dtype=np.int64)
-        perms[rows_e, rows_k] = got
+        for start in range(0, len(loop), LOOP_CHUNK):   # in chunks: the rows of a chunk are all in memory
+            part = np.arange(start, min(start + LOOP_CHUNK, len(loop)))
+            rows_e, rows_k = _slots(part, k_of[u[part]])
+            X1, status = continue_along(kin, centres[u[rows_e]], centres[w[rows_e]], solutions[u[rows_e], rows_k])
+            # most loops bring each sheet back to itself: check that first, match the others in full
+            got = np.where(_same(robot, X1, solutions[w[rows_e], rows_k]), rows_k, -1)
+            other = np.flatnonzero(got < 0)
+            if other.size:
+                got[other] = _match(robot, X1[other], solutions[w[rows_e[other]]])
+            perms[rows_e, rows_k] = np.where(status == CONVERGED, got, -1)
         for d_ in np.unique(dom[u]):
             loops[int(d_)] += int((dom[u] == d_).sum())
     union = {d: np.arange(len(sheet_aspect[d])) for d in seeds}
@@ -342,22 +360,31 @@ def _crossing_lines(js: JointSpace, rng: np.random.Generator, per_pair: int, max
     for axis in range(n):
         g = np.moveaxis(cd, axis, -1)                      # lines along the axis, last
         lines = g.reshape(-1, R)
-        li, pos = np.nonzero(lines >= 0)
-        gap = pos[1:] - pos[:-1] - 1
-        k = np.flatnonzero((li[1:] == li[:-1]) & (gap >= 1) & (gap <= max_gap))
-        d1, d2 = lines[li[k], pos[k]], lines[li[k + 1], pos[k + 1]]
+        clean = lines >= 0
+        # a clean cell followed by a mixed one, then the next clean cell within max_gap
+        li, p0 = np.nonzero(clean[:, :-1] & ~clean[:, 1:])
+        gap = np.zeros(len(li), dtype=np.int64)
+        for t in range(2, max_gap + 2):
+            at = p0 + t
+            open_ = (gap == 0) & (at < R)
+            hit = open_.copy()
+            hit[open_] = clean[li[open_], at[open_]]
+            gap[hit] = t - 1
+        k_ok = gap > 0
+        li, p0, gap = li[k_ok], p0[k_ok], gap[k_ok]
+        d1, d2 = lines[li, p0], lines[li, p0 + gap + 1]
         keep = d1 != d2
-        k, d1, d2, gap = k[keep], d1[keep], d2[keep], gap[k[keep]]
-        if k.size == 0:
+        li, p0, d1, d2, gap = li[keep], p0[keep], d1[keep], d2[keep], gap[keep]
+        if li.size == 0:
             continue
         # a few random candidates per pair of domains
         pair = d1.astype(np.int64) * (js.n_domains + 1) + d2
-        order = np.lexsort((rng.random(len(k)), pair))
+        order = np.lexsort((rng.random(len(li)), pair))
         first = np.searchsorted(pair[order], pair[order])
         pick = order[np.arange(len(order)) - first < tries * per_pair]
-        k, d1, d2, gap = k[pick], d1[pick], d2[pick], gap[pick]
-        other = np.array(np.unravel_index(li[k], g.shape[:-1])).T            # (m, n - 1)
-        coords = np.insert(other, axis, pos[k], axis=1)                     # u's coordinates
+        li, p0, d1, d2, gap = li[pick], p0[pick], d1[pick], d2[pick], gap[pick]
+        other = np.array(np.unravel_index(li, g.shape[:-1])).T             # (m, n - 1)
+        coords = np.insert(other, axis, p0, axis=1)                         # u's coordinates
         # the fine cells on the line through the gap: s per mixed coarse cell, band marked -2 past the gap
         local = [s // 2] * n
         line_local = []
@@ -365,7 +392,7 @@ def _crossing_lines(js: JointSpace, rng: np.random.Generator, per_pair: int, max
             local[axis] = t
             line_local.append(np.ravel_multi_index(local, (s,) * n))
         line_local = np.array(line_local)
-        line = np.full((len(k), max_gap * s), -2, dtype=np.int64)
+        line = np.full((len(li), max_gap * s), -2, dtype=np.int64)
         for step in range(1, max_gap + 1):
             inside = step <= gap
             c = coords[inside].copy()

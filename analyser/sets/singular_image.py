@@ -156,6 +156,5 @@ def mark_singular_image(pieces: SingularPieces, lo: np.ndarray, hi: np.ndarray, 
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     if len(pieces) == 0:
         return np.empty(0, dtype=np.int64)
-    axes, zrad, half = zonotope_tests(pieces.z, pieces.G, pieces.r, (hi - lo) / (1 << fine) / 2)
     start = max(0, fine - 4) if start is None else start
-    return mark_zonotopes(pieces.z, axes, zrad, half, lo, hi - lo, fine, start)
+    return mark_zonotopes(pieces.z, pieces.G, pieces.r, lo, hi - lo, fine, start)
