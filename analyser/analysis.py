@@ -5,7 +5,8 @@
     3.1   the reachable joint space Q: the band covering g(S), and the joint-space domains
     4     the characteristic surfaces S_c, with W refined around them
     3.1   the aspects: components of W minus the singular surface
-    5.1   the DKM count of every domain, measured; the sheets of solutions over each domain
+    5.1   the DKM count of every domain, measured; necks where the band cut one domain in two,
+          decided by certified paths; the sheets of solutions over each domain
           (Q side) and the fragments of WA - S_c (W side): the basic regions and components
     5.2   the uniqueness domains
     5     sampled checks of Proposition 1 and Theorems 1 and 2
@@ -29,6 +30,7 @@ from .sets.characteristic import characteristic_surfaces
 from .sets.checks import check_domains
 from .sets.domains import find_domains, kept_domains
 from .sets.jointspace import build_domains
+from .sets.necks import find_necks, join_domains
 from .sets.sampling import dkm_solutions, measure_domains
 from .sets.sheets import carry_sheets
 from .sets.singular_image import mark_singular_image, singular_pieces
@@ -60,8 +62,10 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | None 
         lo_q, hi_q = np.array(robot.joint_limits, dtype=float).T
         fine = o.q_depth(n)
         lo, hi = ws.tree.bounds(ws.may_meet_singular)
-        pieces = singular_pieces(kin, lo, hi, o.band_remainder * (hi_q - lo_q) / (1 << fine), mean_value=o.mean_value)
+        remainder = o.band_remainder * (hi_q - lo_q) / (1 << fine)
+        pieces = singular_pieces(kin, lo, hi, remainder, mean_value=o.mean_value)
         band = mark_singular_image(pieces, lo_q, hi_q, fine)
+        n_pieces = len(pieces)
         js = build_domains(band, lo_q, hi_q, fine)
     with log.step("characteristic surfaces"):
         ws, image_domain = characteristic_surfaces(kin, ws, js, o.depth, o.sc_depth(), o.mean_value,
@@ -72,7 +76,11 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | None 
     with log.step("domain counts"):
         kept = kept_domains(js, o.speck_fraction / 2)   # below half the threshold of the box: specks
         counts = measure_domains(kin, js, kept, aspect_of, len(aspects.aspects), o.count_samples, rng, o.dkm_seed)
-        js = js.with_counts(counts)
+    with log.step("necks"):
+        necks = find_necks(kin, pieces, js, counts, kept, remainder, np.random.default_rng([o.seed, 1]))
+        js, counts = join_domains(js.with_counts(counts), counts, necks.lut)
+        kept = np.unique(necks.lut[kept])
+        del pieces
     with log.step("sheets"):
         seeds = lambda q: _solutions_per_point(kin, q, o.dkm_seed)
         sheets = carry_sheets(kin, js, seeds, kept, aspect_of, o.crossings_per_pair, rng, counts.counts)
@@ -82,7 +90,7 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | None 
         checks = check_domains(kin, ws, js, domains, sheets, o.check_samples, rng, dkm_seed=o.dkm_seed)
     return Analysis(robot=robot, options=o, workspace=ws, aspects=aspects, joint_space=js,
                     image_domain=image_domain, domains=domains, sheets_summary=sheets.summary(),
-                    checks=checks, timings=dict(log.timings), pieces=len(pieces))
+                    checks=checks, timings=dict(log.timings), pieces=n_pieces, necks=necks.summary())
 
 
 def _solutions_per_point(kin, q, dkm_seed):

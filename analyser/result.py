@@ -28,7 +28,7 @@ from .sets.workspace import CLASS_NAMES, Workspace
 
 __all__ = ["Analysis", "FORMAT_VERSION"]
 
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5
 
 # disagreements between the steps that no resolution explains: the analysis contradicts itself
 CONTRADICTIONS = ("regions_differ_from_dkm_count", "sheets_differ_from_dkm_count", "fragment_holds_two_regions",
@@ -54,6 +54,7 @@ class Analysis:
     checks: dict
     timings: dict = field(default_factory=dict)
     pieces: int = 0
+    necks: dict = field(default_factory=dict)
 
     # --- measures -------------------------------------------------------------------------
     def shares(self) -> dict:
@@ -93,6 +94,12 @@ class Analysis:
         for jd in d.joint_domains:
             if jd.solutions and not any(r.domain == jd.id for r in d.regions):
                 out.append(f"D{jd.id} has {jd.solutions} DKM solutions but no basic region")
+        count_of = {jd.id: jd.solutions for jd in d.joint_domains}
+        for k in self.necks.get("joined", []):
+            want = count_of.get(k["into"])
+            if k["dkm_counts_along"] != [want]:
+                out.append(f"neck D{k['domains'][0]}-D{k['domains'][1]}: the DKM counts {k['dkm_counts_along']} along "
+                           f"its certified path, the joined domain D{k['into']} has {want}")
         tiny = [a for a in self.aspects.aspects if a.leaves <= 1]
         if tiny:
             out.append(f"{len(tiny)} aspects of a single leaf: the tree is too coarse")
@@ -142,6 +149,7 @@ class Analysis:
             "uniqueness_lower_bound": list(d.lower_bound),
             "uniqueness_exact": list(d.exact),
             "fragments": {"labelled": d.fragments, "joined_by_continuation": dict(d.joined)},
+            "necks": self.necks,
             "sheets": self.sheets_summary,
             "disagreements": list(d.disagreements),
             "notes": self.notes(),
@@ -189,6 +197,15 @@ class Analysis:
                 f"  <- {'+'.join(map(str, jd.regions_per_aspect))} regions"
             lines.append(f"  D{jd.id}: {jd.solutions} solutions ({' + '.join(map(str, jd.solutions_per_aspect))} "
                          f"by aspect), {len(jd.regions)} basic regions, volume {jd.volume:.4g}{mark}")
+        nk = self.necks
+        if nk.get("pairs_tried"):
+            joined_txt = "; ".join(f"D{a} and D{b} (ids before the join) into D{k['into']}, by a path from "
+                                   f"({', '.join(f'{v:.4g}' for v in k['start'])}) to "
+                                   f"({', '.join(f'{v:.4g}' for v in k['end'])})"
+                                   for k in nk["joined"] for a, b in [k["domains"]])
+            lines.append(f"necks: {nk['pairs_tried']} pairs of domains with equal counts close across the band, "
+                         f"{nk['segments_tried']} segments tried; {len(nk['joined'])} joined by a certified path"
+                         + (f": {joined_txt}" if joined_txt else ""))
         per_aspect = [sum(1 for x in d.regions if x.aspect == a.id) for a in self.aspects.aspects]
         joined = sum(d.joined.values())
         lines.append(f"basic regions: {len(d.regions)} ({' + '.join(map(str, per_aspect))} by aspect), from the sheets "
@@ -231,7 +248,8 @@ class Analysis:
         save_npz_atomic(folder / "analysis.npz", **arrays)
         meta = {"format": FORMAT_VERSION, "robot": self.robot.name, "robot_fingerprint": self.robot.fingerprint(),
                 "options": asdict(self.options), **self.aspects.to_json(), "domains": self.domains.to_json(),
-                "sheets": self.sheets_summary, "checks": self.checks, "timings": self.timings, "pieces": self.pieces}
+                "sheets": self.sheets_summary, "checks": self.checks, "timings": self.timings, "pieces": self.pieces,
+                "necks": self.necks}
         atomic_write_json(folder / "analysis.json", meta)
 
     @classmethod
@@ -260,7 +278,7 @@ class Analysis:
                        aspects=Aspects.from_saved(data, meta), joint_space=JointSpace.from_arrays(data),
                        image_domain=np.asarray(data["image_domain"]), domains=Domains.from_saved(data, meta["domains"]),
                        sheets_summary=meta["sheets"], checks=meta["checks"], timings=meta.get("timings", {}),
-                       pieces=meta.get("pieces", 0))
+                       pieces=meta.get("pieces", 0), necks=meta.get("necks", {}))
 
 
 def _aspect_json(a) -> dict:

@@ -16,6 +16,7 @@ from analyser.sets.characteristic import characteristic_surfaces
 from analyser.sets.checks import check_domains
 from analyser.sets.domains import find_domains, kept_domains
 from analyser.sets.jointspace import build_domains
+from analyser.sets.necks import find_necks, join_domains
 from analyser.sets.sampling import dkm_solutions, measure_domains
 from analyser.sets.sheets import carry_sheets
 from analyser.sets.singular_image import mark_singular_image, singular_pieces
@@ -30,7 +31,8 @@ print(f"W: {len(ws.tree):,} leaves, volume {ws.volume():.1f}, {len(ws.singular):
 jlo, jhi = np.array(kin.robot.joint_limits).T                       # 3.1: the band over g(S), the domains
 fine = depth + 3
 lo, hi = ws.tree.bounds(ws.may_meet_singular)
-pieces = singular_pieces(kin, lo, hi, 0.15 * (jhi - jlo) / (1 << fine))
+remainder = 0.15 * (jhi - jlo) / (1 << fine)
+pieces = singular_pieces(kin, lo, hi, remainder)
 js = build_domains(mark_singular_image(pieces, jlo, jhi, fine), jlo, jhi, fine)
 print(f"Q: {len(pieces):,} pieces of S cover g(S) with {js.band_cells:,} cells; {js.n_domains} components")
 
@@ -41,7 +43,10 @@ print(f"aspects: {[round(a.volume, 1) for a in aspects.aspects]}")
 aspect_of = lambda X: aspects.of_leaves(ws.tree.locate(X))              # 5.1: counts, sheets, regions
 kept = kept_domains(js, 5e-5)
 counts = measure_domains(kin, js, kept, aspect_of, len(aspects.aspects), 3, rng)
-js = js.with_counts(counts)
+necks = find_necks(kin, pieces, js, counts, kept, remainder, rng)     # where the band cut a domain
+js, counts = join_domains(js.with_counts(counts), counts, necks.lut)
+kept = np.unique(necks.lut[kept])
+print(f"necks: {len(necks.necks)} joined by a certified path, of {necks.pairs} pairs tried")
 seeds = lambda q: [s.poses[s.owner == i] for s in [dkm_solutions(kin, q)] for i in range(len(q))]
 sheets = carry_sheets(kin, js, seeds, kept, aspect_of, rng=rng)
 domains = find_domains(kin, ws, aspects, image_domain, js, counts, sheets)

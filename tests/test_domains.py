@@ -67,22 +67,90 @@ def test_rpr2_one_region_per_aspect(rpr2):
 
 
 def test_rpr3_inventory(rpr3_default):
-    """The paper's structure, measured: one 2-solution domain, four 4-solution domains and one
+    """The paper's structure, measured: one 2-solution domain, three 4-solution domains and one
     6-solution domain (plus the two components of the joint box outside Q); as many regions per
-    aspect as DKM solutions per aspect in every domain above 0.01 % of Q; 24 basic regions and
-    6 uniqueness domains, 3 per aspect, meeting their lower bound."""
+    aspect as DKM solutions per aspect in every domain above 0.01 % of Q; 20 basic regions and
+    6 uniqueness domains, 3 per aspect, meeting their lower bound. The band cuts one 4-solution
+    domain in two near the limit rho1 = 10 (a thin 6-solution sliver ends there): a certified path
+    joins them (see test_rpr3_neck_is_a_path_of_constant_count); without it, 24 regions."""
     a = rpr3_default
     d = a.domains
     by_count = sorted(j.solutions for j in d.joint_domains)
-    assert by_count == [0, 0, 2, 4, 4, 4, 4, 6]
+    assert by_count == [0, 0, 2, 4, 4, 4, 6]
     q_volume = a.joint_space.reachable_volume()
     for j in d.joint_domains:
         assert j.volume >= 1e-4 * q_volume
         assert j.regions_per_aspect == j.solutions_per_aspect           # both measured, neither forced
         assert sum(j.solutions_per_aspect) == j.solutions and j.count_disagreements == 0
-    assert len(d.regions) == 24 and sum(r.aspect == 0 for r in d.regions) == 12
+    assert len(d.regions) == 20 and sum(r.aspect == 0 for r in d.regions) == 10
     assert len(d.uniqueness_domains) == 6 and d.lower_bound == (3, 3) and d.exact == (True, True)
     assert sum(u.aspect == 0 for u in d.uniqueness_domains) == 3
+
+
+def test_rpr3_neck_is_a_path_of_constant_count(rpr3, rpr3_default):
+    """The neck the analysis joined, checked by the DKM alone: its segment lies in the joined
+    domain at both ends, and the DKM count is the domain's at 2,001 joint vectors along it (a path
+    across g(S) would change it by 2). The other pairs of 4-solution domains are not joined."""
+    from analyser.sets.sampling import dkm_solutions
+    a = rpr3_default
+    necks = a.necks["joined"]
+    assert len(necks) == 1 and a.necks["pairs_not_certified"]
+    k = necks[0]
+    start, end = np.array(k["start"]), np.array(k["end"])
+    assert a.joint_space.locate(np.array([start, end])).tolist() == [k["into"]] * 2
+    count = {j.id: j.solutions for j in a.domains.joint_domains}[k["into"]]
+    along = start + np.linspace(0, 1, 2001)[:, None] * (end - start)
+    assert (dkm_solutions(rpr3, along).counts == count).all()
+    assert k["dkm_counts_along"] == [count]
+
+
+def test_a_band_that_cuts_a_domain_is_crossed_by_certified_paths(rpr2):
+    """A slab of band cells laid across the joint box (no singular value there) cuts rpr2's
+    domain in two; the neck search certifies segments across the slab and joins the halves back:
+    the same domains with solutions as without the slab, and every join crosses the slab."""
+    from analyser.sets.aspects import find_aspects
+    from analyser.sets.jointspace import build_domains
+    from analyser.sets.necks import find_necks, join_domains
+    from analyser.sets.sampling import measure_domains
+    from analyser.sets.singular_image import mark_singular_image, singular_pieces
+    from analyser.sets.tree import morton
+    from analyser.sets.workspace import build_workspace
+    from analyser.sets.domains import kept_domains
+
+    rng = np.random.default_rng(0)
+    ws = build_workspace(rpr2, 6, singular_depth=8)
+    aspects = find_aspects(ws)
+    aspect_of = lambda X: aspects.of_leaves(ws.tree.locate(X))
+    jlo, jhi = np.array(rpr2.robot.joint_limits, dtype=float).T
+    fine = 9
+    target = 0.15 * (jhi - jlo) / (1 << fine)
+    lo, hi = ws.tree.bounds(ws.may_meet_singular)
+    pieces = singular_pieces(rpr2, lo, hi, target)
+    band = mark_singular_image(pieces, jlo, jhi, fine)
+
+    def with_solutions(js):
+        kept = kept_domains(js, 5e-5)
+        counts = measure_domains(rpr2, js, kept, aspect_of, len(aspects.aspects), 3, rng)
+        return kept, counts, sorted(int(counts.counts[d]) for d in kept if counts.counts[d] > 0)
+
+    plain = build_domains(band, jlo, jhi, fine)
+    res = 1 << fine
+    col = res // 2 + 3
+    slab = np.array([[c, j] for c in (col, col + 1) for j in range(res)])
+    cut = build_domains(np.union1d(band, morton(slab, fine)), jlo, jhi, fine)
+    _, _, want = with_solutions(plain)
+    kept, counts, before = with_solutions(cut)
+    assert len(before) > len(want)                      # the slab did cut a domain with solutions
+    search = find_necks(rpr2, pieces, cut, counts, kept, target, rng)
+    joined, joined_counts = join_domains(cut.with_counts(counts), counts, search.lut)
+    kept2 = np.unique(search.lut[kept])
+    assert sorted(int(joined_counts.counts[d]) for d in kept2 if joined_counts.counts[d] > 0) == want
+    w = (jhi - jlo) / res
+    x_slab = jlo[0] + np.array([col, col + 2]) * w[0]
+    for k in search.necks:
+        xs = sorted((k.start[0], k.end[0]))
+        assert xs[0] < x_slab[0] and xs[1] > x_slab[1]    # across the slab
+        assert k.dkm_counts == (int(counts.counts[k.domains[0]]),)
 
 
 def test_rpr3_shares(rpr3_default):

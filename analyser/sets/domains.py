@@ -241,15 +241,16 @@ def _grow(territory: np.ndarray, i: np.ndarray, j: np.ndarray, free: np.ndarray)
 
 
 def territories(region: np.ndarray, asp: np.ndarray, ws: Workspace):
-    """Every leaf of an aspect goes to the nearest region of that aspect; returns the territories
-    and the pairs of regions whose territories touch (each pair once, sorted)."""
+    """Every leaf of an aspect goes to the nearest region of that aspect; returns the territories,
+    the pairs of regions whose territories touch (each pair once, sorted) and the leaf faces
+    where each pair touches."""
     i, j, _ = ws.tree.adjacency()
     same_aspect = asp[i] == asp[j]
     terr = _grow(region, i[same_aspect], j[same_aspect], asp >= 0)
     a, b = terr[i], terr[j]
     touch = same_aspect & (a >= 0) & (b >= 0) & (a != b)
-    pairs = np.unique(np.sort(np.stack([a[touch], b[touch]], axis=1), axis=1), axis=0)
-    return terr, tuple((int(p), int(q)) for p, q in pairs)
+    pairs, faces = np.unique(np.sort(np.stack([a[touch], b[touch]], axis=1), axis=1), axis=0, return_counts=True)
+    return terr, tuple((int(p), int(q)) for p, q in pairs), {(int(p), int(q)): int(f) for (p, q), f in zip(pairs, faces)}
 
 
 # --- the inventory ------------------------------------------------------------------------
@@ -340,7 +341,7 @@ def find_domains(kin: Kinematics, ws: Workspace, aspects: Aspects, image_domain:
             disagreements.append({"kind": "fragment_holds_two_regions", "domain": d, "volume": float(f_vol[f]),
                                   "regions": sorted(labels)})
     region = np.where(frag >= 0, lookup(f_region, frag), -1)
-    territory, w_adjacency = territories(region, aspects.label, ws)
+    territory, w_adjacency, contact = territories(region, aspects.label, ws)
     r_vol = np.bincount(region[region >= 0], weights=vol[region >= 0], minlength=len(region_key))
     r_leaves = np.bincount(region[region >= 0], minlength=len(region_key))
     r_frags = np.bincount(f_region[f_region >= 0], minlength=len(region_key))
@@ -381,7 +382,8 @@ def find_domains(kin: Kinematics, ws: Workspace, aspects: Aspects, image_domain:
     if q_only:
         disagreements.append({"kind": "adjacency_only_on_q_side", "pairs": [list(p) for p in q_only]})
     if w_only:
-        disagreements.append({"kind": "adjacency_only_on_w_side", "pairs": [list(p) for p in w_only]})
+        disagreements.append({"kind": "adjacency_only_on_w_side", "pairs": [list(p) for p in w_only],
+                              "faces": [contact[p] for p in w_only]})
     for d, u, v, perm in sheets.nontrivial:
         disagreements.append({"kind": "loop_permutes_sheets", "domain": d, "permutation": perm})
     for d, s_, aspects_seen in sheets.mixed_aspects:

@@ -141,16 +141,6 @@ static void piece(int n, int A, const double* z, const double* ax, const double*
   }
 }
 
-int mark(int n, long long P, int A, const double* z, const double* ax, const double* zr,
-         const long long* a, const long long* b, const double* lo, const double* span,
-         int start, int fine, uint64_t* bm, int nthreads) {
-  long long p;
-  #pragma omp parallel for num_threads(nthreads) schedule(dynamic, 64)
-  for (p = 0; p < P; ++p)
-    piece(n, A, z + p * n, ax + p * A * n, zr + p * A, lo, span, start, fine, a + p * n, b + p * n, bm);
-  return 0;
-}
-
 /* the fine cells of one block met by a zonotope: descend from the block's cell (level L, coords c)
    to the fine level; returns the domain they all hold, -1 if one is in the band or two differ,
    -3 if none is met; `seen` carries the domain found so far (-3: none yet) */
@@ -450,9 +440,6 @@ def _library():
     lib = compile_c(SOURCE, "raster")
     if lib is None:
         return None
-    lib.mark.restype = ctypes.c_int
-    lib.mark.argtypes = [ctypes.c_int, ctypes.c_longlong, ctypes.c_int] + [ctypes.c_void_p] * 7 \
-        + [ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_int]
     lib.domains.restype = ctypes.c_int
     lib.domains.argtypes = [ctypes.c_int, ctypes.c_longlong] + [ctypes.c_void_p] * 5 \
         + [ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong,

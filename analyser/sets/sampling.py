@@ -8,11 +8,7 @@ joint vectors; they do it here, the same way:
   owner and the count per joint vector;
 - `sample_domains(js, domains, per_domain, rng)`: joint vectors uniform in each joint-space
   domain, and `measure_domains`, the DKM count of every domain measured at them (in total and
-  per aspect);
-- `pick_cells(label, wanted, per_label, rng)`: random cells of each labelled set of cells
-  (components of a grid), ``per_label`` of each, in one vectorised draw;
-- `sample_away_from_singular_image(js, count, margin, rng)`: joint vectors uniform over the
-  domains, clear of the band around g(S), for the checks.
+  per aspect).
 """
 
 from __future__ import annotations
@@ -20,14 +16,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from ..numerics.dkm import DKMBatch, solve_dkm
 from ..numerics.kinematics import Kinematics
 from .graph import lookup
 
-__all__ = ["CountedSolutions", "dkm_solutions", "sample_domains", "DomainCounts", "measure_domains",
-           "pick_cells", "sample_away_from_singular_image"]
+__all__ = ["CountedSolutions", "dkm_solutions", "sample_domains", "DomainCounts", "measure_domains"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,37 +156,3 @@ def measure_domains(kinematics: Kinematics, js, domains: np.ndarray, aspect_of_p
         unplaced_d[d] = unplaced[k, :per_domain].sum()
         disagree[d] = (c[k] != counts[d]).sum()
     return DomainCounts(counts=counts, per_aspect=per, unplaced=unplaced_d, disagreements=disagree)
-
-
-def pick_cells(label: np.ndarray, wanted: np.ndarray, per_label: int, rng: np.random.Generator) -> np.ndarray:
-    """(len(wanted), per_label) random cell indices of each label in ``wanted``, with replacement.
-
-    ``label`` (cells,) holds a label per cell (negative: none); each wanted label must occur.
-    """
-    order = np.argsort(label, kind="stable")
-    sorted_labels = label[order]
-    starts = np.searchsorted(sorted_labels, wanted)
-    sizes = np.searchsorted(sorted_labels, wanted, side="right") - starts
-    if (sizes == 0).any():
-        raise ValueError("pick_cells: a wanted label has no cell")
-    return order[starts[:, None] + (rng.random((len(wanted), per_label)) * sizes[:, None]).astype(np.int64)]
-
-
-def sample_away_from_singular_image(js: JointSpace, count: int, margin: int, rng: np.random.Generator):
-    """``count`` random joint vectors, uniform over the domains with solutions less ``margin`` joint
-    cells around the band of g(S). Returns the joint vectors (count, n) and their domain.
-    """
-    shape = js.grid.shape
-    comp = js.cell_domain.reshape(shape)
-    band = comp < 0
-    if margin > 0:
-        band = ndimage.binary_dilation(band, structure=np.ones((3,) * len(shape), dtype=bool), iterations=margin)
-    ok = ~band & (comp >= 0)
-    ok &= lookup(js.counts, comp, 0) > 0
-    cells = np.flatnonzero(ok.ravel())
-    if cells.size == 0:
-        return np.empty((0, len(shape))), np.empty(0, dtype=np.int64)
-    pick = rng.choice(cells, size=count, replace=True)
-    idx = np.stack(np.unravel_index(pick, shape), axis=1)
-    q = js.grid.lo + (idx + rng.random(idx.shape)) * js.grid.width
-    return q, js.cell_domain[pick].astype(np.int64)

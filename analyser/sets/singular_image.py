@@ -40,11 +40,15 @@ class SingularPieces:
     """Affine enclosures of g over pieces of S: g(piece) ⊂ {z + G v : |v| <= 1} ⊕ [-r, r].
 
     z : (P, n) centres g(c); G : (P, n, n) generators (column j: M e_j h_j); r : (P, n).
+    lo, hi : (P, n) the pose box of each piece; source : (P,) the input box it was cut from.
     evaluations : interval evaluations spent cutting them.
     """
     z: np.ndarray
     G: np.ndarray
     r: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    source: np.ndarray
     evaluations: int
 
     def __len__(self) -> int:
@@ -84,7 +88,8 @@ def singular_pieces(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray, targ
     jac = kinematics.g_jacobian_enclosure()
     qlo, qhi = np.array(robot.joint_limits, dtype=float).T
     lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
-    out_c, out_h, out_M, out_R = [], [], [], []
+    src = np.arange(len(lo))
+    out_c, out_h, out_M, out_R, out_lo, out_hi, out_src = [], [], [], [], [], [], []
     evaluations = 0
     for it in range(max_splits + 1):
         if len(lo) == 0:
@@ -92,7 +97,7 @@ def singular_pieces(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray, targ
         L, H = enclose(lo, hi)
         evaluations += len(lo)
         keep = (L[:, n] <= 0) & (H[:, n] >= 0) & np.all((H[:, :n] >= qlo) & (L[:, :n] <= qhi), axis=1)
-        lo, hi, L, H = lo[keep], hi[keep], L[keep], H[keep]
+        lo, hi, L, H, src = lo[keep], hi[keep], L[keep], H[keep], src[keep]
         JL, JH = jac(lo, hi)
         JL, JH = JL.reshape(-1, n, n), JH.reshape(-1, n, n)
         h = (hi - lo) / 2
@@ -109,6 +114,8 @@ def singular_pieces(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray, targ
             out_h.append(np.zeros((box.sum(), n)))
             out_M.append(np.zeros((box.sum(), n, n)))
             out_R.append((H[box, :n] - L[box, :n]) / 2 * (1 + 1e-12) + 1e-12 * (1 + np.abs(H[box, :n])))
+            out_lo.append(lo[box]), out_hi.append(hi[box]), out_src.append(src[box])
+        out_lo.append(lo[done]), out_hi.append(hi[done]), out_src.append(src[done])
         c = (lo[done] + hi[done]) / 2
         out_c.append(kinematics.g(c) if len(c) else np.empty((0, n)))
         out_h.append(h[done])
@@ -116,7 +123,7 @@ def singular_pieces(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray, targ
         out_R.append(r[done] + 1e-12 * (1 + np.abs(out_c[-1])))   # the rounding of g(c)
         if it == max_splits:
             break
-        lo, hi, h, contrib, finite = lo[~done], hi[~done], h[~done], contrib[~done], finite[~done]
+        lo, hi, h, contrib, finite, src = lo[~done], hi[~done], h[~done], contrib[~done], finite[~done], src[~done]
         if len(lo) == 0:
             break
         # split along the axis whose column widens the remainder most (the widest where unbounded)
@@ -128,12 +135,17 @@ def singular_pieces(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray, targ
         lo2, hi2 = lo.copy(), hi.copy()
         hi[rows, axis] = mid
         lo2[rows, axis] = mid
-        lo, hi = np.concatenate([lo, lo2]), np.concatenate([hi, hi2])
+        lo, hi, src = np.concatenate([lo, lo2]), np.concatenate([hi, hi2]), np.concatenate([src, src])
+    if not out_c:
+        e = np.empty((0, n))
+        return SingularPieces(z=e, G=np.empty((0, n, n)), r=e, lo=e, hi=e, source=np.empty(0, dtype=np.int64),
+                              evaluations=evaluations)
     c = np.concatenate(out_c)
     h = np.concatenate(out_h)
     M = np.concatenate(out_M)
     r = np.concatenate(out_R)
-    return SingularPieces(z=c, G=M * h[:, None, :], r=r, evaluations=evaluations)
+    return SingularPieces(z=c, G=M * h[:, None, :], r=r, lo=np.concatenate(out_lo), hi=np.concatenate(out_hi),
+                          source=np.concatenate(out_src), evaluations=evaluations)
 
 
 def zonotope_tests(z: np.ndarray, G: np.ndarray, r: np.ndarray, cell: np.ndarray):
