@@ -125,10 +125,10 @@ def test_piecewise_takes_decided_branches_and_the_hull_of_undecided_ones():
 
 def test_the_centred_form_is_dropped_where_values_may_jump():
     a = sp.Symbol("a")   # not declared real: sympy's derivative of Abs(a) holds re, im
-    assert centred_form_applies([sp.cos(sp.atan2(y, x)), sp.sin(2 * sp.atan2(y, x) - sp.acos(x)), sp.Abs(x) * y,
-                                 sp.Max(x, y), sp.sqrt(3) * sp.Piecewise((1, sp.pi > 3), (0, True))])
+    assert all(centred_form_applies([sp.cos(sp.atan2(y, x)), sp.sin(2 * sp.atan2(y, x) - sp.acos(x)), sp.Abs(x) * y,
+                                 sp.Max(x, y), sp.sqrt(3) * sp.Piecewise((1, sp.pi > 3), (0, True))]))
     for e in (sp.atan2(y, x), sp.atan2(y, x) * x, sp.Piecewise((x, x > 0), (1, True)), sp.sign(x), sp.Abs(a)):
-        assert not centred_form_applies([x, e])
+        assert centred_form_applies([x, e]) == (True, False)
     f, g = IntervalFunction([sp.atan2(y, x)], [x, y], mean_value=True), IntervalFunction(
         [sp.cos(sp.atan2(y, x)) * x], [x, y], mean_value=True)
     assert not f.mean_value and g.mean_value

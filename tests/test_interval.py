@@ -35,6 +35,9 @@ JUMPS = [sp.atan2(y, x), sp.atan2(x - 1, y + 0.5), sp.atan2(-y, -x) + sp.sqrt(3)
          sp.Piecewise((sp.acos(x / 5), sp.Abs(x) < 5), (sp.pi / 2, True)),
          sp.Piecewise((x, x > 0), (y, y > 0)),   # NaN where no condition holds
          sp.sign(x - y) + sp.Heaviside(y)]
+# one function holding both: each output keeps or drops the centred form on its own
+MIXED = [e for pair in zip(ELEMENTARY, JUMPS) for e in pair] + ELEMENTARY[len(JUMPS):]
+EXPRESSIONS = {"elementary": ELEMENTARY, "jumps": JUMPS, "mixed": MIXED}
 
 boxes = st.tuples(st.floats(-7, 7), st.floats(-4, 4), st.floats(0, 3), st.floats(0, 3))
 
@@ -68,11 +71,10 @@ _FUNCTIONS: dict = {}
 
 
 def _function(name, mean_value, compiled):
-    """The IntervalFunction of ELEMENTARY or JUMPS, built once per test session."""
+    """The IntervalFunction of ELEMENTARY, JUMPS or both interleaved, built once per test session."""
     key = (name, mean_value, compiled)
     if key not in _FUNCTIONS:
-        _FUNCTIONS[key] = IntervalFunction(ELEMENTARY if name == "elementary" else JUMPS, [x, y],
-                                           mean_value=mean_value, compiled=compiled)
+        _FUNCTIONS[key] = IntervalFunction(EXPRESSIONS[name], [x, y], mean_value=mean_value, compiled=compiled)
     return _FUNCTIONS[key]
 
 
@@ -89,9 +91,9 @@ def _function(name, mean_value, compiled):
 @example((0.5, 0.5, 0.0, 0.0))     # a point box
 def test_elementary_functions_are_enclosed(box):
     cx, cy, wx, wy = box
-    for name, exprs in (("elementary", ELEMENTARY), ("jumps", JUMPS)):
+    for name, exprs in EXPRESSIONS.items():
         lo, hi = np.array([cx, cy]), np.array([cx + wx, cy + wy])
-        if name == "elementary" and lo[0] <= 0 <= hi[0]:   # x**-2 is unbounded there: the enclosure says so
+        if name != "jumps" and lo[0] <= 0 <= hi[0]:   # x**-2 is unbounded there: the enclosure says so
             lo[0], hi[0] = 0.1, 0.2 + wx
         down, up = _samples(exprs, [x, y], lo, hi)
         real = ~np.isnan(down)
@@ -100,7 +102,8 @@ def test_elementary_functions_are_enclosed(box):
             for compiled in (True, False):
                 f = _function(name, mean_value, compiled)
                 assert f.backend == ("c" if compiled else "numpy")
-                assert f.mean_value == (mean_value and name == "elementary")   # dropped where values jump
+                # the centred form is dropped for the outputs whose values may jump, kept for the others
+                assert f.centred == tuple(mean_value and e not in JUMPS for e in exprs)
                 L, H = f(lo[None], hi[None])
                 assert np.all(~real | ((up >= L[0]) & (down <= H[0]))), (name, mean_value, compiled)
                 enclosures.append((L, H))
@@ -108,6 +111,21 @@ def test_elementary_functions_are_enclosed(box):
             scale = 1 + np.nan_to_num(np.maximum(np.abs(ln), np.abs(hn)), posinf=0)
             np.testing.assert_allclose(lc, ln, rtol=1e-13, atol=1e-13 * scale.max())
             np.testing.assert_allclose(hc, hn, rtol=1e-13, atol=1e-13 * scale.max())
+
+
+def test_each_output_keeps_its_own_form():
+    """An output of a function that holds jumps too gets the enclosure it gets alone (centred or
+    natural), in C and in numpy: the centred form is decided per output, not per function."""
+    lo = np.array([[0.3, -2.0], [1.0, 0.5], [2.5, -1.0], [-3.0, 1.5]])
+    hi = lo + np.array([[0.2, 0.1], [0.05, 0.3], [0.5, 0.5], [0.01, 0.02]])
+    order = [ELEMENTARY.index(e) if e in ELEMENTARY else len(ELEMENTARY) + JUMPS.index(e) for e in MIXED]
+    for compiled in (True, False):
+        L, H = _function("mixed", True, compiled)(lo, hi)
+        alone = [_function(name, True, compiled)(lo, hi) for name in ("elementary", "jumps")]
+        np.testing.assert_allclose(L, np.hstack([a[0] for a in alone])[:, order], rtol=1e-13)
+        np.testing.assert_allclose(H, np.hstack([a[1] for a in alone])[:, order], rtol=1e-13)
+    natural = _function("elementary", False, True)(lo, hi)
+    assert np.any(alone[0][1] - alone[0][0] < 0.9 * (natural[1] - natural[0]))   # the centred form helps
 
 
 def test_trigonometric_extrema_and_even_powers():

@@ -37,7 +37,8 @@ class IntervalFunction:
     """Enclosures of ``exprs`` over boxes of ``symbols``: call with lo, hi of shape (N, k).
 
     ``backend`` says which evaluates ("c" or "numpy"); ``compiled=False`` forces numpy.
-    ``mean_value`` is dropped for expressions that may jump (`expression_facts.centred_form_applies`).
+    ``mean_value`` is dropped for the expressions that may jump (`expression_facts.centred_form_applies`):
+    ``centred[j]`` says whether output j has it.
     ``key`` (the robot's fingerprint, the expressions' role, the generator's version) lets
     a cached compiled library be loaded without the symbolic work of writing its source.
     """
@@ -49,8 +50,9 @@ class IntervalFunction:
         self.exprs = tuple(sp.sympify(e) for e in exprs)
         check_supported(self.exprs)  # on the expressions as written, before cse names their parts
         # the centred form holds for continuous expressions only (atan2 across its cut, a Piecewise
-        # at a switch jump): for others, the natural form alone
-        self.mean_value = mean_value and centred_form_applies(self.exprs)
+        # at a switch jump): those that may jump keep the natural form alone, the others gain it
+        self.centred = centred_form_applies(self.exprs) if mean_value else (False,) * len(self.exprs)
+        self.mean_value = any(self.centred)
         self._c = compile_intervals(self, key) if compiled else None
         self.backend = "numpy" if self._c is None else "c"
 
@@ -60,8 +62,8 @@ class IntervalFunction:
 
     @cached_property
     def gradients(self) -> tuple:
-        """d expr_j / d symbol_i, row-major (j, i), for the centred form."""
-        return tuple(sp.diff(e, s) for e in self.exprs for s in self.symbols) if self.mean_value else ()
+        """d expr_j / d symbol_i, row-major (j, i), for the outputs with the centred form."""
+        return tuple(sp.diff(e, s) for e, c in zip(self.exprs, self.centred) if c for s in self.symbols)
 
     @cached_property
     def plan(self):
@@ -93,9 +95,12 @@ class IntervalFunction:
         g_lo, g_hi = evaluate_plan(self.gradient_plan, self.symbols, lo, hi)
         k = len(self.symbols)
         d = (_down(lo - c), _up(hi - c))
-        for j in range(len(self.exprs)):
+        rows = [j for j, centred in enumerate(self.centred) if centred]
+        for j in set(range(len(self.exprs))) - set(rows):  # no centred form: no bound from it
+            f_lo[:, j], f_hi[:, j] = -np.inf, np.inf
+        for row, j in enumerate(rows):
             for i in range(k):
-                t = _mul((g_lo[:, j * k + i], g_hi[:, j * k + i]), (d[0][:, i], d[1][:, i]))
+                t = _mul((g_lo[:, row * k + i], g_hi[:, row * k + i]), (d[0][:, i], d[1][:, i]))
                 f_lo[:, j], f_hi[:, j] = _add((f_lo[:, j], f_hi[:, j]), t)
         return f_lo, f_hi
 

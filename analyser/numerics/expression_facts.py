@@ -3,7 +3,7 @@
 - `domain_conditions(exprs)`: expressions c_j >= 0 exactly where every expression is real (the
   radicands of square roots, 1 - a^2 for acos(a) and asin(a), the argument of log): where
   an IKM branch is defined, so where a leg can reach.
-- `centred_form_applies(exprs)`: False where an expression may jump (a bare atan2 at its cut,
+- `centred_form_applies(exprs)`: per expression, False where it may jump (a bare atan2 at its cut,
   Piecewise, sign): the mean-value form assumes continuity and would then be unsound.
 """
 
@@ -104,10 +104,10 @@ def _jumps(e, memo) -> int:
     return out
 
 
-def centred_form_applies(exprs) -> bool:
-    """Whether the centred form f(c) + grad f(box) . (box - c) encloses every expression: they must
+def centred_form_applies(exprs) -> tuple[bool, ...]:
+    """Per expression, whether the centred form f(c) + grad f(box) . (box - c) encloses it: it must
     be continuous (atan2 is not across its branch cut, unless only its sine, cosine or tangent
-    is taken; a Piecewise may jump at its switches; sign, Heaviside do) and their gradients of
+    is taken; a Piecewise may jump at its switches; sign, Heaviside do) and its gradient made of
     functions the walk evaluates."""
     memo: dict = {}
-    return all(_jumps(sp.sympify(e), memo) <= 0 for e in exprs)
+    return tuple(_jumps(sp.sympify(e), memo) <= 0 for e in exprs)

@@ -259,10 +259,14 @@ def source(f) -> str:
         head += [f"    double c{i} = 0.5 * (lo[r * {k} + {i}] + hi[r * {k} + {i}]);" for i in range(k)]
         head += [f"    I p{i} = iv(c{i}, c{i}); I d{i} = iv(DN(x{i}.l - c{i}), UP(x{i}.h - c{i}));" for i in range(k)]
         centre = _emit_plan(ops, f.plan, {s: f"p{i}" for i, s in enumerate(f.symbols)})
+        rows = iter(range(m))
         for j in range(m):
-            acc = centre[j]
+            if not f.centred[j]:  # an output that may jump: the natural form alone
+                tail.append(f"    olo[r * {m} + {j}] = {outs[j]}.l; ohi[r * {m} + {j}] = {outs[j]}.h;")
+                continue
+            row, acc = next(rows), centre[j]
             for i in range(k):
-                acc = ops.add(acc, ops.mul(grads[j * k + i], f"d{i}"))
+                acc = ops.add(acc, ops.mul(grads[row * k + i], f"d{i}"))
             tail.append(f"    olo[r * {m} + {j}] = fmax({outs[j]}.l, {acc}.l);"
                         f" ohi[r * {m} + {j}] = fmin({outs[j]}.h, {acc}.h);")
     else:
