@@ -209,20 +209,56 @@ def test_two_assembly_modes_on_either_side_of_the_aligned_distal_links(kin, rand
     P = (E1 + E2) / 2
     assert np.max(np.abs(kin.det_A(q_s, P))) < 1e-9 * 4 * L2**2     # |det A| <= 4 l2^2 everywhere
 
+def aspects_on_a_grid(mode, n=1200) -> list[tuple[int, float]]:
+    """(side, area) of the connected components of W minus the aligned distal links, on an n x n
+    grid of the pose box, largest first: W from the closed-form IKM, the side of P with respect
+    to the line E1 E2 (the sign of det A, up to one sign for the whole robot)."""
+    from scipy import ndimage
+
+    xs, ys = (np.linspace(POSE_BOX[0, i], POSE_BOX[1, i], n) for i in range(2))
+    X = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+    q = closed_form_ikm(X, mode)
+    inside = ~np.isnan(q).any(axis=1)
+    E1, E2 = elbows(np.nan_to_num(q))
+    side = np.where(inside, np.sign(cross(E2 - E1, X - E1)), 0).reshape(n, n)
+    cell = (xs[1] - xs[0]) * (ys[1] - ys[0])
+    out = []
+    for sign in (1, -1):
+        label, count = ndimage.label(side == sign)
+        out += [(sign, float(a) * cell) for a in np.bincount(label.ravel())[1:]]
+    return sorted(out, key=lambda c: -c[1])
+
+
+def test_the_aspects_are_the_components_found_on_a_fine_grid(analyses):
+    """Working modes 1 and 2 have a third aspect, a thin sliver of about 1.5 along the far reach
+    (y near -21 or +21), apart from the two large ones; modes 0 and 3 have two. The analysis
+    finds each component of the grid above its speck size, with the grid's sides, and the large
+    ones with their areas (the sliver is thinner than a leaf at depth 7: found, not measured)."""
+    for a in analyses:
+        mode = MODES[a.robot.mode]
+        threshold = 1e-4 * a.workspace.volume()   # find_aspects' speck size
+        grid = [c for c in aspects_on_a_grid(mode) if c[1] > threshold]
+        found = sorted(a.aspects.aspects, key=lambda c: -c.volume)
+        assert len(found) == len(grid) == (3 if mode in ((0, 1), (1, 0)) else 2), (mode, grid, found)
+        orientation = found[0].sign * grid[0][0]   # det A's sign against the side of E1 E2
+        assert [c.sign for c in found] == [orientation * g[0] for g in grid], (mode, grid, found)
+        for c, g in zip(found[:2], grid[:2]):
+            assert c.volume == pytest.approx(g[1], rel=0.1), (mode, grid, found)
+
+
 def test_each_aspect_holds_at_most_one_solution_of_a_joint_vector(analyses):
     """The analysis finds the same: in every working mode, no domain has more than two solutions
-    or more than one in an aspect; over the domains with two, one lies in each aspect; so the
+    or more than one in an aspect; over the domains with two, they lie in two aspects; so the
     lower bound on the uniqueness domains is one per aspect."""
     for a in analyses:
         mode = a.robot.modes[a.robot.mode]
-        assert len(a.aspects.aspects) == 2, mode
         doms = a.domains.joint_domains
         assert max(d.solutions for d in doms) == 2, mode
         for d in doms:
             assert max(d.solutions_per_aspect, default=0) <= 1, (mode, d)
             if d.solutions == 2 and min(d.solutions_per_aspect) >= 0:
-                assert tuple(d.solutions_per_aspect) == (1, 1), (mode, d)
-        assert tuple(a.domains.lower_bound) == (1, 1), mode
+                assert sum(d.solutions_per_aspect) == 2, (mode, d)
+        assert set(a.domains.lower_bound) == {1}, mode
 
 
 @pytest.mark.xfail(strict=True, reason="the region adjacency across S_c keeps only pairs of domains whose DKM "
@@ -232,3 +268,25 @@ def test_each_aspect_holds_at_most_one_solution_of_a_joint_vector(analyses):
 def test_the_aspects_are_the_uniqueness_domains(analyses):
     for a in analyses:
         assert len(a.domains.uniqueness_domains) == len(a.aspects.aspects), a.robot.mode_name
+
+
+def test_the_start_system_is_certified_over_free_cos_sin_pairs(kin):
+    """The actuated angles enter F through cos and sin: the trace test runs on the family lifted
+    to free (C, S) pairs (2 solutions there, as on the circle), and a fibre short of one solution
+    fails it."""
+    from analyser.numerics.homotopy import CONSERVATIVE_TRACKER
+    from analyser.numerics.monodromy import median_scale, trace_test
+    from analyser.numerics.tolerances import TRACE
+
+    hom = kin.start_system()
+    st = hom.start_system
+    assert st.certified and st.moved and st.root_count == st.lifted_root_count == 2, repr(st)
+    assert "free (cos, sin) pairs" in repr(st)
+    rng = np.random.default_rng(4)
+    family, c_star = hom._lifted_family, hom._lifted_sample(rng)
+    c0 = np.concatenate([hom.lift(st.q), np.zeros(2)])
+    S, status = family.track(st.solutions, c0, c_star, CONSERVATIVE_TRACKER, median_scale(family, st.solutions, c0))
+    assert (status == 0).all()
+    assert trace_test(family, S, c_star, hom._lifted_sample, rng, 5, 200, "fivebar_t").passed
+    cut = trace_test(family, S[1:], c_star, hom._lifted_sample, rng, 5, 200, "fivebar_t")
+    assert not cut.passed and cut.residual > 1e2 * TRACE   # 4.7e-6 here: far above rounding (1e-8)

@@ -8,6 +8,7 @@ import pytest
 import sympy as sp
 
 from analyser.numerics.homotopy import Homotopy
+from analyser.numerics.lifting import lift_joints
 from analyser.numerics.monodromy import trace_test
 from analyser.numerics.rootcount import bezout_number, mixed_volume
 from analyser.numerics.tolerances import TRACE
@@ -89,3 +90,24 @@ def test_root_count_bounds():
     # sparse: x^3 y = 1, x y^3 = 2 has 8 solutions in C*^2, fewer than Bezout's 16
     assert bezout_number([x**3 * y - 1, x * y**3 - 2], [x, y]) == 16
     assert mixed_volume([x**3 * y - 1, x * y**3 - 2], [x, y]) == 8
+
+
+def test_joints_inside_cos_and_sin_are_lifted_to_free_pairs(rpr3):
+    """lift_joints: (cos q, sin q) of a revolute joint become free parameters (C, S); the lifted
+    system equals the original one on the circle C^2 + S^2 = 1; no lift where no joint needs it
+    or where a joint enters otherwise too."""
+    x, y, q1, q2 = sp.symbols("x y q1 q2")
+    system = [(x - 3 * sp.cos(q1)) ** 2 + (y - 3 * sp.sin(q1)) ** 2 - 4, x * sp.cos(q1 + q2) + y * sp.sin(q2) - 1,
+              sp.cos(2 * q1) * x - y]
+    lift = lift_joints(system, (q1, q2))
+    assert lift.pairs == (True, True) and len(lift.parameters) == 4   # cos(q1 + q2), cos(2 q1) expanded
+    assert lift_joints(system[:1], (q1, q2)).pairs == (True, False)   # q2 enters no trigonometric function
+    rng = np.random.default_rng(3)
+    z = rng.normal(size=(5, 2)) + 1j * rng.normal(size=(5, 2))
+    q = rng.normal(size=(5, 2)) + 1j * rng.normal(size=(5, 2))
+    original = sp.lambdify([x, y, q1, q2], system, "numpy")(*z.T, *q.T)
+    lifted = sp.lambdify([x, y, *lift.parameters], lift.system, "numpy")(*z.T, *lift(q).T)
+    np.testing.assert_allclose(np.array(lifted, dtype=complex), np.array(original, dtype=complex), rtol=1e-12)
+    assert lift_joints(rpr3.symbolic.polynomial.system, rpr3.robot.joints) is None     # prismatic joints
+    assert lift_joints([x - q1 * sp.cos(q1)], (q1,)) is None                           # also outside cos
+    assert lift_joints([x - sp.cos(q1) - sp.exp(q1)], (q1,)) is None                   # inside exp too

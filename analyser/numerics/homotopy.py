@@ -15,7 +15,11 @@ the robot, this code and how the start system is found):
 1. monodromy at p* = (q*, e*), finished by the trace test (`analyser.numerics.monodromy`): the
    root count d, the number of solutions over a generic parameter, certified. No joint
    vector has more than d isolated solutions; the Bezout number and the mixed volume of G
-   (`analyser.numerics.rootcount`) are reported beside it.
+   (`analyser.numerics.rootcount`) are reported beside it. Where joints enter through cos
+   and sin (revolute actuators), the trace test runs on the family lifted to free pairs
+   (C, S) (`analyser.numerics.lifting`), and its fibre is then moved onto the circle
+   C^2 + S^2 = 1 at two random points: the paths that arrive are every isolated solution
+   there, those that diverge solutions the circle lacks; both points must agree.
 2. the d solutions moved to p0 = (q0, 0), q0 a random complex point near the joint box, and
    from there to a start point near each cell of a grid over the joint box (about CELLS
    cells; the centre of the cell plus a random imaginary part of about half its half-width). When
@@ -34,7 +38,7 @@ the target lacks. The tracker is `analyser.numerics.tracker`.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 import sympy as sp
@@ -42,6 +46,7 @@ import sympy as sp
 from ..model.robot import Robot
 from ..model.symbolic import SymbolicModel
 from .cache import cache_dir, save_npz_atomic
+from .lifting import lift_joints
 from .monodromy import distinct, median_scale, monodromy, trace_test
 from .rootcount import bezout_number, mixed_volume
 from .tolerances import REAL, SAME_POINT
@@ -52,6 +57,7 @@ __all__ = ["Homotopy", "StartSystem", "TrackerOptions", "DEFAULT_TRACKER", "FAST
            "CONSERVATIVE_TRACKER", "DEFAULT_START_SEED"]
 
 HOMOTOPY_VERSION = "5"
+LIFT_VERSION = "1"   # how a lifted start system is found (a cache key part of those robots only)
 DEFAULT_START_SEED = 20260613  # the seed of the monodromy loops that find the start solutions
 STABLE_LOOPS = 5     # monodromy loops in a row without a new solution before each trace test
 CELLS = 27           # start points near the joint box: about this many cells (3 per axis for n = 3)
@@ -79,6 +85,8 @@ class StartSystem:
     cell_q : (C, n) complex, the start point of each cell (C = cells^n), row-major over the axes.
     cell_solutions : (C, d, m) complex, the solutions there.
     reason : why the trace test did not pass, or "".
+    lifted_root_count : the certified count over the lifted family (joints as free (cos, sin)
+        pairs), of which root_count lie over the circle; None where no joint is lifted.
     """
     q: np.ndarray
     e: np.ndarray
@@ -97,10 +105,14 @@ class StartSystem:
     cell_q: np.ndarray | None = None
     cell_solutions: np.ndarray | None = None
     reason: str = ""
+    lifted_root_count: int | None = None
 
     def __repr__(self) -> str:
         how = (f"certified by the trace test (residual {self.trace_residual:.1e})" if self.certified
                else f"NOT certified: {self.reason or 'the trace test failed'}")
+        if self.lifted_root_count is not None:
+            how += (f" over the joints' free (cos, sin) pairs ({self.lifted_root_count} solutions there,"
+                    f" {self.root_count} on the circle)")
         bounds = f"Bezout number {self.bezout}" + (f", mixed volume {self.mixed_volume}"
                                                      if self.mixed_volume is not None else "")
         return (f"StartSystem with {self.root_count} solutions, {how}\n"
@@ -148,6 +160,12 @@ class Homotopy:
         self.system = ParametricSystem(self.unknowns, robot.joints, poly.system, label,
                                        key=None if key is None else f"{key}-system")
         self._key = key
+        # revolute actuators: the family over free (cos q, sin q) pairs, for the trace test
+        self.lift = lift_joints(poly.system, robot.joints)
+        self._lifted_family = None if self.lift is None else ParametricSystem(
+            self.unknowns, (*self.lift.parameters, *e),
+            [g - e[i] if i < n else g for i, g in enumerate(self.lift.system)], f"{label}_lifted",
+            key=None if key is None else f"{key}-lifted")
         self.start_system = self._load_or_find()
         self.compiled = self.system.compiled
         st = self.start_system
@@ -190,6 +208,8 @@ class Homotopy:
     # --- the start system -----------------------------------------------------------------
     def _cache_path(self):
         how = f"v{HOMOTOPY_VERSION}-seed{self.seed}-stable{STABLE_LOOPS}-max{MAX_LOOPS}-rounds{ROUNDS}-cells{CELLS}"
+        if self.lift is not None:
+            how += f"-lift{LIFT_VERSION}"
         return cache_dir() / "dkm" / f"{self.robot.name}-{self.robot.fingerprint(with_ikm=False)}-{how}.npz"
 
     def _load_or_find(self) -> StartSystem:
@@ -225,17 +245,18 @@ class Homotopy:
             z[ci], z[si] = np.cos(u), np.sin(u)
         return z
 
-    def _point_with_roots(self, z: np.ndarray, q: np.ndarray) -> np.ndarray:
+    def _point_with_roots(self, z: np.ndarray, q: np.ndarray, system: ParametricSystem | None = None) -> np.ndarray:
         """z (m,) with each square-root unknown w set to a root of its radicand b: a point of Xi."""
-        return self.fill_roots(z[None], q[None])[0]
+        return self.fill_roots(z[None], q[None], system)[0]
 
-    def fill_roots(self, z: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """z (P, m) with each square-root unknown set to the principal root of its radicand at q (P, n)."""
+    def fill_roots(self, z: np.ndarray, q: np.ndarray, system: ParametricSystem | None = None) -> np.ndarray:
+        """z (P, m) with each square-root unknown set to the principal root of its radicand at
+        parameters q (P, k) of ``system`` (G itself by default: k = n, the joints)."""
         if not self.roots:
             return z
         z = np.array(z, dtype=complex)
         z[:, list(self.roots)] = 0
-        G = self.system.values(z, q)  # a root equation reads w^2 - b: -b at w = 0
+        G = (self.system if system is None else system).values(z, q)  # a root equation reads w^2 - b: -b at w = 0
         first = self.m - len(self.roots)
         for i, j in enumerate(self.roots):
             z[:, j] = np.sqrt(-G[:, first + i])
@@ -273,23 +294,34 @@ class Homotopy:
         return np.concatenate([q, 2 * self._e_of(self._point_with_roots(self._random_point(rng), q), q)])
 
     def _find(self) -> StartSystem:
+        lifted = None if self.lift is None else self._find_lifted(np.random.default_rng([self.seed, 1]))
+        if isinstance(lifted, StartSystem):
+            return lifted
+        found = self._find_in_joints()
+        return found if lifted is None else replace(found, reason=f"{lifted}; {found.reason}")
+
+    def _monodromy_and_trace(self, family, sample, z_star, c_star, rng, role: str):
+        """Monodromy loops from z* over c*, each round closed by a trace test, until one passes or
+        MAX_LOOPS loops: (the solutions, the last verdict, loops, paths)."""
+        S, loops, paths = z_star[None, :], 0, 0
+        label = f"dkm_{self.robot.name}_{role}".replace("-", "_")
+        for _ in range(ROUNDS):
+            S, more_loops, more_paths = monodromy(family, S, c_star, sample, rng, STABLE_LOOPS, MAX_LOOPS - loops)
+            verdict = trace_test(family, S, c_star, sample, rng, STABLE_LOOPS, MAX_LOOPS, label,
+                                 key=None if self._key is None else f"{self._key}-{role}")
+            loops, paths = loops + more_loops + verdict.loops, paths + more_paths + verdict.paths
+            if verdict.passed or loops >= MAX_LOOPS:
+                break
+        return S, verdict, loops, paths
+
+    def _find_in_joints(self) -> StartSystem:
+        """The start system by monodromy and the trace test over the joints themselves."""
         robot, n = self.robot, self.robot.n
         rng = np.random.default_rng(self.seed)
         q_star = self._random_parameters(rng)
         z_star = self._point_with_roots(self._random_point(rng), q_star)
         c_star = np.concatenate([q_star, self._e_of(z_star, q_star)])
-        S, loops, paths = z_star[None, :], 0, 0
-        label = f"dkm_{robot.name}".replace("-", "_")
-        verdict = None
-        for _ in range(ROUNDS):
-            S, more_loops, more_paths = monodromy(self.family, S, c_star, self._sample, rng, STABLE_LOOPS,
-                                                  MAX_LOOPS - loops)
-            loops, paths = loops + more_loops, paths + more_paths
-            verdict = trace_test(self.family, S, c_star, self._sample, rng, STABLE_LOOPS, MAX_LOOPS, label,
-                                 key=None if self._key is None else f"{self._key}-family")
-            loops, paths = loops + verdict.loops, paths + verdict.paths
-            if verdict.passed or loops >= MAX_LOOPS:
-                break
+        S, verdict, loops, paths = self._monodromy_and_trace(self.family, self._sample, z_star, c_star, rng, "family")
         poly = self.polynomial
         common = dict(root_count=len(S), certified=verdict.passed, trace_residual=verdict.residual,
                       witnesses=verdict.witnesses, seed=self.seed, loops=loops, paths=paths,
@@ -308,6 +340,51 @@ class Homotopy:
                                cell_q=cell_q, cell_solutions=cell_z, **common)
         return StartSystem(q=q_star, e=c_star[n:], solutions=S, moved=False, cell_q=c_star[None],
                            cell_solutions=S[None], **common)
+
+    def _lifted_point(self, p: np.ndarray, rng: np.random.Generator):
+        """A random point z of Xi and its e = G_1..n(z; p) in the lifted family."""
+        c = np.concatenate([p, np.zeros(self.robot.n, dtype=complex)])
+        z = self._point_with_roots(self._random_point(rng), c, self._lifted_family)
+        return z, self._lifted_family.values(z[None], c)[0, :self.robot.n]
+
+    def _lifted_sample(self, rng: np.random.Generator) -> np.ndarray:
+        """Random parameters (p, e) of the lifted family (p off the circle)."""
+        p = self.lift.generic(self._random_parameters(rng), rng)
+        return np.concatenate([p, 2 * self._lifted_point(p, rng)[1]])
+
+    def _find_lifted(self, rng: np.random.Generator) -> StartSystem | str:
+        """The start system through the lifted family (see the module docstring, step 1), or why
+        it could not be certified."""
+        robot, n, family, lift = self.robot, self.robot.n, self._lifted_family, self.lift
+        zero, sample = np.zeros(n, dtype=complex), self._lifted_sample
+        p_star = lift.generic(self._random_parameters(rng), rng)
+        z_star, e_star = self._lifted_point(p_star, rng)
+        c_star = np.concatenate([p_star, e_star])
+        S, verdict, loops, paths = self._monodromy_and_trace(family, sample, z_star, c_star, rng, "lifted")
+        poly = self.polynomial
+        common = dict(trace_residual=verdict.residual, witnesses=verdict.witnesses, seed=self.seed, loops=loops,
+                      paths=paths, bezout=bezout_number(poly.system, poly.unknowns),
+                      mixed_volume=mixed_volume(poly.system, poly.unknowns), lifted_root_count=len(S))
+        if not verdict.passed:
+            return f"over free (cos, sin) pairs: {verdict.reason or 'the trace test failed'}"
+        # onto the circle at two random points near the joint box: the same count at both
+        lo, hi = np.array(robot.joint_limits).T
+        scale = median_scale(family, S, c_star)
+        fibres = []
+        for _ in range(2):
+            q0 = (lo + hi) / 2 + (hi - lo) / 4 * np.exp(2j * np.pi * rng.random(n))
+            z0, status = family.track(S, c_star, np.concatenate([lift(q0), zero]), CONSERVATIVE_TRACKER, scale)
+            arrived = z0[status == 0]
+            if ((status != 0) & (status != 1)).any() or len(arrived) == 0 or len(
+                    distinct(self.system, np.empty((0, self.m)), arrived, q0)) < len(arrived):
+                return "a path from free (cos, sin) pairs to the circle failed"
+            fibres.append((q0, arrived))
+        if len(fibres[0][1]) != len(fibres[1][1]):
+            return f"{len(fibres[0][1])} and {len(fibres[1][1])} solutions reached the circle at two random points"
+        q0, arrived = fibres[0]
+        cells, cell_q, cell_z = self._cells(q0, arrived, rng)
+        return StartSystem(q=q0, e=zero, solutions=arrived, root_count=len(arrived), certified=True, moved=True,
+                           cells=cells, cell_q=cell_q, cell_solutions=cell_z, **common)
 
     def _cells(self, q0: np.ndarray, S: np.ndarray, rng: np.random.Generator):
         """The start points of the cells of a grid over the joint box, and the solutions moved
