@@ -261,10 +261,65 @@ def test_each_aspect_holds_at_most_one_solution_of_a_joint_vector(analyses):
         assert set(a.domains.lower_bound) == {1}, mode
 
 
-@pytest.mark.xfail(strict=True, reason="the region adjacency across S_c keeps only pairs of domains whose DKM "
-                   "counts differ by 2; in one working mode of the five-bar every crossing of S_c inside an "
-                   "aspect changes the count by 1 (a solution leaving W across a type-1 singularity), so no "
-                   "adjacency is found and every basic region is a uniqueness domain of its own")
+def domains_on_a_grid(mode, n=1000) -> list[tuple[tuple[int, int], float]]:
+    """((solutions with det A > 0, with det A < 0), area) of the connected components of the
+    joint torus by that pair, on an n x n grid (joined across the seams), largest first: the
+    closed-form DKM, the closed-form branches of ``mode``, the side of E1 E2 for the aspect."""
+    from scipy import ndimage
+
+    t = np.linspace(-np.pi, np.pi, n, endpoint=False) + np.pi / n
+    q = np.stack(np.meshgrid(t, t, indexing="ij"), axis=-1).reshape(-1, 2)
+    count, poses = closed_form_dkm(q)
+    E1, E2 = elbows(q)
+    pair = np.zeros((len(q), 2), dtype=int)
+    for k in range(2):
+        X = poses[:, k]
+        mine = (count == 2) & (np.abs(wrap(closed_form_ikm(X, mode) - q)) < 1e-9).all(axis=1)
+        side = np.sign(cross(E2 - E1, X - E1))
+        pair[:, 0] += mine & (side > 0)
+        pair[:, 1] += mine & (side < 0)
+    code = (3 * pair[:, 0] + pair[:, 1]).reshape(n, n)
+    out = []
+    for c in np.unique(code):
+        label, k = ndimage.label(code == c)
+        parent = np.arange(k + 1)
+
+        def root(a):
+            while parent[a] != a:
+                a = parent[a]
+            return a
+        for a, b in [*zip(label[0], label[-1]), *zip(label[:, 0], label[:, -1])]:   # the torus' seams
+            if a and b:
+                parent[root(a)] = root(b)
+        roots = np.array([root(i) for i in range(k + 1)])
+        areas = np.bincount(roots[label.ravel()], minlength=k + 1)[1:] * (TWO_PI / n) ** 2
+        out += [(divmod(int(c), 3), float(a)) for a in areas if a > 0]
+    return sorted(out, key=lambda c: -c[1])
+
+
+def test_the_joint_space_domains_are_the_components_found_on_a_fine_grid(analyses):
+    """Every working mode: the domains (by their DKM count, and per aspect where measured) are the
+    components of the torus by the closed-form count per side, with their areas. The band of g(S) once cut the
+    1-solution domains in three (a base joint's point, outside W, was kept as a piece of S with
+    theta_i spanning the circle: its reach condition, 100 - 1936 / (4 |P - A|^2), had no upper
+    bound before interval reciprocals over [0, b] were half-unbounded)."""
+    for a in analyses:
+        mode = MODES[a.robot.mode]
+        grid = [c for c in domains_on_a_grid(mode) if c[1] > 0.01]
+        found = sorted(a.domains.joint_domains, key=lambda d: -d.volume)
+        assert len(found) == len(grid), (mode, grid, [(d.solutions_per_aspect, d.volume) for d in found])
+        signs = [asp.sign for asp in a.aspects.aspects]
+        by_side = [(sum(c for c, sg in zip(d.solutions_per_aspect, signs) if sg > 0),
+                    sum(c for c, sg in zip(d.solutions_per_aspect, signs) if sg < 0)) for d in found]
+        measured = [min(d.solutions_per_aspect) >= 0 for d in found]   # else "not measured" (-1)
+        assert sum(measured) >= len(found) - 1, (mode, found)
+        # det A's sign against the side of E1 E2: one orientation for the whole robot
+        assert any(all(b == (g[0] if o else g[0][::-1]) for b, g, m in zip(by_side, grid, measured) if m)
+                   for o in (True, False)), (mode, grid, by_side)
+        for d, (pair, area) in zip(found, grid):
+            assert d.solutions == sum(pair) and d.volume == pytest.approx(area, rel=0.05, abs=0.01), (mode, grid, found)
+
+
 def test_the_aspects_are_the_uniqueness_domains(analyses):
     for a in analyses:
         assert len(a.domains.uniqueness_domains) == len(a.aspects.aspects), a.robot.mode_name

@@ -184,3 +184,20 @@ def test_compiled_and_numpy_enclosures_agree():
         scale = 1 + np.maximum(np.abs(hn), np.abs(ln))
         np.testing.assert_allclose(lc, ln, rtol=0, atol=1e-12 * scale.max())
         np.testing.assert_allclose(hc, hn, rtol=0, atol=1e-12 * scale.max())
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_reciprocal_of_an_interval_touching_zero_is_half_unbounded(compiled):
+    """Over a box with a corner at the origin, x^2 + y^2 is [0, b] (its sign survives the outward
+    rounding), so 1 / (x^2 + y^2) is [1 / b, inf], and a five-bar's reach condition
+    100 - 1936 / (4 (x^2 + y^2)) is certainly negative at its base joint: no leg reaches there
+    (this box was kept as a singular piece with theta2 spanning the circle, a spurious band)."""
+    f = IntervalFunction([1 / (x**2 + y**2), -1 / x, 100 - 1936 / (4 * (x**2 + y**2)), x * y, (x - 1) * (y - 1)],
+                         [x, y], compiled=compiled)
+    L, H = f(np.array([[0.0, 0.0], [-0.01, 0.0]]), np.array([[0.01, 0.01], [0.01, 0.01]]))
+    assert L[0, 0] >= 1 / 2e-4 * (1 - 1e-12) and H[0, 0] == np.inf
+    assert L[0, 1] == -np.inf and H[0, 1] <= -100 * (1 - 1e-12)
+    assert H[0, 2] < 0
+    assert L[0, 3] == 0 and L[0, 4] == pytest.approx(0.99 * 0.99) and H[0, 4] == pytest.approx(1)
+    assert L[1, 0] >= 1 / 2e-4 * (1 - 1e-12) and H[1, 0] == np.inf   # x^2 + y^2 still [0, b]
+    assert (L[1, 1], H[1, 1]) == (-np.inf, np.inf)   # x straddles 0: the whole line

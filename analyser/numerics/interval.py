@@ -50,8 +50,15 @@ def _up(a, ulps=1):
     return a
 
 
+# Signs first: a sum or product whose operands' signs fix its own keeps that sign through the
+# outward rounding (a square plus a square stays >= 0, not -5e-324), so that a reciprocal of
+# an interval [0, b] is [1 / b, inf], not the whole line.
+def _signed(lo, hi, nonneg, nonpos):
+    return np.where(nonneg, np.maximum(lo, 0.0), lo), np.where(nonpos, np.minimum(hi, 0.0), hi)
+
+
 def _add(a, b):
-    return _down(a[0] + b[0]), _up(a[1] + b[1])
+    return _signed(_down(a[0] + b[0]), _up(a[1] + b[1]), (a[0] >= 0) & (b[0] >= 0), (a[1] <= 0) & (b[1] <= 0))
 
 
 def _mul(a, b):
@@ -61,20 +68,23 @@ def _mul(a, b):
     hi = np.maximum(np.maximum(p[0], p[1]), np.maximum(p[2], p[3]))
     if np.isnan(lo).any() or np.isnan(hi).any():  # 0 * inf: an unbounded factor, an unbounded product
         lo, hi = np.where(np.isnan(lo), -_INF, lo), np.where(np.isnan(hi), _INF, hi)
-    return _down(lo), _up(hi)
+    pos_a, neg_a, pos_b, neg_b = a[0] >= 0, a[1] <= 0, b[0] >= 0, b[1] <= 0
+    return _signed(_down(lo), _up(hi), (pos_a & pos_b) | (neg_a & neg_b), (pos_a & neg_b) | (neg_a & pos_b))
 
 
 def _scale(c: float, a):
     if c >= 0:
-        return _down(c * a[0]), _up(c * a[1])
-    return _down(c * a[1]), _up(c * a[0])
+        return _signed(_down(c * a[0]), _up(c * a[1]), a[0] >= 0, a[1] <= 0)
+    return _signed(_down(c * a[1]), _up(c * a[0]), a[1] <= 0, a[0] >= 0)
 
 
 def _recip(a):
-    straddle = (a[0] <= 0) & (a[1] >= 0)
+    """1 / a: [1 / b, inf] over [0, b] and [-inf, 1 / a] over [a, 0] (where it is defined), the
+    whole line where a strictly straddles 0 or is [0, 0]."""
     with np.errstate(divide="ignore"):
         lo, hi = _down(1.0 / a[1]), _up(1.0 / a[0])
-    return np.where(straddle, -_INF, lo), np.where(straddle, _INF, hi)
+    straddle = (a[0] < 0) & (a[1] > 0) | ((a[0] == 0) & (a[1] == 0))
+    return (np.where(straddle | (a[1] == 0), -_INF, lo), np.where(straddle | (a[0] == 0), _INF, hi))
 
 
 def _pow(a, k: int):

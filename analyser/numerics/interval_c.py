@@ -37,18 +37,27 @@ static inline double UP(double a) {
 }
 static inline double DNk(double a, int k) { while (k-- > 0) a = DN(a); return a; }
 static inline double UPk(double a, int k) { while (k-- > 0) a = UP(a); return a; }
-static inline I I_add(I a, I b) { return iv(DN(a.l + b.l), UP(a.h + b.h)); }
+/* signs first, as the numpy evaluator: operands whose signs fix the result's keep it */
+static inline I signed_iv(double l, double h, int nonneg, int nonpos) {
+  return iv(nonneg ? fmax(l, 0.0) : l, nonpos ? fmin(h, 0.0) : h);
+}
+static inline I I_add(I a, I b) {
+  return signed_iv(DN(a.l + b.l), UP(a.h + b.h), a.l >= 0 && b.l >= 0, a.h <= 0 && b.h <= 0);
+}
 static inline I I_mul(I a, I b) {
   double p1 = a.l * b.l, p2 = a.l * b.h, p3 = a.h * b.l, p4 = a.h * b.h;
-  if (isnan(p1) || isnan(p2) || isnan(p3) || isnan(p4)) return iv(-INFINITY, INFINITY);
-  return iv(DN(fmin(fmin(p1, p2), fmin(p3, p4))), UP(fmax(fmax(p1, p2), fmax(p3, p4))));
+  double lo = fmin(fmin(p1, p2), fmin(p3, p4)), hi = fmax(fmax(p1, p2), fmax(p3, p4));
+  if (isnan(p1) || isnan(p2) || isnan(p3) || isnan(p4)) { lo = -INFINITY; hi = INFINITY; }
+  int pa = a.l >= 0, na = a.h <= 0, pb = b.l >= 0, nb = b.h <= 0;
+  return signed_iv(DN(lo), UP(hi), (pa && pb) || (na && nb), (pa && nb) || (na && pb));
 }
 static inline I I_scale(double c, I a) {
-  return c >= 0 ? iv(DN(c * a.l), UP(c * a.h)) : iv(DN(c * a.h), UP(c * a.l));
+  return c >= 0 ? signed_iv(DN(c * a.l), UP(c * a.h), a.l >= 0, a.h <= 0)
+                : signed_iv(DN(c * a.h), UP(c * a.l), a.h <= 0, a.l >= 0);
 }
 static inline I I_recip(I a) {
-  if (a.l <= 0 && a.h >= 0) return iv(-INFINITY, INFINITY);
-  return iv(DN(1.0 / a.h), UP(1.0 / a.l));
+  if ((a.l < 0 && a.h > 0) || (a.l == 0 && a.h == 0)) return iv(-INFINITY, INFINITY);
+  return iv(a.h == 0 ? -INFINITY : DN(1.0 / a.h), a.l == 0 ? INFINITY : UP(1.0 / a.l));
 }
 static inline double ipow(double x, int k) { double r = 1; while (k-- > 0) r *= x; return r; }
 static inline I I_pow(I a, int k) {
