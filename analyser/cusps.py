@@ -7,11 +7,15 @@ g(S) is a curve of Q. Since dg = -B^-1 A, the image of C stops (a cusp) exactly 
 tangent of C lies in the kernel of A, i.e. where the kernel of A is tangent to S. With
 k = adj(A) e spanning that kernel (e a fixed generic vector), the cusps solve the square system
 
-    det A(X) = 0,    g_j(X) = c_j  (the fixed joints; none for n = 2),    grad det A(X) . k(X) = 0,
+    F(q, X) = 0,   det A(q, X) = 0,   q_j = c_j  (the fixed joints; none for n = 2),
+    grad_X det A(q, X) . k(q, X) = 0,
 
-built from the robot's symbolic model and solved by Newton from points of C (the centres
-of the workspace tree's singular leaves, pulled onto C). For n = 2 these are isolated
-points of Q itself. Three DKM solutions meet at a cusp: two of one aspect and one of the other.
+in the unknowns (X, q): A = dF/dX of the robot's own equations, never composed with the IKM
+(whose determinant, for a robot with revolute actuators, is too large to build), solved by
+Newton from points of C (the centres of the workspace tree's singular leaves, with q = g(X),
+pulled onto C); a root is kept where q = g(X), the working mode's IKM. For n = 2 these are
+isolated points of Q itself. Three DKM solutions meet at a cusp: two of one aspect and one of
+the other.
 """
 
 from __future__ import annotations
@@ -81,19 +85,42 @@ _section = check_section
 
 
 def _systems(kinematics, fixed: dict[int, float]):
-    """The curve system (det A = 0, fixed joints) and, for each i, the cusp system whose last
-    equation is component i of grad det A . adj(A); and that whole row vector."""
-    robot, sym = kinematics.robot, kinematics.symbolic
-    g, det_A, A = sym.require_ikm("the cusp points"), sym.det_A, sym.A
-    X = sp.Matrix(robot.pose)
+    """In the unknowns Z = (X, q): the curve system (F = 0, det A = 0, fixed joints) and, for
+    each i, the cusp system whose last equation is component i of grad_X det A . adj(A); and
+    that whole row vector."""
+    robot = kinematics.robot
+    kinematics.symbolic.require_ikm("the cusp points")
+    Z = [*robot.pose, *robot.joints]
+    F = sp.Matrix(robot.equations)
+    A = F.jacobian(robot.pose)
+    det_A = A.det()
     # on S, adj(A) = k w^T with k spanning ker A and w its left kernel, so grad . adj(A) =
     # (grad . k) w^T: each component vanishes where grad . k does, or where w_i = 0 (a
     # spurious root, rejected below by requiring the whole vector to vanish)
-    tangency = list(sp.Matrix([det_A]).jacobian(X) * A.adjugate())
-    curve = [det_A] + [g[j] - c for j, c in fixed.items()]
-    lam = lambda exprs: (sp.lambdify([robot.pose], exprs, "numpy"),
-                         sp.lambdify([robot.pose], sp.Matrix(exprs).jacobian(X), "numpy"))
-    return lam(curve), [lam(curve + [t]) for t in tangency], sp.lambdify([robot.pose], tangency, "numpy")
+    tangency = list(sp.Matrix([det_A]).jacobian(robot.pose) * A.adjugate())
+    curve = [*F, det_A] + [robot.joints[j] - c for j, c in fixed.items()]
+    lam = lambda exprs: (sp.lambdify([Z], exprs, "numpy"), sp.lambdify([Z], sp.Matrix(exprs).jacobian(Z), "numpy"))
+    return lam(curve), [lam(curve + [t]) for t in tangency], sp.lambdify([Z], tangency, "numpy")
+
+
+def _in_mode(kinematics, Z: np.ndarray):
+    """The poses X, joint vectors q (wrapped into the joint window) of the rows of Z = (X, q),
+    and which rows have q = g(X), the working mode's IKM (F = 0 alone admits the other modes')."""
+    n = kinematics.robot.n
+    X, q = Z[:, :n], kinematics.wrap_joints(Z[:, n:])
+    return X, q, kinematics.in_mode(q, X)
+
+
+def _isolated(J, Z: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """(K,) bool: the square system's Jacobian at each root Z is regular (its smallest singular
+    value above ``tol`` times its largest). A cusp is an isolated root; a continuum of roots
+    (the five-bar with its elbows together: a whole circle of poses, det A = 0 all along) is
+    not a cusp, and its Jacobian is singular along it."""
+    out = np.zeros(len(Z), dtype=bool)
+    for i, z in enumerate(Z):
+        s = np.linalg.svd(np.array(J(z), dtype=float), compute_uv=False)
+        out[i] = np.isfinite(s).all() and s[-1] > tol * s[0]
+    return out
 
 
 def _newton(f, J, X, steps=30, tol=1e-12):
@@ -124,9 +151,12 @@ def section_curve(analysis, kinematics, section: dict | None = None,
     seeds = ws.tree.centres(ws.singular)
     if len(seeds) > max_points:
         seeds = seeds[np.random.default_rng(analysis.options.seed).choice(len(seeds), max_points, replace=False)]
-    X, res = _newton(cf, cJ, seeds, steps=12, tol=1e-10)
-    X = X[res < 1e-8]
-    q = kinematics.g(X) if len(X) else np.empty((0, robot.n))
+    with np.errstate(invalid="ignore"):
+        seeds = np.hstack([seeds, kinematics.g(seeds)])
+    seeds = seeds[np.isfinite(seeds).all(axis=1)]
+    Z, res = _newton(cf, cJ, seeds, steps=12, tol=1e-10)
+    X, q, mine = _in_mode(kinematics, Z[res < 1e-8])
+    X, q = X[mine], q[mine]
     lo, hi = np.array(robot.joint_limits).T
     inside = np.all((q >= lo) & (q <= hi), axis=1)
     return wrap_pose(robot, X[inside]), q[inside]
@@ -138,20 +168,21 @@ def cusp_points(analysis, kinematics, section: dict | None = None, max_seeds: in
     robot = analysis.robot
     fixed = _section(robot, section)
     _, systems, tangency = _systems(kinematics, fixed)
-    curve, _ = section_curve(analysis, kinematics, section, max_points=max_seeds)
+    curve = np.hstack(section_curve(analysis, kinematics, section, max_points=max_seeds))
     found, resid = [], []
     for f, J in systems:
-        X, res = _newton(f, J, curve, steps=40)
-        X = X[res < 1e-9]
-        if len(X):  # the whole tangency vector must vanish, relative to its size on the curve
-            t = np.array([np.abs(np.array(tangency(x), dtype=float)).max() for x in X])
-            scale = np.median([np.abs(np.array(tangency(x), dtype=float)).max() for x in curve[:200]]) or 1.0
-            keep = t <= 1e-8 * scale
-            found.append(X[keep])
-            resid.append(res[res < 1e-9][keep])
-    X = wrap_pose(robot, np.concatenate(found)) if found else np.empty((0, robot.n))
+        Z, res = _newton(f, J, curve, steps=40)
+        Z, res = Z[res < 1e-9], res[res < 1e-9]
+        if len(Z):  # the whole tangency vector must vanish, relative to its size on the curve
+            t = np.array([np.abs(np.array(tangency(z), dtype=float)).max() for z in Z])
+            scale = np.median([np.abs(np.array(tangency(z), dtype=float)).max() for z in curve[:200]]) or 1.0
+            keep = (t <= 1e-8 * scale) & _isolated(J, Z)
+            found.append(Z[keep])
+            resid.append(res[keep])
+    Z = np.concatenate(found) if found else np.empty((0, 2 * robot.n))
     res = np.concatenate(resid) if resid else np.empty(0)
-    q = kinematics.g(X) if len(X) else np.empty((0, robot.n))
+    X, q, mine = _in_mode(kinematics, Z)
+    X, q, res = wrap_pose(robot, X[mine]), q[mine], res[mine]
     lo, hi = np.array(robot.joint_limits).T
     keep = np.all((q >= lo) & (q <= hi), axis=1)
     X, q, res = X[keep], q[keep], res[keep]

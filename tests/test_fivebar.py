@@ -345,3 +345,14 @@ def test_the_start_system_is_certified_over_free_cos_sin_pairs(kin):
     assert trace_test(family, S, c_star, hom._lifted_sample, rng, 5, 200, "fivebar_t").passed
     cut = trace_test(family, S[1:], c_star, hom._lifted_sample, rng, 5, 200, "fivebar_t")
     assert not cut.passed and cut.residual > 1e2 * TRACE   # 4.7e-6 here: far above rounding (1e-8)
+
+
+def test_no_cusps_in_any_mode(analyses):
+    """Three DKM solutions meet at a cusp of g(S), and the five-bar has at most two: no cusps in
+    any working mode. The cusp system's roots do include a continuum, the poses on the circle
+    about coinciding elbows (theta = +-(1.159, 1.982), det A = 0 all along it), which is no
+    cusp: rejected as not isolated (635 such "cusps" were listed before)."""
+    from analyser.cusps import cusp_points
+
+    for a in analyses:
+        assert len(cusp_points(a, compile_robot(a.robot)).q) == 0, a.robot.mode_name
