@@ -112,14 +112,16 @@ def _in_mode(kinematics, Z: np.ndarray):
 
 
 def _isolated(J, Z: np.ndarray, tol: float = 1e-9) -> np.ndarray:
-    """(K,) bool: the square system's Jacobian at each root Z is regular (its smallest singular
-    value above ``tol`` times its largest). A cusp is an isolated root; a continuum of roots
+    """(K,) bool: the square system's Jacobian at each root Z is regular (rows scaled to unit
+    norm, its smallest singular value above ``tol`` times its largest). A cusp is an isolated root; a continuum of roots
     (the five-bar with its elbows together: a whole circle of poses, det A = 0 all along) is
     not a cusp, and its Jacobian is singular along it."""
     out = np.zeros(len(Z), dtype=bool)
     for i, z in enumerate(Z):
-        s = np.linalg.svd(np.array(J(z), dtype=float), compute_uv=False)
-        out[i] = np.isfinite(s).all() and s[-1] > tol * s[0]
+        Jz = np.array(J(z), dtype=float)
+        Jz = Jz / np.maximum(np.linalg.norm(Jz, axis=1, keepdims=True), 1e-300)   # equations of any size
+        s = np.linalg.svd(Jz, compute_uv=False) if np.isfinite(Jz).all() else np.zeros(1)
+        out[i] = s[-1] > tol * s[0]
     return out
 
 
