@@ -69,7 +69,8 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | None 
         lo, hi = ws.tree.bounds(ws.may_meet_singular)
         remainder = o.band_remainder * (hi_q - lo_q) / (1 << fine)
         pieces = singular_pieces(kin, lo, hi, remainder, mean_value=o.mean_value,
-                                 edge_boxes=ws.tree.bounds(ws.boundary) if kin.edges else None)
+                                 edge_boxes=ws.tree.bounds(ws.boundary) if kin.edges else None,
+                                 progress=log.pieces("joint space"))
         band = mark_singular_image(pieces, lo_q, hi_q, fine)
         n_pieces = len(pieces)
         js = build_domains(band, lo_q, hi_q, fine, [p is not None for p in robot.joint_periods])

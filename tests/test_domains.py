@@ -153,6 +153,24 @@ def test_a_band_that_cuts_a_domain_is_crossed_by_certified_paths(rpr2):
         assert k.dkm_counts == (int(counts.counts[k.domains[0]]),)
 
 
+def test_a_segment_among_too_many_pieces_is_left_uncertified(rpr2):
+    """certify_segments bounds its memory: a segment within reach of more than CROWDED x
+    max_per_segment pieces is left uncertified, its pairs never listed (not taken for "no piece
+    meets it"); the same segment, not crowded, is certified, its only neighbour missing it."""
+    from analyser.sets.necks import certify_segments
+    from analyser.sets.singular_image import SingularPieces
+
+    one = SingularPieces(z=np.array([[5.0, 5.0]]), G=0.01 * np.eye(2)[None], r=np.full((1, 2), 1e-3),
+                         lo=np.array([[0.0, 0.0]]), hi=np.array([[0.1, 0.1]]), source=np.zeros(1, dtype=np.int64),
+                         evaluations=0)
+    start, end = np.array([[4.0, 5.5]]), np.array([[6.0, 5.5]])    # 0.5 from the piece, which reaches 0.011
+    lo, span, target = np.zeros(2), np.full(2, 10.0), np.full(2, 0.01)
+    ok, at = certify_segments(rpr2, one, start, end, target, lo, span)
+    assert ok[0] and at[0] == 0
+    crowded, at = certify_segments(rpr2, one, start, end, target, lo, span, max_per_segment=0)
+    assert not crowded[0] and at[0] == -1
+
+
 def test_rpr3_shares(rpr3_default):
     s = rpr3_default.shares()
     assert s["w_in_neither_aspect"] <= 0.02

@@ -38,3 +38,7 @@ class Progress:
 
     def levels(self, name: str):
         return lambda level, cells, leaves: self.say(f"{name}: level {level}, {cells:,} cells, {leaves:,} leaves")
+
+    def pieces(self, name: str):
+        return lambda what, split, pending, done: self.say(
+            f"{name}: pieces of {what}, split {split}, {pending:,} boxes to cut, {done:,} pieces")

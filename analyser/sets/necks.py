@@ -183,9 +183,16 @@ def _meets(z, G, r, p, half, chunk: int = 200_000) -> np.ndarray:
     return out
 
 
-def _initial_pairs(pieces: SingularPieces, p: np.ndarray, half: np.ndarray, lo: np.ndarray, span: np.ndarray):
+CROWDED = 10   # candidates by distance per segment, in units of the pieces a segment may meet
+
+
+def _initial_pairs(pieces: SingularPieces, p: np.ndarray, half: np.ndarray, lo: np.ndarray, span: np.ndarray,
+                   max_per_segment: int):
     """(piece, segment) pairs whose enclosure may meet the segment, by a k-d tree on the pieces'
-    centres (in units of the joint box), the largest pieces tested against every segment."""
+    centres (in units of the joint box), the largest pieces tested against every segment; and
+    the segments within reach of more than CROWDED x ``max_per_segment`` pieces (crowded: left
+    uncertified, their pairs not listed, which bounds the memory where S is cut into millions
+    of pieces; the 3-RPR's segments are far below)."""
     hull = (np.abs(pieces.G).sum(axis=2) + pieces.r) / span
     rad = np.linalg.norm(hull, axis=1)
     R = float(np.quantile(rad, 0.999)) if len(rad) else 0.0
@@ -193,14 +200,19 @@ def _initial_pairs(pieces: SingularPieces, p: np.ndarray, half: np.ndarray, lo: 
     big = np.flatnonzero(rad > R)
     seg_r = np.linalg.norm(half / span, axis=1)
     tree = cKDTree((pieces.z[small] - lo) / span)
-    lists = tree.query_ball_point((p - lo) / span, seg_r + R + 1e-12)
+    centre, radius = (p - lo) / span, seg_r + R + 1e-12
+    crowded = tree.query_ball_point(centre, radius, return_length=True) + big.size > CROWDED * max_per_segment
+    lists = [[] for _ in range(len(p))]
+    for i, v in zip(np.flatnonzero(~crowded), tree.query_ball_point(centre[~crowded], radius[~crowded])):
+        lists[i] = v
     k = np.array([len(v) for v in lists], dtype=np.int64)
     piece = small[np.concatenate([np.asarray(v, dtype=np.int64) for v in lists])] if k.sum() else np.empty(0, int)
     seg = np.repeat(np.arange(len(p)), k)
     if big.size:
-        piece = np.concatenate([piece, np.repeat(big, len(p))])
-        seg = np.concatenate([seg, np.tile(np.arange(len(p)), big.size)])
-    return piece, seg
+        calm = np.flatnonzero(~crowded)
+        piece = np.concatenate([piece, np.repeat(big, len(calm))])
+        seg = np.concatenate([seg, np.tile(calm, big.size)])
+    return piece, seg, crowded
 
 
 def certify_segments(kin: Kinematics, pieces: SingularPieces, start: np.ndarray, end: np.ndarray,
@@ -214,11 +226,11 @@ def certify_segments(kin: Kinematics, pieces: SingularPieces, start: np.ndarray,
     done = np.full(m, -1, dtype=np.int64)
     if m == 0:
         return np.zeros(0, dtype=bool), done
-    piece, seg = _initial_pairs(pieces, p, half, lo, span)
+    piece, seg, crowded = _initial_pairs(pieces, p, half, lo, span, max_per_segment)
     hit = _meets(pieces.z[piece], pieces.G[piece], pieces.r[piece], p[seg], half[seg])
     piece, seg = piece[hit], seg[hit]
     box_lo, box_hi = pieces.lo[piece], pieces.hi[piece]
-    alive = np.ones(m, dtype=bool)
+    alive = ~crowded
     for k in range(rounds + 1):
         per = np.bincount(seg, minlength=m)
         newly = alive & (per == 0)

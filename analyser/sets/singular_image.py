@@ -114,18 +114,20 @@ def affine_enclosure(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray):
 
 
 def singular_pieces(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray, target: np.ndarray,
-                    max_splits: int = 40, mean_value: bool = True, edge_boxes=None) -> SingularPieces:
+                    max_splits: int = 40, mean_value: bool = True, edge_boxes=None, progress=None) -> SingularPieces:
     """Cut the pose boxes [lo, hi] (M, n) into pieces of S whose affine enclosure of g has a
     remainder at most ``target`` (n,) per joint (see the module docstring), and likewise the
     boxes ``edge_boxes`` (lo, hi) that an edge of g's domain may cross into pieces of that edge
     (g on the edge), so that the band covers the image of every surface that bounds a
-    joint-space domain inside the joint box."""
+    joint-space domain inside the joint box. ``progress(what, split, pending, pieces)`` hears
+    of each round of splits."""
     n = kinematics.robot.n
+    say = (lambda what: None) if progress is None else (lambda what: lambda *a: progress(what, *a))
     parts = [_pieces(kinematics, kinematics.enclosure(centred=mean_value), kinematics.g_jacobian_enclosure(),
-                     kinematics.g, lo, hi, target, max_splits, n + 2)]
-    for edge in kinematics.edges if edge_boxes is not None else ():
+                     kinematics.g, lo, hi, target, max_splits, n + 2, say("S"))]
+    for k, edge in enumerate(kinematics.edges if edge_boxes is not None else ()):
         parts.append(_pieces(kinematics, edge.enclosure, edge.jacobian, _point_value(edge.enclosure, n),
-                             *edge_boxes, target, max_splits, n + 1))
+                             *edge_boxes, target, max_splits, n + 1, say(f"edge {k + 1} of g's domain")))
     if len(parts) == 1:
         return parts[0]
     cat = lambda name: np.concatenate([getattr(p, name) for p in parts])
@@ -142,7 +144,8 @@ def _point_value(enclosure, n: int):
     return value
 
 
-def _pieces(kinematics: Kinematics, enclose, jac, point, lo, hi, target, max_splits, real_from) -> SingularPieces:
+def _pieces(kinematics: Kinematics, enclose, jac, point, lo, hi, target, max_splits, real_from,
+            progress=None) -> SingularPieces:
     """Pieces of the zero set of output n of ``enclose`` (det A, or an edge's condition) where
     its first n outputs (g, or g on the edge) meet the joint box and its outputs from
     ``real_from`` on (where g is real) are not all certainly negative, with affine enclosures
@@ -189,6 +192,8 @@ def _pieces(kinematics: Kinematics, enclose, jac, point, lo, hi, target, max_spl
         out_h.append(h[done])
         out_M.append(M[done])
         out_R.append(r[done] + 1e-12 * (1 + np.abs(out_c[-1])))   # the rounding of g(c)
+        if progress is not None:
+            progress(it, int((~done & ~box).sum()), sum(len(c) for c in out_c))
         if it == max_splits:
             break
         go = ~done & ~box
