@@ -91,6 +91,23 @@ def test_cli_analyse_writes_summary_figures_and_exports(tmp_path, capsys, rpr2):
     assert json.loads((out / "summary.json").read_text())["aspects"] == summary["aspects"]
 
 
+def test_the_cli_cache_is_keyed_by_the_code_too(tmp_path, monkeypatch, capsys):
+    """A result cached by another analyser (another source version) is not reused: it is
+    computed again (a cached five-bar result from before a fix was served after it)."""
+    import analyser.io.commands as commands
+    from analyser.numerics.cache import source_version
+
+    monkeypatch.setenv("ANALYSER_CACHE", str(tmp_path / "cache"))
+    args = ["analyse", "rpr2", "--depth", "5", "--no-figures", "--out", str(tmp_path / "out")]
+    calls = []
+    real = commands.analyse
+    monkeypatch.setattr(commands, "analyse", lambda *a, **k: calls.append(1) or real(*a, **k))
+    assert main(args) == 0 and main(args) == 0 and len(calls) == 1          # the second run reads the cache
+    monkeypatch.setattr(commands, "source_version", lambda: source_version() + "-other")
+    assert main(args) == 0 and len(calls) == 2                                # another code: computed again
+    assert len(source_version()) == 12 and source_version() == source_version()
+
+
 def test_cli_analyse_bad_section(capsys):
     assert main(["analyse", "rpr2", "--depth", "5", "--q-section", "theta=3", "--out", "/tmp/analyser-bad",
                  "--no-cache"]) == 2

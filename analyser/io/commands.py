@@ -16,7 +16,7 @@ from ..analysis import analyse
 from ..cusps import check_section, cusp_points, section_curve
 from ..model.errors import InputError
 from ..model.loader import list_robots, load_robot, robot_doc, robot_file, robot_summary
-from ..numerics.cache import atomic_write_json, atomic_write_text, cache_dir
+from ..numerics.cache import atomic_write_json, atomic_write_text, cache_dir, source_version
 from ..numerics.dkm import solve_dkm
 from ..numerics.homotopy import DEFAULT_START_SEED
 from ..numerics.kinematics import compile_robot, wrap_pose
@@ -180,11 +180,13 @@ def _assignments(items: list[str] | None, what: str) -> dict[str, float]:
 
 
 def _analysis(robot, args):
-    """The analysis the options ask for: from the cache (keyed by robot, options and format), or computed."""
+    """The analysis the options ask for: from the cache (keyed by robot, options, format and the
+    code of analyser itself), or computed."""
 
     options = with_options(args.preset, depth=args.depth, joint_depth=args.joint_depth, seed=args.seed,
                            dkm_seed=args.dkm_seed)
-    cached = cache_dir() / "analysis" / f"{robot.name}-{robot.fingerprint()}-{options.key()}-v{FORMAT_VERSION}"
+    cached = cache_dir() / "analysis" / (f"{robot.name}-{robot.fingerprint()}-{options.key()}-v{FORMAT_VERSION}"
+                                         f"-{source_version()}")
     if not args.no_cache and (cached / "analysis.json").exists():
         try:
             return Analysis.load(cached, robot)

@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import os
 import tempfile
 import zipfile
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["cache_dir", "atomic_write_bytes", "atomic_write_text", "save_npz_atomic"]
+__all__ = ["cache_dir", "source_version", "atomic_write_bytes", "atomic_write_text", "save_npz_atomic"]
 
 
 def cache_dir() -> Path:
@@ -21,6 +23,18 @@ def cache_dir() -> Path:
         return Path(root)
     base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
     return Path(base) / "analyser"
+
+
+@lru_cache(maxsize=1)
+def source_version() -> str:
+    """A hash of analyser's own source files: the part of a cached result's key that changes with
+    any of the code that computed it (a result cached by an older analyser is computed again)."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".js") and "__pycache__" not in p.parts):
+        h.update(path.relative_to(root).as_posix().encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
