@@ -131,16 +131,17 @@ def test_the_robot_file_declares_eight_modes_whose_ikm_is_the_closed_form(robot)
     assert not in_w(outside).any() and np.isnan(compile_robot(robot).g(outside)).any(axis=1).all()
 
 
-@pytest.mark.slow   # the DKM's start system: 400-560 s on 2 shared cores, found again in every process (see below)
 def test_dkm_contains_the_pose_satisfies_the_equations_and_attributes_the_modes(robot, kin):
     """For random poses X of W and a mode m, q = g_m(X) (closed form): solve_dkm(q) holds X,
     every solution satisfies the closed-form equations, at most 6 solutions (the published
     bound), and kin.modes_of names the modes whose closed-form branches reproduce q.
 
-    Slow: the joints enter G(z; q) through cos(theta_i), sin(theta_i), so the trace test's
-    curve over a line of parameters is not algebraic (973 witnesses, then "a path of the
-    pencil was lost"); the start system is never certified, hence never cached, and monodromy
-    plus three trace-test attempts run in every process."""
+    The joints enter G(z; q) through cos(theta_i), sin(theta_i): the start system is certified
+    over free (cos, sin) pairs (6 solutions there, 6 on the circle), in seconds; over the
+    joints themselves the trace test's curve is not algebraic and cannot close (973 witnesses,
+    then "a path of the pencil was lost", 400-560 s and no certificate before the lift)."""
+    st = kin.start_system().start_system
+    assert st.certified and st.root_count == st.lifted_root_count == 6, repr(st)
     X = random_poses_in_w(120, seed=7)
     for m in (0, 3, 6):
         mode = MODES[m]
@@ -184,17 +185,21 @@ def test_the_workspace_volume_matches_monte_carlo_in_two_modes(robot):
         assert abs(v - mc) <= 0.02 * mc, (m, v, mc)
 
 
-@pytest.mark.xfail(strict=True, reason="det A's sign is certified on no leaf of W at depth 5 (W refined to depth 7 "
-                   "around S): the regularity test on interval A(g(X), X) fails on every box; see the next test")
-def test_the_workspace_tree_certifies_the_sign_of_det_a_somewhere(robot):
-    """Aspects need leaves of W where det A has one certified sign."""
+def test_the_workspace_tree_certifies_the_sign_of_det_a_on_part_of_w(robot):
+    """Aspects need leaves of W where det A has one certified sign: the regularity test on the
+    interval A(g(X), X) decides it on 27 % of W's volume at depth 5 (on none before the centred
+    form was decided per output: g's atan2 made every entry of A take the natural form alone)."""
     ws = workspace_tree(robot, 0, Options(depth=DEPTH))
-    assert np.isin(ws.cls, (INSIDE_POS, INSIDE_NEG)).any()
+    certain = np.isin(ws.cls, (INSIDE_POS, INSIDE_NEG))
+    share = float(ws.tree.volumes()[certain].sum() / ws.volume())
+    print(f"det A's sign certified on {share:.1%} of W")
+    assert share > 0.2   # 27 % at depth 5
 
 
-@pytest.mark.xfail(run=False, reason="not run: with W entirely 'may meet S', the pieces of S in the joint-space step "
-                   "grow past 8.8 million boxes and 9 GB at depth 5 (MemoryError), 22 GB at depth 6 (OOM-killed); "
-                   "and the DKM start system takes 400-560 s in every process")
+@pytest.mark.xfail(run=False, reason="not run (12 min): at depth 5 the analysis of mode 0 now finishes (697 s, "
+                   "10 GB: 11 million pieces of S), but det A's sign is certified on 27 % of W, so 72 % of W lies "
+                   "in neither aspect, 83 % of the joint cells in the band, and two sheets of solutions span two "
+                   "aspects (2 problems); the interval enclosure of A(g(X), X) is still too wide at this depth")
 def test_one_mode_is_analysed_consistently(robot):
     a = analyse(robot.in_mode(0), Options(depth=DEPTH), progress=False)
     assert a.problems() == [], a.problems()
