@@ -10,6 +10,8 @@ that every design pays its own code generation and compilation, as a new geometr
   dask           a LocalCluster of `workers` single-threaded worker processes: its start-up, then
                  the same sweep through its scheduler
 Target: pool / (N / cores x one analysis) about 1; the Dask path adds at most a few seconds.
+Since one analysis alone runs its kernels on more than one core, the bound the pool can reach
+is N x (CPU seconds of one analysis) / cores; its ratio is printed too.
 """
 
 import argparse
@@ -70,6 +72,10 @@ def main():
     ideal = n / w * one
     print(f"pool: {n} designs on {w} processes: {pool:.2f} s; N / cores x one analysis = {ideal:.2f} s; "
           f"ratio {pool / ideal:.2f} (designs in their workers: mean {sum(r['time_s'] for r in table.rows) / n:.2f} s)")
+    # one analysis alone already uses more than one core (threaded kernels): the pool cannot beat
+    # the CPU time of the N analyses spread over the cores
+    busy = n * cpu / min(w, os.cpu_count() or 1)
+    print(f"pool against the CPU bound: N x CPU seconds of one analysis / cores = {busy:.2f} s; ratio {pool / busy:.2f}")
 
     os.environ.update(fresh_env())
     t = time.perf_counter()

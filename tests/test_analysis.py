@@ -105,7 +105,15 @@ def test_the_cli_cache_is_keyed_by_the_code_too(tmp_path, monkeypatch, capsys):
     assert main(args) == 0 and main(args) == 0 and len(calls) == 1          # the second run reads the cache
     monkeypatch.setattr(commands, "source_version", lambda: source_version() + "-other")
     assert main(args) == 0 and len(calls) == 2                                # another code: computed again
-    assert len(source_version()) == 12 and source_version() == source_version()
+    import shutil
+    from pathlib import Path
+
+    from analyser.numerics.cache import tree_hash
+    copy = tmp_path / "copy"
+    shutil.copytree(Path(commands.__file__).parents[1], copy, ignore=shutil.ignore_patterns("__pycache__"))
+    assert tree_hash(copy) == source_version()
+    (copy / "options.py").write_text((copy / "options.py").read_text() + "\n# another line\n")
+    assert tree_hash(copy) != source_version()
 
 
 def test_cli_analyse_bad_section(capsys):

@@ -157,6 +157,7 @@ def test_a_segment_among_too_many_pieces_is_left_uncertified(rpr2):
     """certify_segments bounds its memory: a segment within reach of more than CROWDED x
     max_per_segment pieces is left uncertified, its pairs never listed (not taken for "no piece
     meets it"); the same segment, not crowded, is certified, its only neighbour missing it."""
+    import analyser.sets.necks as necks
     from analyser.sets.necks import certify_segments
     from analyser.sets.singular_image import SingularPieces
 
@@ -169,6 +170,9 @@ def test_a_segment_among_too_many_pieces_is_left_uncertified(rpr2):
     assert ok[0] and at[0] == 0
     crowded, at = certify_segments(rpr2, one, start, end, target, lo, span, max_per_segment=0)
     assert not crowded[0] and at[0] == -1
+    with pytest.MonkeyPatch.context() as mp:       # beyond the budget over all segments, likewise
+        mp.setattr(necks, "PAIR_BUDGET", 0)
+        assert not certify_segments(rpr2, one, start, end, target, lo, span)[0][0]
 
 
 def test_rpr3_shares(rpr3_default):

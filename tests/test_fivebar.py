@@ -352,7 +352,13 @@ def test_no_cusps_in_any_mode(analyses):
     any working mode. The cusp system's roots do include a continuum, the poses on the circle
     about coinciding elbows (theta = +-(1.159, 1.982), det A = 0 all along it), which is no
     cusp: rejected as not isolated (635 such "cusps" were listed before)."""
-    from analyser.cusps import cusp_points
+    import analyser.cusps as cusps
 
     for a in analyses:
-        assert len(cusp_points(a, compile_robot(a.robot)).q) == 0, a.robot.mode_name
+        assert len(cusps.cusp_points(a, compile_robot(a.robot)).q) == 0, a.robot.mode_name
+    with pytest.MonkeyPatch.context() as mp:      # the continuum is there: only isolation rejects it
+        mp.setattr(cusps, "_isolated", lambda J, Z, tol=1e-9: np.ones(len(Z), dtype=bool))
+        found = cusps.cusp_points(analyses[0], compile_robot(analyses[0].robot))
+    assert len(found.q) > 10
+    E1, E2 = elbows(found.q)
+    np.testing.assert_allclose(E1, E2, atol=1e-6)   # every one of them with the elbows together

@@ -201,3 +201,6 @@ def test_a_reciprocal_of_an_interval_touching_zero_is_half_unbounded(compiled):
     assert L[0, 3] == 0 and L[0, 4] == pytest.approx(0.99 * 0.99) and H[0, 4] == pytest.approx(1)
     assert L[1, 0] >= 1 / 2e-4 * (1 - 1e-12) and H[1, 0] == np.inf   # x^2 + y^2 still [0, b]
     assert (L[1, 1], H[1, 1]) == (-np.inf, np.inf)   # x straddles 0: the whole line
+    L, H = f(np.array([[-0.01, -0.01]]), np.array([[0.0, 0.0]]))   # x in [-0.01, 0]: -1/x in [100, inf]
+    assert L[0, 1] >= 100 * (1 - 1e-12) and H[0, 1] == np.inf
+    assert L[0, 3] == 0 and H[0, 2] < 0                   # a product of nonpositives stays >= 0

@@ -29,7 +29,11 @@ def cache_dir() -> Path:
 def source_version() -> str:
     """A hash of analyser's own source files: the part of a cached result's key that changes with
     any of the code that computed it (a result cached by an older analyser is computed again)."""
-    root = Path(__file__).resolve().parents[1]
+    return tree_hash(Path(__file__).resolve().parents[1])
+
+
+def tree_hash(root: Path) -> str:
+    """A hash of the names and contents of the .py and .js files under ``root``."""
     h = hashlib.sha256()
     for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".js") and "__pycache__" not in p.parts):
         h.update(path.relative_to(root).as_posix().encode())

@@ -38,7 +38,8 @@ the target lacks. The tracker is `analyser.numerics.tracker`.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
+from functools import cached_property
 
 import numpy as np
 import sympy as sp
@@ -56,7 +57,7 @@ from .tracker import (CONSERVATIVE_TRACKER, DEFAULT_TRACKER, FAST_TRACKER, Fan, 
 __all__ = ["Homotopy", "StartSystem", "TrackerOptions", "DEFAULT_TRACKER", "FAST_TRACKER",
            "CONSERVATIVE_TRACKER", "DEFAULT_START_SEED"]
 
-HOMOTOPY_VERSION = "5"
+HOMOTOPY_VERSION = "6"
 LIFT_VERSION = "1"   # how a lifted start system is found (a cache key part of those robots only)
 DEFAULT_START_SEED = 20260613  # the seed of the monodromy loops that find the start solutions
 STABLE_LOOPS = 5     # monodromy loops in a row without a new solution before each trace test
@@ -162,15 +163,20 @@ class Homotopy:
         self._key = key
         # revolute actuators: the family over free (cos q, sin q) pairs, for the trace test
         self.lift = lift_joints(poly.system, robot.joints)
-        self._lifted_family = None if self.lift is None else ParametricSystem(
-            self.unknowns, (*self.lift.parameters, *e),
-            [g - e[i] if i < n else g for i, g in enumerate(self.lift.system)], f"{label}_lifted",
-            key=None if key is None else f"{key}-lifted")
+        self._e, self._label = e, label
         self.start_system = self._load_or_find()
         self.compiled = self.system.compiled
         st = self.start_system
         tracked = self.system if st.moved else self.family
         self.scale = median_scale(tracked, st.solutions, self._parameters())
+
+    @cached_property
+    def _lifted_family(self) -> ParametricSystem:
+        """H over the lifted parameters (p, e): built only when a start system is searched."""
+        n, e = self.robot.n, self._e
+        return ParametricSystem(self.unknowns, (*self.lift.parameters, *e),
+                                [g - e[i] if i < n else g for i, g in enumerate(self.lift.system)],
+                                f"{self._label}_lifted", key=None if self._key is None else f"{self._key}-lifted")
 
     @property
     def start(self) -> np.ndarray:
@@ -218,8 +224,9 @@ class Homotopy:
             with np.load(path) as data:
                 record = json.loads(str(data["record"]))
                 if record.get("certified"):  # an uncertified start system is found again
+                    known = {f.name for f in fields(StartSystem)}
                     return StartSystem(q=data["q"], e=data["e"], solutions=data["z"], cell_q=data["cell_q"],
-                                       cell_solutions=data["cell_z"], **record)
+                                       cell_solutions=data["cell_z"], **{k: v for k, v in record.items() if k in known})
         found = self._find()
         if found.certified:
             save_npz_atomic(path, q=found.q, e=found.e, z=found.solutions, cell_q=found.cell_q,
@@ -298,7 +305,7 @@ class Homotopy:
         if isinstance(lifted, StartSystem):
             return lifted
         found = self._find_in_joints()
-        return found if lifted is None else replace(found, reason=f"{lifted}; {found.reason}")
+        return found if lifted is None else replace(found, reason="; ".join(r for r in (lifted, found.reason) if r))
 
     def _monodromy_and_trace(self, family, sample, z_star, c_star, rng, role: str):
         """Monodromy loops from z* over c*, each round closed by a trace test, until one passes or
@@ -383,8 +390,15 @@ class Homotopy:
             return f"{len(fibres[0][1])} and {len(fibres[1][1])} solutions reached the circle at two random points"
         q0, arrived = fibres[0]
         cells, cell_q, cell_z = self._cells(q0, arrived, rng)
-        return StartSystem(q=q0, e=zero, solutions=arrived, root_count=len(arrived), certified=True, moved=True,
-                           cells=cells, cell_q=cell_q, cell_solutions=cell_z, **common)
+        # certified where every path arrived: a count short of the lifted one rests on the tracker's
+        # divergence flag (a path that only passed through a large norm would be dropped), which
+        # proves nothing; such a start system is kept, uncertified, and found again in each process
+        whole = len(arrived) == len(S)
+        return StartSystem(q=q0, e=zero, solutions=arrived, root_count=len(arrived), certified=whole, moved=True,
+                           cells=cells, cell_q=cell_q, cell_solutions=cell_z, **common,
+                           reason="" if whole else f"{len(S) - len(arrived)} of the {len(S)} paths from free "
+                                                   f"(cos, sin) pairs diverged on the way to the circle: the "
+                                                   f"count on the circle is not proved")
 
     def _cells(self, q0: np.ndarray, S: np.ndarray, rng: np.random.Generator):
         """The start points of the cells of a grid over the joint box, and the solutions moved

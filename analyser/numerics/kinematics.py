@@ -22,8 +22,8 @@ import sympy as sp
 from ..model.errors import InputError
 from ..model.robot import Robot
 from ..model.symbolic import SymbolicModel
-from . import ccompile, codegen, enclosure, expression_facts, homotopy, interval, interval_c, pose_boxes, regularity, \
-    tolerances, tracker, tracker_c, tracker_vm, translate
+from . import ccompile, codegen, enclosure, expression_facts, homotopy, interval, interval_c, lifting, monodromy, \
+    pose_boxes, regularity, tolerances, tracker, tracker_c, tracker_vm, translate
 from .codegen import BatchFunction, build_library
 from .conditioning import condition_numbers
 from .enclosure import IntervalFunction
@@ -37,7 +37,8 @@ __all__ = ["Kinematics", "compile_robot", "as_points", "wrap_pose"]
 def generator_version() -> str:
     """Changes whenever the code that writes compiled functions changes (a cache key part)."""
     return ccompile.code_version(codegen, translate, interval, interval_c, enclosure, expression_facts, pose_boxes,
-                                 regularity, homotopy, tolerances, tracker, tracker_c, tracker_vm, sys.modules[__name__])
+                                 regularity, homotopy, lifting, monodromy, tolerances, tracker, tracker_c, tracker_vm,
+                                 sys.modules[__name__])
 
 
 def as_points(value, n: int, what: str) -> tuple[np.ndarray, bool]:

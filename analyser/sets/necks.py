@@ -183,16 +183,18 @@ def _meets(z, G, r, p, half, chunk: int = 200_000) -> np.ndarray:
     return out
 
 
-CROWDED = 10   # candidates by distance per segment, in units of the pieces a segment may meet
+CROWDED = 10           # candidates by distance per segment, in units of the pieces a segment may meet
+PAIR_BUDGET = 5_000_000  # (piece, segment) candidates over all segments: the most crowded beyond it wait
 
 
 def _initial_pairs(pieces: SingularPieces, p: np.ndarray, half: np.ndarray, lo: np.ndarray, span: np.ndarray,
                    max_per_segment: int):
     """(piece, segment) pairs whose enclosure may meet the segment, by a k-d tree on the pieces'
     centres (in units of the joint box), the largest pieces tested against every segment; and
-    the segments within reach of more than CROWDED x ``max_per_segment`` pieces (crowded: left
-    uncertified, their pairs not listed, which bounds the memory where S is cut into millions
-    of pieces; the 3-RPR's segments are far below)."""
+    the segments within reach of more than CROWDED x ``max_per_segment`` pieces, and the most
+    crowded beyond PAIR_BUDGET candidates in all (crowded: left uncertified, their pairs not
+    listed, which bounds the memory where S is cut into millions of pieces; the 3-RPR's
+    segments are far below both)."""
     hull = (np.abs(pieces.G).sum(axis=2) + pieces.r) / span
     rad = np.linalg.norm(hull, axis=1)
     R = float(np.quantile(rad, 0.999)) if len(rad) else 0.0
@@ -201,7 +203,10 @@ def _initial_pairs(pieces: SingularPieces, p: np.ndarray, half: np.ndarray, lo: 
     seg_r = np.linalg.norm(half / span, axis=1)
     tree = cKDTree((pieces.z[small] - lo) / span)
     centre, radius = (p - lo) / span, seg_r + R + 1e-12
-    crowded = tree.query_ball_point(centre, radius, return_length=True) + big.size > CROWDED * max_per_segment
+    reach = tree.query_ball_point(centre, radius, return_length=True) + big.size
+    crowded = reach > CROWDED * max_per_segment
+    order = np.argsort(np.where(crowded, np.iinfo(np.int64).max, reach), kind="stable")
+    crowded[order[np.cumsum(reach[order]) > PAIR_BUDGET]] = True   # the total stays within the budget
     lists = [[] for _ in range(len(p))]
     for i, v in zip(np.flatnonzero(~crowded), tree.query_ball_point(centre[~crowded], radius[~crowded])):
         lists[i] = v
