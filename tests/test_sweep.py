@@ -160,6 +160,12 @@ def test_interrupted_sweep_resumes_with_the_missing_designs(tmp_path):
     other = sweep("rpr2", ["d=7:8:2"], out, Options(depth=6, seed=1), workers=2, report=False, progress=False)
     redone = {k for k, t in _results(out).items() if t > after[k]}
     assert redone == {"d=7.0", "d=8.0"} and len(other) == 2                     # other options: redone
+    sweep_module = sys.modules["analyser.study.sweep"]   # the package exports the function under its name
+    with pytest.MonkeyPatch.context() as mp:                                     # other code: redone too
+        mp.setattr(sweep_module, "source_version", lambda: "another-analyser")
+        before = _results(out)
+        sweep("rpr2", ["d=7:8:2"], out, Options(depth=6, seed=1), workers=1, report=False, progress=False)
+    assert {k for k, t in _results(out).items() if t > before[k]} == {"d=7.0", "d=8.0"}
 
 
 def test_budget_failure_is_recorded_and_the_sweep_goes_on(tmp_path):

@@ -9,7 +9,8 @@
       report.html              the table, the figures, links to each design's page
 
 A rerun skips the designs already done with the same robot (its fingerprint: the equations,
-limits and geometry) and the same options (their key, which holds the seeds), and the designs
+limits and geometry), the same options (their key, which holds the seeds) and the same analyser
+(a hash of its sources: a design computed by older code is computed again), and the designs
 that failed with the same robot file and budgets (``retry_failed`` tries those again). Ctrl-C stops the sweep
 and leaves every finished design on disk.
 """
@@ -26,7 +27,7 @@ from pathlib import Path
 
 from ..model.errors import AnalyserError, InputError
 from ..model.loader import load_robot, robot_file
-from ..numerics.cache import atomic_write_json, atomic_write_text
+from ..numerics.cache import atomic_write_json, atomic_write_text, source_version
 from ..options import Options, with_options
 from .engine import RESULT_FILE, DaskEngine, DesignTask, PoolEngine
 from .grid import Design, make_grid
@@ -90,7 +91,7 @@ def _finished(old: dict | None, new: dict, retry_failed: bool) -> bool:
     """Whether a record on disk answers the design as it is asked now."""
     if old is None or old.get("format") != FORMAT:
         return False
-    same = all(old.get(k) == new.get(k) for k in ("fingerprint", "options_key"))
+    same = all(old.get(k) == new.get(k) for k in ("fingerprint", "options_key", "analyser_source"))
     if old.get("status") == "done":
         return same and old.get("summary") is not None
     # a failure is kept for the same file (make() may have raised: no fingerprint) and budgets
@@ -137,7 +138,8 @@ def sweep(robot: str | Path, grid: dict[str, list] | list[str], out: str | Path,
     source = path.read_text()
     budget = {"time_s": time_budget, "memory_bytes": memory_budget}
     base = {"format": FORMAT, "robot_file": str(path), "source_sha": hashlib.sha256(source.encode()).hexdigest()[:16],
-            "options_key": options.key(), "options": asdict(options), "budget": budget}
+            "options_key": options.key(), "options": asdict(options), "budget": budget,
+            "analyser_source": source_version()}
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
