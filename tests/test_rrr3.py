@@ -187,13 +187,13 @@ def test_the_workspace_volume_matches_monte_carlo_in_two_modes(robot):
 
 def test_the_workspace_tree_certifies_the_sign_of_det_a_on_part_of_w(robot):
     """Aspects need leaves of W where det A has one certified sign: the regularity test on the
-    interval A(g(X), X) decides it on 27 % of W's volume at depth 5 (on none before the centred
+    interval A(g(X), X) decides it on 25 % of W's volume at depth 5 (on none before the centred
     form was decided per output: g's atan2 made every entry of A take the natural form alone)."""
     ws = workspace_tree(robot, 0, Options(depth=DEPTH))
     certain = np.isin(ws.cls, (INSIDE_POS, INSIDE_NEG))
     share = float(ws.tree.volumes()[certain].sum() / ws.volume())
     print(f"det A's sign certified on {share:.1%} of W")
-    assert share > 0.2   # 27 % at depth 5
+    assert share > 0.2   # 25 % at depth 5
 
 
 @pytest.mark.xfail(run=False, reason="not run (12 min): at depth 5 the analysis of mode 0 now finishes (697 s, "

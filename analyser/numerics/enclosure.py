@@ -32,6 +32,8 @@ from .interval_c import compile_intervals
 
 __all__ = ["IntervalFunction"]
 
+LARGE_GRADIENTS = 10_000  # operations in all the gradients: above, cse without preprocessing
+
 
 class IntervalFunction:
     """Enclosures of ``exprs`` over boxes of ``symbols``: call with lo, hi of shape (N, k).
@@ -72,7 +74,12 @@ class IntervalFunction:
 
     @cached_property
     def gradient_plan(self):
-        return sp.cse(self.gradients, optimizations="basic") if self.mean_value else None
+        """The gradients' cse plan; without sympy's preprocessing (factor_terms) where they are
+        large, as the 3-RRR's and the five-bar's (10 of the 3-RRR's 11 s of set-up went there)."""
+        if not self.mean_value:
+            return None
+        large = sum(sp.count_ops(g) for g in self.gradients) > LARGE_GRADIENTS
+        return sp.cse(self.gradients, optimizations=None if large else "basic")
 
     def __call__(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         lo = np.ascontiguousarray(lo, dtype=float)
