@@ -204,3 +204,8 @@ def test_a_reciprocal_of_an_interval_touching_zero_is_half_unbounded(compiled):
     L, H = f(np.array([[-0.01, -0.01]]), np.array([[0.0, 0.0]]))   # x in [-0.01, 0]: -1/x in [100, inf]
     assert L[0, 1] >= 100 * (1 - 1e-12) and H[0, 1] == np.inf
     assert L[0, 3] == 0 and H[0, 2] < 0                   # a product of nonpositives stays >= 0
+    g = IntervalFunction([1 / (x**3 + y**3), sp.exp(-x) * 1e-300, 1 / (x**3 * y)], [x, y], compiled=compiled)
+    L, H = g(np.array([[0.0, 0.0], [800.0, 0.5]]), np.array([[0.01, 0.01], [900.0, 1.0]]))
+    assert L[0, 0] > 0 and H[0, 0] == np.inf              # odd powers keep their operand's sign
+    assert L[1, 1] == 0 and H[1, 1] >= 0                  # exp underflowing to 0 stays >= 0
+    assert L[1, 2] > 0

@@ -93,8 +93,8 @@ def _pow(a, k: int):
     if k < 0:
         return _pow(_recip(a), -k)
     lo, hi = a[0] ** k, a[1] ** k
-    if k % 2:
-        return _down(lo, k), _up(hi, k)
+    if k % 2:   # odd: the operand's sign is the power's
+        return _signed(_down(lo, k), _up(hi, k), a[0] >= 0, a[1] <= 0)
     m = np.maximum(lo, hi)
     low = np.where((a[0] <= 0) & (a[1] >= 0), 0.0, np.minimum(lo, hi))
     return np.maximum(_down(low, k), 0.0), _up(m, k)
@@ -212,7 +212,12 @@ def _compare(op: str, a, b):
     return np.where(yes, 2, np.where(no, 0, 1))
 
 
-_FUNCS = {"sin": _sin, "cos": _cos, "tan": _tan, "exp": _monotone(np.exp),
+def _exp(a):
+    lo, hi = _monotone(np.exp)(a)
+    return np.where(lo < 0, 0.0, lo), hi   # positive: its rounding down stops at 0 (NaN stays NaN)
+
+
+_FUNCS = {"sin": _sin, "cos": _cos, "tan": _tan, "exp": _exp,
           "log": _monotone(lambda v: np.log(np.maximum(v, 0.0))), "atan": _monotone(np.arctan),
           "asin": _asin, "acos": _acos, "sinh": _monotone(np.sinh), "cosh": _cosh, "tanh": _monotone(np.tanh),
           "abs": _abs, "sign": _step(np.sign), "heaviside": _step(lambda v: np.heaviside(v, 0.5))}

@@ -64,7 +64,7 @@ static inline I I_pow(I a, int k) {
   if (k == 0) return iv(1.0, 1.0);
   if (k < 0) return I_pow(I_recip(a), -k);
   double lo = ipow(a.l, k), hi = ipow(a.h, k);
-  if (k % 2) return iv(DNk(lo, k), UPk(hi, k));
+  if (k % 2) return signed_iv(DNk(lo, k), UPk(hi, k), a.l >= 0, a.h <= 0);
   double low = (a.l <= 0 && a.h >= 0) ? 0.0 : fmin(lo, hi);
   return iv(fmax(DNk(low, k), 0.0), UPk(fmax(lo, hi), k));
 }
@@ -87,7 +87,7 @@ static inline I I_cos(I a) {
   if (contains(a, M_PI, 2 * M_PI)) lo = -1.0;
   return iv(fmax(DNk(lo, 4), -1.0), fmin(UPk(hi, 4), 1.0));
 }
-static inline I I_exp(I a) { return iv(DNk(exp(a.l), 4), UPk(exp(a.h), 4)); }
+static inline I I_exp(I a) { double l = DNk(exp(a.l), 4); return iv(l < 0 ? 0.0 : l, UPk(exp(a.h), 4)); }
 static inline I I_log(I a) { return iv(DNk(log(fmax(a.l, 0.0)), 4), UPk(log(fmax(a.h, 0.0)), 4)); }
 static inline I I_atan(I a) { return iv(DNk(atan(a.l), 4), UPk(atan(a.h), 4)); }
 /* min, max and a clamp that keep a NaN, as numpy's minimum, maximum and clip do */
