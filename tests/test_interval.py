@@ -209,3 +209,13 @@ def test_a_reciprocal_of_an_interval_touching_zero_is_half_unbounded(compiled):
     assert L[0, 0] > 0 and H[0, 0] == np.inf              # odd powers keep their operand's sign
     assert L[1, 1] == 0 and H[1, 1] >= 0                  # exp underflowing to 0 stays >= 0
     assert L[1, 2] > 0
+
+
+def test_a_centre_where_the_expression_is_not_real_leaves_the_natural_bound():
+    """sqrt(x) over [-2, 1]: the centre -0.5 gives NaN, so the centred form says nothing; the
+    enclosure is the natural [0, 1] in C and in numpy alike (numpy's gave NaN)."""
+    for compiled in (True, False):
+        f = IntervalFunction([sp.sqrt(x) + y], [x, y], mean_value=True, compiled=compiled)
+        L, H = f(np.array([[-2.0, 0.0]]), np.array([[1.0, 0.0]]))
+        assert L[0, 0] == 0 and H[0, 0] == pytest.approx(1), compiled
+

@@ -94,7 +94,9 @@ class IntervalFunction:
             if not self.mean_value:
                 return out_lo, out_hi
             mlo, mhi = self._centred(lo, hi)
-            return np.maximum(out_lo, mlo), np.minimum(out_hi, mhi)
+            # fmax, fmin as the C code: a NaN bound of one form (a centre where the expression is
+            # not real) leaves the other's
+            return np.fmax(out_lo, mlo), np.fmin(out_hi, mhi)
 
     def _centred(self, lo, hi):
         c = (lo + hi) / 2
