@@ -307,6 +307,18 @@ class Homotopy:
         found = self._find_in_joints()
         return found if lifted is None else replace(found, reason="; ".join(r for r in (lifted, found.reason) if r))
 
+    @cached_property
+    def _bounds(self) -> dict:
+        """The Bezout number and the mixed volume of G, reported beside the root count."""
+        poly = self.polynomial
+        return dict(bezout=bezout_number(poly.system, poly.unknowns), mixed_volume=mixed_volume(poly.system, poly.unknowns))
+
+    def _near_box(self, rng: np.random.Generator) -> np.ndarray:
+        """A random complex joint vector near the joint box: the centre plus a quarter of the
+        box's widths turned by random phases."""
+        lo, hi = np.array(self.robot.joint_limits).T
+        return (lo + hi) / 2 + (hi - lo) / 4 * np.exp(2j * np.pi * rng.random(len(lo)))
+
     def _monodromy_and_trace(self, family, sample, z_star, c_star, rng, role: str):
         """Monodromy loops from z* over c*, each round closed by a trace test, until one passes or
         MAX_LOOPS loops: (the solutions, the last verdict, loops, paths)."""
@@ -323,21 +335,17 @@ class Homotopy:
 
     def _find_in_joints(self) -> StartSystem:
         """The start system by monodromy and the trace test over the joints themselves."""
-        robot, n = self.robot, self.robot.n
+        n = self.robot.n
         rng = np.random.default_rng(self.seed)
         q_star = self._random_parameters(rng)
         z_star = self._point_with_roots(self._random_point(rng), q_star)
         c_star = np.concatenate([q_star, self._e_of(z_star, q_star)])
         S, verdict, loops, paths = self._monodromy_and_trace(self.family, self._sample, z_star, c_star, rng, "family")
-        poly = self.polynomial
         common = dict(root_count=len(S), certified=verdict.passed, trace_residual=verdict.residual,
-                      witnesses=verdict.witnesses, seed=self.seed, loops=loops, paths=paths,
-                      bezout=bezout_number(poly.system, poly.unknowns),
-                      mixed_volume=mixed_volume(poly.system, poly.unknowns),
+                      witnesses=verdict.witnesses, seed=self.seed, loops=loops, paths=paths, **self._bounds,
                       reason=verdict.reason if not verdict.passed else "")
         # move the fibre to p0 = (q0, 0), q0 near the joint box, for shorter paths to real targets
-        lo, hi = np.array(robot.joint_limits).T
-        q0 = (lo + hi) / 2 + (hi - lo) / 4 * np.exp(2j * np.pi * rng.random(n))
+        q0 = self._near_box(rng)
         c0 = np.concatenate([q0, np.zeros(n)])
         z0, status = self.family.track(S, c_star, c0, CONSERVATIVE_TRACKER, median_scale(self.family, S, c_star))
         arrived = z0[status == 0]
@@ -362,24 +370,21 @@ class Homotopy:
     def _find_lifted(self, rng: np.random.Generator) -> StartSystem | str:
         """The start system through the lifted family (see the module docstring, step 1), or why
         it could not be certified."""
-        robot, n, family, lift = self.robot, self.robot.n, self._lifted_family, self.lift
+        n, family, lift = self.robot.n, self._lifted_family, self.lift
         zero, sample = np.zeros(n, dtype=complex), self._lifted_sample
         p_star = lift.generic(self._random_parameters(rng), rng)
         z_star, e_star = self._lifted_point(p_star, rng)
         c_star = np.concatenate([p_star, e_star])
         S, verdict, loops, paths = self._monodromy_and_trace(family, sample, z_star, c_star, rng, "lifted")
-        poly = self.polynomial
-        common = dict(trace_residual=verdict.residual, witnesses=verdict.witnesses, seed=self.seed, loops=loops,
-                      paths=paths, bezout=bezout_number(poly.system, poly.unknowns),
-                      mixed_volume=mixed_volume(poly.system, poly.unknowns), lifted_root_count=len(S))
         if not verdict.passed:
             return f"over free (cos, sin) pairs: {verdict.reason or 'the trace test failed'}"
+        common = dict(trace_residual=verdict.residual, witnesses=verdict.witnesses, seed=self.seed, loops=loops,
+                      paths=paths, **self._bounds, lifted_root_count=len(S))
         # onto the circle at two random points near the joint box: the same count at both
-        lo, hi = np.array(robot.joint_limits).T
         scale = median_scale(family, S, c_star)
         fibres = []
         for _ in range(2):
-            q0 = (lo + hi) / 2 + (hi - lo) / 4 * np.exp(2j * np.pi * rng.random(n))
+            q0 = self._near_box(rng)
             z0, status = family.track(S, c_star, np.concatenate([lift(q0), zero]), CONSERVATIVE_TRACKER, scale)
             arrived = z0[status == 0]
             if ((status != 0) & (status != 1)).any() or len(arrived) == 0 or len(
