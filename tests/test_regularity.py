@@ -3,10 +3,12 @@ and the analysis with it in place of the symbolic determinant."""
 
 import numpy as np
 import pytest
+import sympy as sp
 
 from analyser import Options, analyse, load_robot
 from analyser.numerics import kinematics as kinematics_module
-from analyser.numerics.regularity import regular_sign
+from analyser.numerics.enclosure import IntervalFunction
+from analyser.numerics.regularity import interval_cofactors, mean_value_sign, regular_sign
 
 
 @pytest.mark.parametrize("n", [2, 3, 4])
@@ -35,6 +37,68 @@ def test_point_matrices_get_their_determinants_sign_and_singular_ones_none():
     assert regular_sign(*wide)[0] == 0
     nan = np.full((1, 2, 2), np.nan)
     assert regular_sign(nan, nan)[0] == 0
+
+
+def _matrix_function(n):
+    """A smooth n x n matrix of (x, y, t) whose entries vary together: a rotation by t scaled by
+    2 + x, plus y times a fixed matrix; det changes sign only where y is large."""
+    x, y, t = sp.symbols("x y t")
+    rng = np.random.default_rng(n)
+    R = sp.eye(n)
+    R[0, 0], R[0, 1], R[1, 0], R[1, 1] = sp.cos(t), -sp.sin(t), sp.sin(t), sp.cos(t)
+    M = (2 + x) * R + y * sp.Matrix(rng.integers(-3, 4, size=(n, n)).tolist())
+    f = sp.lambdify((x, y, t), M, "numpy")
+    return list(M), (x, y, t), lambda P: np.linalg.det(np.stack([np.array(f(*p), dtype=float) for p in P]))
+
+
+@pytest.mark.parametrize("n", [2, 3, 4])
+def test_the_mean_value_determinant_is_sound_and_decides_what_the_interval_hull_cannot(n):
+    """On random boxes, a sign decided by the mean-value test holds at every sampled point and
+    corner; it decides boxes where the regularity test of the interval hull does not (the
+    entries' correlation kept to first order: 4 to 12 % of these boxes)."""
+    entries, symbols, det = _matrix_function(n)
+    f = IntervalFunction(entries, symbols, mean_value=True)
+    rng = np.random.default_rng(10 + n)
+    N = 300
+    c = rng.uniform([-1, -0.6, -3], [1, 0.6, 3], size=(N, 3))
+    w = rng.uniform(0.02, 0.1, size=(N, 3))
+    lo, hi = c - w, c + w
+    L, H, cL, cH, gL, gH = f.derivatives(lo, hi)
+    shape = (N, n, n)
+    s = mean_value_sign((cL.reshape(shape), cH.reshape(shape)), (L.reshape(shape), H.reshape(shape)),
+                        (gL.reshape(*shape, 3), gH.reshape(*shape, 3)), lo, hi)
+    r = regular_sign(L.reshape(shape), H.reshape(shape))
+    decided = np.flatnonzero(s != 0)
+    assert decided.size > 0.5 * N
+    for k in decided:                                   # inner points and corners
+        P = lo[k] + rng.random((60, 3)) * (hi[k] - lo[k])
+        corners = np.array(np.meshgrid(*zip(lo[k], hi[k]))).reshape(3, -1).T
+        assert np.all(np.sign(det(np.vstack([P, corners]))) == s[k])
+    assert np.all((r == 0) | (s == 0) | (r == s))
+    assert np.sum((s != 0) & (r == 0)) > 0.03 * N
+
+
+def test_interval_cofactors_hold_the_cofactors_of_every_point_matrix():
+    rng = np.random.default_rng(3)
+    for n in (2, 3, 4):
+        M = rng.normal(size=(200, n, n))
+        lo, hi = interval_cofactors(M - 1e-3, M + 1e-3)
+        adj = np.linalg.inv(M).transpose(0, 2, 1) * np.linalg.det(M)[:, None, None]   # cofactor matrix
+        assert np.all((lo <= adj) & (adj <= hi))
+        assert np.all(hi - lo < 0.1)
+
+
+def test_derivatives_are_the_same_in_c_and_numpy():
+    entries, symbols, _ = _matrix_function(3)
+    c_f = IntervalFunction(entries, symbols, mean_value=True)
+    np_f = IntervalFunction(entries, symbols, mean_value=True, compiled=False)
+    rng = np.random.default_rng(0)
+    lo = rng.uniform(-1, 1, (50, 3))
+    hi = lo + rng.uniform(0, 0.3, (50, 3))
+    for a, b in zip(c_f.derivatives(lo, hi), np_f.derivatives(lo, hi)):
+        assert np.array_equal(a, b)
+    plain = c_f(lo, hi)
+    assert np.array_equal(plain[0], c_f.derivatives(lo, hi)[0])
 
 
 def test_robots_with_large_jacobians_get_the_regularity_test():

@@ -194,6 +194,31 @@ def test_dkm_recovers_poses_of_w_within_the_bounds(kin):
         assert np.abs(ref[:, None, :] - mine[None]).max(axis=2).min(axis=1).max() < 1e-6
 
 
+def test_det_a_is_decided_on_the_boxes_where_it_keeps_one_sign(kin):
+    """The sign of det A over the pose boxes of the depth-5 grid, against 300 samples per box:
+    never wrong, and decided on most boxes where the samples keep one sign (the rotation's
+    entries fill their interval hull, so the hull's regularity test alone decided 0.2 % of
+    them; the mean-value determinant decides 93 %)."""
+    lo_b, hi_b = np.array(kin.robot.pose_bounds).T
+    rng = np.random.default_rng(5)
+    w = (hi_b - lo_b) / 32
+    lo = lo_b + rng.integers(0, 32, (3000, 3)) * w
+    hi = lo + w
+    P = (lo[:, None] + rng.random((len(lo), 300, 3)) * w).reshape(-1, 3)
+    q = kin.g(P)
+    real = np.isfinite(q).all(axis=1)
+    det = np.full(len(P), np.nan)
+    det[real] = kin.det_A(q[real], P[real])
+    det = det.reshape(len(lo), 300)
+    inside = np.isfinite(det).all(axis=1)
+    L, H = kin.enclosure(centred=True)(lo[inside], hi[inside])
+    sign = np.where(L[:, 3] > 0, 1, np.where(H[:, 3] < 0, -1, 0))
+    sampled = np.where((det[inside] > 0).all(axis=1), 1, np.where((det[inside] < 0).all(axis=1), -1, 0))
+    assert inside.sum() > 1000
+    assert np.all((sign == 0) | (sign == sampled))
+    assert np.sum(sign != 0) >= 0.8 * np.sum(sampled != 0)
+
+
 def test_vol_w_matches_monte_carlo(kin, analysis):
     lo, hi = np.array(kin.robot.pose_bounds).T
     rng = np.random.default_rng(1)

@@ -100,3 +100,29 @@ def test_rpr2_aspects_against_the_annuli(rpr2):
         errors.append(abs(sum(a.volume for a in asp.aspects) - area))
     assert errors[2] < errors[1] < errors[0]
     assert errors[2] < 0.005 * area
+
+
+def test_boundary_leaves_outside_w_link_an_aspect_without_joining_it():
+    """A 2-D workspace: an inside region, then a strip of boundary leaves of the same certified
+    sign whose centres lie outside W, then boundary leaves whose centres lie in W. The far
+    boundary leaves are W along its edge, reached through the strip: one aspect, whose volume
+    counts only the leaves with their centre in W."""
+    from analyser.sets.tree import tree_from_grid
+    from analyser.sets.workspace import LIMIT, Workspace
+
+    grid = np.zeros((8, 8), dtype=np.int8)       # columns: 0-3 inside, 4 strip, 5 far boundary, 6-7 outside
+    grid[:, 4], grid[:, 5] = 1, 2
+    tree, label = tree_from_grid(np.zeros(2), np.full(2, 8.0), [False, False], grid.T.copy())
+    cls = np.where(label == 0, INSIDE_POS, LIMIT).astype(np.int8)
+    centre = tree.centres(np.arange(len(tree)))
+    cls[centre[:, 0] > 6] = OUTSIDE
+    inside = (cls == INSIDE_POS) | ((cls == LIMIT) & (centre[:, 0] > 5))
+    sign = np.where(cls == OUTSIDE, 0, 1).astype(np.int8)
+    n = len(tree)
+    ws = Workspace(tree=tree, cls=cls, sign=sign, undecided=np.zeros(n, bool), centre_inside=inside,
+                   centre_sign=sign, type1=np.zeros(n, bool))
+    asp = find_aspects(ws)
+    assert len(asp.aspects) == 1 and asp.specks == ()
+    assert asp.aspects[0].volume == pytest.approx(tree.volumes()[inside].sum())
+    strip = (cls == LIMIT) & ~inside
+    assert np.all(asp.label[strip] == -1) and np.all(asp.label[inside] == 0)

@@ -98,10 +98,33 @@ class IntervalFunction:
             # not real) leaves the other's
             return np.fmax(out_lo, mlo), np.fmin(out_hi, mhi)
 
-    def _centred(self, lo, hi):
+    def derivatives(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The enclosures (lo, hi) as `__call__` gives them, then, for the outputs with the
+        centred form (``centred``), their values at the boxes' centres (N, mc) and their
+        gradients over the boxes (N, mc, k), each as a (lo, hi) pair: six arrays."""
+        if not self.mean_value:
+            raise ValueError("derivatives need the centred form (mean_value=True)")
+        lo = np.ascontiguousarray(lo, dtype=float)
+        hi = np.ascontiguousarray(hi, dtype=float)
+        if self._c is not None:
+            return self._c(lo, hi, derivatives=True)
+        if len(lo) > self.CHUNK:
+            parts = [self.derivatives(lo[i:i + self.CHUNK], hi[i:i + self.CHUNK]) for i in range(0, len(lo), self.CHUNK)]
+            return tuple(np.concatenate([p[j] for p in parts]) for j in range(6))
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            out_lo, out_hi = evaluate_plan(self.plan, self.symbols, lo, hi)
+            (mlo, mhi), centre, grads = self._centred(lo, hi, parts=True)
+        rows = np.flatnonzero(self.centred)
+        k = len(self.symbols)
+        shape = (len(lo), len(rows), k)
+        return (np.fmax(out_lo, mlo), np.fmin(out_hi, mhi), centre[0][:, rows], centre[1][:, rows],
+                grads[0].reshape(shape), grads[1].reshape(shape))
+
+    def _centred(self, lo, hi, parts: bool = False):
         c = (lo + hi) / 2
         f_lo, f_hi = evaluate_plan(self.plan, self.symbols, c, c)
         g_lo, g_hi = evaluate_plan(self.gradient_plan, self.symbols, lo, hi)
+        centre = (f_lo.copy(), f_hi.copy()) if parts else None
         k = len(self.symbols)
         d = (_down(lo - c), _up(hi - c))
         rows = [j for j, centred in enumerate(self.centred) if centred]
@@ -111,6 +134,6 @@ class IntervalFunction:
             for i in range(k):
                 t = _mul((g_lo[:, row * k + i], g_hi[:, row * k + i]), (d[0][:, i], d[1][:, i]))
                 f_lo[:, j], f_hi[:, j] = _add((f_lo[:, j], f_hi[:, j]), t)
-        return f_lo, f_hi
+        return ((f_lo, f_hi), centre, (g_lo, g_hi)) if parts else (f_lo, f_hi)
 
 

@@ -269,20 +269,26 @@ def source(f) -> str:
         head += [f"    I p{i} = iv(c{i}, c{i}); I d{i} = iv(DN(x{i}.l - c{i}), UP(x{i}.h - c{i}));" for i in range(k)]
         centre = _emit_plan(ops, f.plan, {s: f"p{i}" for i, s in enumerate(f.symbols)})
         rows = iter(range(m))
+        mc = sum(f.centred)
+        derivatives = []   # written when asked (clo != NULL): the centre values and the gradients
         for j in range(m):
             if not f.centred[j]:  # an output that may jump: the natural form alone
                 tail.append(f"    olo[r * {m} + {j}] = {outs[j]}.l; ohi[r * {m} + {j}] = {outs[j]}.h;")
                 continue
             row, acc = next(rows), centre[j]
+            derivatives.append(f"      clo[r * {mc} + {row}] = {centre[j]}.l; chi[r * {mc} + {row}] = {centre[j]}.h;")
             for i in range(k):
                 acc = ops.add(acc, ops.mul(grads[row * k + i], f"d{i}"))
+                at = f"(r * {mc} + {row}) * {k} + {i}"
+                derivatives.append(f"      glo[{at}] = {grads[row * k + i]}.l; ghi[{at}] = {grads[row * k + i]}.h;")
             tail.append(f"    olo[r * {m} + {j}] = fmax({outs[j]}.l, {acc}.l);"
                         f" ohi[r * {m} + {j}] = fmin({outs[j]}.h, {acc}.h);")
+        tail += ["    if (clo) {", *derivatives, "    }"]
     else:
         tail = [f"    olo[r * {m} + {j}] = {outs[j]}.l; ohi[r * {m} + {j}] = {outs[j]}.h;" for j in range(m)]
     body = "\n".join(head + ops.lines + tail)
     return (RUNTIME + "\nint enclose(const double* lo, const double* hi, double* olo, double* ohi,"
-            " long long n, int nthreads) {\n  long long r;\n"
+            " double* clo, double* chi, double* glo, double* ghi, long long n, int nthreads) {\n  long long r;\n"
             "  #pragma omp parallel for num_threads(nthreads) schedule(static)\n"
             f"  for (r = 0; r < n; ++r) {{\n{body}\n  }}\n  return 0;\n}}\n")
 
@@ -297,14 +303,18 @@ def compile_intervals(f, key: str | None = None):
         return None
     fn = lib.enclose
     fn.restype = ctypes.c_int
-    fn.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_longlong, ctypes.c_int]
-    m = f.n_out
+    fn.argtypes = [ctypes.c_void_p] * 8 + [ctypes.c_longlong, ctypes.c_int]
+    m, mc, k = f.n_out, sum(f.centred), len(f.symbols)
 
-    def call(lo: np.ndarray, hi: np.ndarray):
+    def call(lo: np.ndarray, hi: np.ndarray, derivatives: bool = False):
+        """(olo, ohi); with ``derivatives`` (centred outputs only), also the centre values
+        (N, mc) and the gradients (N, mc, k), each as (lo, hi)."""
         n = len(lo)
         olo, ohi = np.empty((n, m)), np.empty((n, m))
-        fn(lo.ctypes.data, hi.ctypes.data, olo.ctypes.data, ohi.ctypes.data, n, threads() if n >= 4096 else 1)
-        return olo, ohi
+        d = [np.empty((n, mc)), np.empty((n, mc)), np.empty((n, mc, k)), np.empty((n, mc, k))] if derivatives else []
+        fn(lo.ctypes.data, hi.ctypes.data, olo.ctypes.data, ohi.ctypes.data, *(a.ctypes.data for a in d),
+           *([None] * (4 - len(d))), n, threads() if n >= 4096 else 1)
+        return (olo, ohi, *d) if derivatives else (olo, ohi)
 
     call.lib = lib  # keep the library loaded with the callable
     return call

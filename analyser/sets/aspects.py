@@ -3,7 +3,11 @@
 An aspect is a maximal connected set of leaves on which det A is certified of one sign
 (Definition 1, equation 10). Boundary leaves (a joint-limit surface crosses them) take part
 when det A has a certified sign on them and their centre lies in W. Connectivity is face
-adjacency in the tree, across the seams of periodic axes. Components smaller than
+adjacency in the tree, across the seams of periodic axes, and it also runs through the
+boundary leaves of a certified sign whose centre lies outside W: they hold W along its
+boundary, and without them a strip of boundary leaves cut a piece of an aspect off as an
+aspect of its own (the 3-RPS at depth 5 had seven such, each crossed by one sheet of DKM
+solutions together with the aspect it was cut from). Components smaller than
 ``speck_fraction`` of W's volume are specks: reported apart, never dropped.
 """
 
@@ -73,8 +77,10 @@ def find_aspects(ws: Workspace, speck_fraction: float = 1e-4) -> Aspects:
     """The aspects of W (see the module docstring)."""
     i, j, _ = ws.tree.adjacency()
     nodes = aspect_nodes(ws)
+    links = nodes | ((ws.cls == LIMIT) & (ws.sign != 0))   # connect, without belonging to an aspect
     same_sign = ws.sign[i] == ws.sign[j]
-    count, comp = components(len(ws.tree), i[same_sign], j[same_sign], nodes)
+    count, comp = components(len(ws.tree), i[same_sign], j[same_sign], links)
+    comp = np.where(nodes, comp, -1)
     vol = ws.tree.volumes()
     comp_vol = np.bincount(comp[nodes], weights=vol[nodes], minlength=count)
     comp_leaves = np.bincount(comp[nodes], minlength=count)
@@ -83,6 +89,7 @@ def find_aspects(ws: Workspace, speck_fraction: float = 1e-4) -> Aspects:
     # largest first; ties by the component's first leaf, so ids are reproducible
     order = np.lexsort((np.arange(count), -comp_vol))
     threshold = speck_fraction * ws.volume()
+    order = order[comp_leaves[order] > 0]                  # a component of links alone is none
     big = [c for c in order if comp_vol[c] >= threshold]
     small = [c for c in order if comp_vol[c] < threshold]
     remap = np.full(count, -1, dtype=np.int64)
