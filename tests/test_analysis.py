@@ -86,6 +86,9 @@ def test_cli_analyse_writes_summary_figures_and_exports(tmp_path, capsys, rpr2):
         assert (out / "figures" / f"{name}.png").stat().st_size > 1000
     assert (out / "workspace.vtu").exists() and (out / "joint_space.vtu").exists()
     assert (out / "summary.txt").read_text().strip() == text.split("\nfigures:")[0].strip()
+    # the analysis itself is in the output folder (copied from the cache once written there)
+    back = Analysis.load(out)
+    assert back.summary()["aspects"] == summary["aspects"] and len(back.workspace.tree) > 0
     # the second run reads the cache and gives the same summary
     assert main(["analyse", "rpr2", "--depth", "7", "--out", str(out), "--no-figures"]) == 0
     assert json.loads((out / "summary.json").read_text())["aspects"] == summary["aspects"]

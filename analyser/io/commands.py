@@ -8,6 +8,7 @@ import io
 import json
 import sys
 import warnings
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,7 @@ from ..analysis import analyse
 from ..cusps import check_section, cusp_points, section_curve
 from ..model.errors import InputError
 from ..model.loader import list_robots, load_robot, robot_doc, robot_file, robot_summary
-from ..numerics.cache import atomic_write_json, atomic_write_text, cache_dir, source_version
+from ..numerics.cache import atomic_copy, atomic_write_json, atomic_write_text, cache_dir, source_version
 from ..numerics.dkm import solve_dkm
 from ..numerics.homotopy import DEFAULT_START_SEED
 from ..numerics.kinematics import compile_robot, wrap_pose
@@ -179,22 +180,33 @@ def _assignments(items: list[str] | None, what: str) -> dict[str, float]:
     return out
 
 
+_SAVER = ThreadPoolExecutor(1)   # writes analyses into the cache
+
+
 def _analysis(robot, args):
     """The analysis the options ask for: from the cache (keyed by robot, options, format and the
-    code of analyser itself), or computed."""
+    code of analyser itself), or computed and saved there."""
+    result, saving = _cached_analysis(robot, args)
+    saving.result()
+    return result
 
+
+def _cached_analysis(robot, args) -> tuple[Analysis, Future]:
+    """`_analysis`, with the cache written in a thread while the caller goes on (its deflate runs
+    outside the GIL, beside the figures); the future gives the cache folder once written."""
     options = with_options(args.preset, depth=args.depth, joint_depth=args.joint_depth, seed=args.seed,
                            dkm_seed=args.dkm_seed)
     cached = cache_dir() / "analysis" / (f"{robot.name}-{robot.fingerprint()}-{options.key()}-v{FORMAT_VERSION}"
                                          f"-{source_version()}")
     if not args.no_cache and (cached / "analysis.json").exists():
         try:
-            return Analysis.load(cached, robot)
+            saved = Future()
+            saved.set_result(cached)
+            return Analysis.load(cached, robot), saved
         except (InputError, KeyError, ValueError):
             pass  # an unreadable cache entry is recomputed
     result = analyse(robot, options)
-    result.save(cached)
-    return result
+    return result, _SAVER.submit(lambda: result.save(cached) or cached)
 
 
 def _solution_index(kin, q, index, pose, flag) -> int:
@@ -290,8 +302,8 @@ def cmd_analyse(args) -> int:
         r = robot.in_mode(m)
         if several:
             print(f"=== working {r.mode_name} ===")
-        result = _analysis(r, args)
-        problems += _write_analysis(result, out / f"mode_{m}" if several else out, args)
+        result, saving = _cached_analysis(r, args)
+        problems += _write_analysis(result, out / f"mode_{m}" if several else out, args, saving)
         results.append(result)
     if several:
         table = modes_table(results)
@@ -326,11 +338,11 @@ def modes_table(results) -> str:
     return "\n".join(lines)
 
 
-def _write_analysis(result, out: Path, args) -> int:
-    """Write one analysis's outputs into ``out``, print its summary; the number of its problems."""
+def _write_analysis(result, out: Path, args, saving: Future) -> int:
+    """Write one analysis's outputs into ``out``, print its summary; the number of its problems.
+    The analysis itself is copied from the cache folder that ``saving`` gives, once written."""
     robot = result.robot
     out.mkdir(parents=True, exist_ok=True)
-    result.save(out)
     atomic_write_json(out / "summary.json", result.summary())
     text = result.summary_text()
     atomic_write_text(out / "summary.txt", text + "\n")
@@ -350,6 +362,9 @@ def _write_analysis(result, out: Path, args) -> int:
         write_vtu(q_tree, out / "joint_space.vtu", domain=q_domain.astype("int32"))
     atomic_write_json(out / "robot.json", {"robot_file": str(robot_file(args.robot)), "params": _geometry(args.param),
                                            "mode": robot.mode})
+    saved = saving.result()
+    for name in ("analysis.npz", "analysis.json"):
+        atomic_copy(saved / name, out / name)
     if args.report:
         from .report import write_report
         print(f"report: {write_report(result, out / 'report.html', out)}")

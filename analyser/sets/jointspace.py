@@ -142,8 +142,8 @@ class JointSpace:
         D = self.n_domains
         cd = self.coarse_domain
         v = np.bincount(cd[cd >= 0], minlength=D) * self.cell_volume(self.coarse)
-        bd = self.block_domain
-        return v + np.bincount(bd[bd >= 0], minlength=D) * self.cell_volume(self.fine)
+        fine = np.bincount(self.block_domain.reshape(-1) + 1, minlength=D + 1)[1:]   # -1 (the band) first
+        return v + fine * self.cell_volume(self.fine)
 
     @cached_property
     def band_cells(self) -> int:
@@ -158,25 +158,26 @@ class JointSpace:
         among the domains of its clean face neighbours in its block (band cells with none go to
         none). An estimate of the domain's volume whose error shrinks with the band."""
         D, n, s = self.n_domains, self.n, self.sub
-        bd = self.block_domain
-        local = np.stack(np.unravel_index(np.arange(s ** n), (s,) * n), axis=1)      # (s^n, n)
-        total = np.zeros(D + 1)
-        bdT = np.ascontiguousarray(bd.T)   # (s^n, M): a local position of every block, contiguous
-        for p in range(s ** n):
-            rows = np.flatnonzero(bdT[p] < 0)
-            labels = []
-            for axis in range(n):
-                for step in (-1, 1):
-                    c = local[p].copy()
-                    c[axis] += step
-                    if 0 <= c[axis] < s:
-                        labels.append(bdT[np.ravel_multi_index(c, (s,) * n)][rows])
-            labels = np.stack(labels, axis=1)
-            clean = labels >= 0
-            share = clean.sum(axis=1)
-            weight = np.where(clean, 1.0 / np.maximum(share, 1)[:, None], 0.0)
-            total += np.bincount(np.where(clean, labels, D).ravel(), weights=weight.ravel(), minlength=D + 1)
-        return self.clean_volumes + total[:D] * self.cell_volume(self.fine)
+        bd = self.block_domain.reshape((-1,) + (s,) * n)
+        band = bd < 0
+        clean = ~band
+
+        def pairs():   # per face direction inside the blocks: views of (cells, their neighbours)
+            for axis in range(1, n + 1):
+                lo, hi = [slice(None)] * (n + 1), [slice(None)] * (n + 1)
+                lo[axis], hi[axis] = slice(None, -1), slice(1, None)
+                yield tuple(lo), tuple(hi)
+                yield tuple(hi), tuple(lo)
+
+        share = np.zeros(bd.shape, dtype=np.int8)
+        for me, nb in pairs():
+            share[me] += band[me] & clean[nb]
+        weight = 1.0 / np.arange(1, 2 * n + 1)               # by the number of clean neighbours
+        total = np.zeros(D)
+        for me, nb in pairs():
+            take = band[me] & clean[nb]
+            total += np.bincount(bd[nb][take], weights=weight[share[me][take] - 1], minlength=D)
+        return self.clean_volumes + total * self.cell_volume(self.fine)
 
     def reachable_volume(self) -> float:
         """vol Q: the band (g(S) lies in Q) and the domains with solutions."""
