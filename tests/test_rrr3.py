@@ -14,12 +14,8 @@ three bars of length l2, a 3-RPR with fixed legs, whose direct kinematics has at
 real solutions (Gosselin, Sefrioui and Richard, 1992; Merlet, "Parallel Robots", 2006); the
 real ones come in a number of the same parity as 6 away from singular joint vectors.
 
-What does not pass yet, and is marked so: the workspace tree certifies the sign of det A on
-no leaf at depth 5 (the regularity test on the interval matrix A(g(X), X) decides no box of
-the tree's sizes), so W has no aspect and the joint-space step cuts the whole of W into pieces
-of S, past 9 GB at depth 5 and 22 GB at depth 6: the analysis of a mode is an xfail not run.
-The DKM test is slow (marked slow): its start system cannot be certified by the trace test
-when the joints enter through cos and sin, so it is found again in every process (400-560 s).
+What does not pass yet, and is marked so: the analysis of a mode at depth 5 (an xfail not
+run, its reason measured): the band of g(S) covers most of Q there.
 """
 
 import json
@@ -186,20 +182,21 @@ def test_the_workspace_volume_matches_monte_carlo_in_two_modes(robot):
 
 
 def test_the_workspace_tree_certifies_the_sign_of_det_a_on_part_of_w(robot):
-    """Aspects need leaves of W where det A has one certified sign: the regularity test on the
-    interval A(g(X), X) decides it on 25 % of W's volume at depth 5 (on none before the centred
-    form was decided per output: g's atan2 made every entry of A take the natural form alone)."""
+    """Aspects need leaves of W where det A has one certified sign: with the mean-value
+    determinant beside the regularity test on the interval A(g(X), X), 57 % of W's volume at
+    depth 5 (25 % with the regularity test alone; none before the centred form was decided per
+    output: g's atan2 made every entry of A take the natural form alone)."""
     ws = workspace_tree(robot, 0, Options(depth=DEPTH))
     certain = np.isin(ws.cls, (INSIDE_POS, INSIDE_NEG))
     share = float(ws.tree.volumes()[certain].sum() / ws.volume())
     print(f"det A's sign certified on {share:.1%} of W")
-    assert share > 0.2   # 25 % at depth 5
+    assert share > 0.5   # 57 % at depth 5
 
 
-@pytest.mark.xfail(run=False, reason="not run (12 min): at depth 5 the analysis of mode 0 now finishes (697 s, "
-                   "10 GB: 11 million pieces of S), but det A's sign is certified on 27 % of W, so 72 % of W lies "
-                   "in neither aspect, 83 % of the joint cells in the band, and two sheets of solutions span two "
-                   "aspects (2 problems); the interval enclosure of A(g(X), X) is still too wide at this depth")
+@pytest.mark.xfail(run=False, reason="not run (11 min): at depth 5 the analysis of mode 0 finishes (645 s, "
+                   "16.7 GB: 7.9 million pieces of S), det A's sign is certified on 58 % of W (42 % in neither "
+                   "aspect), but the band covers 83 % of Q's joint cells and 3 domains' regions differ from their "
+                   "DKM counts (3 problems): depth 5 is too coarse for the first-order sign tests")
 def test_one_mode_is_analysed_consistently(robot):
     a = analyse(robot.in_mode(0), Options(depth=DEPTH), progress=False)
     assert a.problems() == [], a.problems()
