@@ -7,7 +7,8 @@
     3.1   the aspects: components of W minus the singular surface
     5.1   the DKM count of every domain, measured; necks where the band cut one domain in two,
           decided by certified paths; the sheets of solutions over each domain
-          (Q side) and the fragments of WA - S_c (W side): the basic regions and components
+          (Q side), their adjacency across g(S), and the fragments of WA - S_c (W side): the
+          basic regions and components
     5.2   the uniqueness domains
     5     sampled checks of Proposition 1 and Theorems 1 and 2
 
@@ -32,6 +33,7 @@ from .result import Analysis
 from .sets.aspects import find_aspects
 from .sets.characteristic import characteristic_surfaces
 from .sets.checks import check_domains
+from .sets.crossings import cross_band
 from .sets.domains import find_domains, kept_domains
 from .sets.jointspace import build_domains
 from .sets.necks import find_necks, join_domains
@@ -90,7 +92,8 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | None 
         del pieces
     with log.step("sheets"):
         seeds = lambda q: _solutions_per_point(kin, q, o.dkm_seed)
-        sheets = carry_sheets(kin, js, seeds, kept, aspect_of, o.crossings_per_pair, rng, counts.counts)
+        sheets = carry_sheets(kin, js, seeds, kept, aspect_of, rng, counts.counts)
+        sheets = cross_band(kin, js, sheets, o.crossings_per_pair, rng)
     with log.step("basic regions and domains"):
         domains = find_domains(kin, ws, aspects, image_domain, js, counts, sheets, o.speck_fraction)
     with log.step("checks"):

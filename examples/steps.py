@@ -14,6 +14,7 @@ from analyser import compile_robot, load_robot
 from analyser.sets.aspects import find_aspects
 from analyser.sets.characteristic import characteristic_surfaces
 from analyser.sets.checks import check_domains
+from analyser.sets.crossings import cross_band
 from analyser.sets.domains import find_domains, kept_domains
 from analyser.sets.jointspace import build_domains
 from analyser.sets.necks import find_necks, join_domains
@@ -48,7 +49,7 @@ js, counts = join_domains(js.with_counts(counts), counts, necks.lut)
 kept = np.unique(necks.lut[kept])
 print(f"necks: {len(necks.necks)} joined by a certified path, of {necks.pairs} pairs tried")
 seeds = lambda q: [s.poses[s.owner == i] for s in [dkm_solutions(kin, q)] for i in range(len(q))]
-sheets = carry_sheets(kin, js, seeds, kept, aspect_of, rng=rng)
+sheets = cross_band(kin, js, carry_sheets(kin, js, seeds, kept, aspect_of, rng=rng), rng=rng)
 domains = find_domains(kin, ws, aspects, image_domain, js, counts, sheets)
 print("joint-space domains by DKM count:", sorted(j.solutions for j in domains.joint_domains))
 print(f"basic regions: {len(domains.regions)}, uniqueness domains: {len(domains.uniqueness_domains)}")
