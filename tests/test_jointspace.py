@@ -44,11 +44,17 @@ def test_domains_equal_the_dense_components(n, fine):
     assert js.clean_volumes.sum() < js.territory_volumes.sum() <= 1.0 + 1e-12
 
 
+@pytest.mark.parametrize("compiled", [True, False])
 @pytest.mark.parametrize("n, fine", [(2, 7), (3, 6)])
-def test_territories_share_each_band_cell_among_its_clean_neighbours_in_its_block(n, fine):
+def test_territories_share_each_band_cell_among_its_clean_neighbours_in_its_block(n, fine, compiled, monkeypatch):
     """Each band cell's volume goes in equal parts to the domains of its clean face neighbours
     within its block (the two-level grid's mixed coarse cell): against a plain loop over the
-    band cells of the dense grid."""
+    band cells of the dense grid, with the C counting and with numpy's (no compiler)."""
+    import analyser.sets.jointspace as jointspace_module
+
+    if not compiled:
+        monkeypatch.setattr(jointspace_module, "band_shares", lambda *a: None)
+        monkeypatch.setattr(jointspace_module, "count_labels", lambda *a: None)
     band = _band_of_shells(n, fine, radii=(0.17, 0.3, 0.41), width=0.012 if n == 3 else 0.006)
     js = build_domains(np.sort(morton(np.argwhere(band), fine)), np.zeros(n), np.ones(n), fine)
     res, s = 1 << fine, js.sub
@@ -66,8 +72,47 @@ def test_territories_share_each_band_cell_among_its_clean_neighbours_in_its_bloc
         for d in near:
             want[d] += 1 / len(near)
     np.testing.assert_allclose(js.territory_volumes, js.clean_volumes + want / res ** n, rtol=1e-12, atol=1e-15)
+    clean = np.bincount(label[label >= 0], minlength=js.n_domains) / res ** n
+    np.testing.assert_allclose(js.clean_volumes, clean, rtol=1e-12)
 
 
 def test_points_outside_the_box_are_outside():
     js = build_domains(np.array([0], dtype=np.int64), np.zeros(2), np.ones(2), 5)
     assert js.locate(np.array([[-0.1, 0.5], [0.5, 1.2], [0.5, 0.5]])).tolist() == [-2, -2, 0]
+
+
+def test_the_label_pyramid_holds_the_one_domain_of_each_cells_coarse_cells():
+    """Level L of the pyramid: the domain of a cell whose coarse cells are all clean and of one
+    domain, else -1 (against the coarse grid's blocks taken directly)."""
+    from analyser.sets.raster_c import label_pyramid
+
+    band = _band_of_shells(3, 6, radii=(0.17, 0.3, 0.41), width=0.012)
+    js = build_domains(np.sort(morton(np.argwhere(band), 6)), np.zeros(3), np.ones(3), 6)
+    labels, offsets = label_pyramid(js)
+    C = js.coarse
+    grid = js.coarse_domain.reshape((1 << C,) * 3)
+    for L in range(C + 1):
+        k = 1 << (C - L)
+        blocks = grid.reshape(1 << L, k, 1 << L, k, 1 << L, k).transpose(0, 2, 4, 1, 3, 5).reshape((1 << L,) * 3 + (-1,))
+        one = (blocks.min(axis=-1) == blocks.max(axis=-1))
+        want = np.where(one, blocks[..., 0], -1)
+        got = labels[offsets[L]:offsets[L] + (1 << (3 * L))].reshape((1 << L,) * 3)
+        assert np.array_equal(got, want), L
+
+
+def test_zonotope_domains_in_c_and_numpy_agree():
+    """The domain holding each zonotope image: the C descent and the numpy pairs give the same."""
+    from analyser.sets.raster_c import domains_numpy, library, zonotope_domains
+
+    if library() is None:
+        pytest.skip("no C compiler")
+    band = _band_of_shells(3, 6, radii=(0.17, 0.3, 0.41), width=0.012)
+    js = build_domains(np.sort(morton(np.argwhere(band), 6)), np.zeros(3), np.ones(3), 6)
+    rng = np.random.default_rng(1)
+    P = 3000
+    z = rng.uniform(-0.05, 1.05, (P, 3))
+    G = rng.normal(size=(P, 3, 3)) * rng.choice([0.002, 0.01, 0.05], size=(P, 1, 1))
+    r = np.abs(rng.normal(size=(P, 3))) * 0.002
+    c, ref = zonotope_domains(z, G, r, js), domains_numpy(z, G, r, js)
+    assert np.array_equal(c, ref)
+    assert {-2, -1} < set(c.tolist()) and (c >= 0).sum() > 0.3 * P

@@ -30,6 +30,7 @@ from scipy.sparse.csgraph import connected_components
 
 from .raster_c import label_pyramid
 from .tree import tree_from_grid, unmorton
+from .volumes_c import band_shares, count_labels
 
 __all__ = ["JointSpace", "build_domains", "block_shape"]
 
@@ -140,10 +141,12 @@ class JointSpace:
     def clean_volumes(self) -> np.ndarray:
         """(D,) the volume of each domain's clean cells: a certified lower bound of its volume."""
         D = self.n_domains
-        cd = self.coarse_domain
-        v = np.bincount(cd[cd >= 0], minlength=D) * self.cell_volume(self.coarse)
-        fine = np.bincount(self.block_domain.reshape(-1) + 1, minlength=D + 1)[1:]   # -1 (the band) first
-        return v + fine * self.cell_volume(self.fine)
+        coarse, fine = (count_labels(a, D) for a in (self.coarse_domain, self.block_domain))
+        if coarse is None:   # no C compiler
+            cd = self.coarse_domain
+            coarse = np.bincount(cd[cd >= 0], minlength=D)
+            fine = np.bincount(self.block_domain.reshape(-1) + 1, minlength=D + 1)[1:]   # -1 (the band) first
+        return coarse * self.cell_volume(self.coarse) + fine * self.cell_volume(self.fine)
 
     @cached_property
     def band_cells(self) -> int:
@@ -158,6 +161,9 @@ class JointSpace:
         among the domains of its clean face neighbours in its block (band cells with none go to
         none). An estimate of the domain's volume whose error shrinks with the band."""
         D, n, s = self.n_domains, self.n, self.sub
+        shares = band_shares(self.block_domain, s, n, D)
+        if shares is not None:
+            return self.clean_volumes + shares * self.cell_volume(self.fine)
         bd = self.block_domain.reshape((-1,) + (s,) * n)
         band = bd < 0
         clean = ~band

@@ -22,7 +22,7 @@ import itertools
 import numpy as np
 
 from ..numerics.ccompile import compile_c, threads
-from .tree import morton
+from .tree import blocks_of_cells, morton
 
 __all__ = ["mark_zonotopes", "zonotope_domains", "separating_axes", "label_pyramid"]
 
@@ -535,18 +535,17 @@ def label_pyramid(js) -> tuple[np.ndarray, np.ndarray]:
     """Levels 0..coarse of the joint grid as label arrays (C order each, concatenated): a cell's
     label is the domain of all its coarse cells when they are all clean and of one domain, else -1.
     Returns the labels and the offset of each level."""
-    n = js.n
-    level = js.coarse_domain.reshape((1 << js.coarse,) * n).astype(np.int32)
-    levels = [level]
-    for L in range(js.coarse - 1, -1, -1):
-        shape = [v for _ in range(n) for v in (1 << L, 2)]
-        b = levels[-1].reshape(shape)
-        red = tuple(range(1, 2 * n, 2))
-        lo, hi = b.min(axis=red), b.max(axis=red)
-        levels.append(np.where(lo == hi, lo, -1).astype(np.int32))
-    levels = levels[::-1]
-    sizes = [l.size for l in levels]
-    return np.concatenate([l.ravel() for l in levels]), np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+    n, C = js.n, js.coarse
+    sizes = [1 << (n * L) for L in range(C + 1)]
+    offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+    out = np.empty(sum(sizes), dtype=np.int32)        # written in place: a 512^3 grid's copies cost seconds
+    level = out[offsets[C]:].reshape((1 << C,) * n)
+    level[...] = js.coarse_domain.reshape(level.shape)
+    for L in range(C - 1, -1, -1):
+        lo, hi = blocks_of_cells(level, np.minimum), blocks_of_cells(level, np.maximum)
+        level = out[offsets[L]:offsets[L] + sizes[L]].reshape(lo.shape)
+        np.copyto(level, np.where(lo == hi, lo, -1))
+    return out, offsets
 
 
 def zonotope_domains(z, G, r, js) -> np.ndarray:

@@ -27,7 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["Tree", "build_tree", "refine_tree", "tree_from_grid", "tree_to_grid", "morton", "unmorton"]
+__all__ = ["Tree", "build_tree", "refine_tree", "tree_from_grid", "tree_to_grid", "blocks_of_cells", "morton", "unmorton"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -334,6 +334,16 @@ def refine_tree(tree: Tree, labels: dict[str, np.ndarray], split: np.ndarray, cl
     return new, merged
 
 
+def blocks_of_cells(a: np.ndarray, op) -> np.ndarray:
+    """``op`` over each block of 2^n cells of the grid ``a``: one halving per axis (a strided
+    reduction over the n block axes at once took 6 of the 11 s of a 512^3 grid)."""
+    for axis in range(a.ndim):
+        even, odd = [slice(None)] * a.ndim, [slice(None)] * a.ndim
+        even[axis], odd[axis] = slice(0, None, 2), slice(1, None, 2)
+        a = op(a[tuple(even)], a[tuple(odd)])
+    return a
+
+
 def tree_from_grid(lo, hi, periodic, grid: np.ndarray) -> tuple[Tree, np.ndarray]:
     """Compress a dense grid of labels (2^D cells per axis) into the 2^n-tree of its uniform blocks.
 
@@ -345,14 +355,11 @@ def tree_from_grid(lo, hi, periodic, grid: np.ndarray) -> tuple[Tree, np.ndarray
         raise ValueError(f"grid shape {grid.shape} is not (2^D,) * n")
     levels = [grid]
     uniform = [np.ones(grid.shape, dtype=bool)]
-    for L in range(D - 1, -1, -1):
+    for _ in range(D):
         g, u = levels[-1], uniform[-1]
-        shape = [v for _ in range(n) for v in (1 << L, 2)]
-        gb, ub = g.reshape(shape), u.reshape(shape)
-        red = tuple(range(1, 2 * n, 2))
-        same = (gb.min(axis=red) == gb.max(axis=red)) & ub.all(axis=red)
-        levels.append(gb.max(axis=red))  # the label of a uniform block
-        uniform.append(same)
+        high = blocks_of_cells(g, np.maximum)
+        levels.append(high)  # the label of a uniform block
+        uniform.append((blocks_of_cells(g, np.minimum) == high) & blocks_of_cells(u, np.logical_and))
     out_level, out_coords, out_labels = [], [], []
     for L, (g, u) in enumerate(zip(reversed(levels), reversed(uniform))):
         leaf = u
