@@ -53,18 +53,17 @@ def _real(v):
 
 def _samples(exprs, symbols, lo, hi, count=300, seed=0):
     """Values at random points, at the corners and on the axes through 0 inside the box, in 40-digit
-    arithmetic (a float evaluation has rounding errors of its own), then rounded outward to the
-    floats around them; NaN where an expression is not real."""
+    arithmetic (a float evaluation has rounding errors of its own), as the floats either side of
+    them; NaN where an expression is not real."""
     f = sp.lambdify([symbols], exprs, "mpmath")
     rng = np.random.default_rng(seed)
     inner = lo + rng.random((count, len(lo))) * (hi - lo)
     on_axes = [np.where(np.arange(len(lo)) == i, 0.0, inner[:20]) for i in range(len(lo)) if lo[i] <= 0 <= hi[i]]
     pts = np.vstack([inner, *itertools.product(*zip(lo, hi)), *on_axes])
     with mpmath.workdps(40):
-        vals = [[_real(v) for v in f([mpmath.mpf(float(c)) for c in p])] for p in pts]
-        down = np.array([[float(v - abs(v) * mpmath.mpf(2) ** -60) for v in row] for row in vals])
-        up = np.array([[float(v + abs(v) * mpmath.mpf(2) ** -60) for v in row] for row in vals])
-    return down, up
+        nearest = np.array([[float(_real(v)) for v in f([mpmath.mpf(float(c)) for c in p])] for p in pts])
+    # the 40-digit value lies within half an ulp of its nearest float: one float either side holds it
+    return np.nextafter(nearest, -np.inf), np.nextafter(nearest, np.inf)
 
 
 _FUNCTIONS: dict = {}
@@ -91,11 +90,18 @@ def _function(name, mean_value, compiled):
 @example((0.5, 0.5, 0.0, 0.0))     # a point box
 def test_elementary_functions_are_enclosed(box):
     cx, cy, wx, wy = box
+    raw = np.array([cx, cy]), np.array([cx + wx, cy + wy])
+    shifted = (np.array([0.1, cy]), np.array([0.2 + wx, cy + wy])) if cx <= 0 <= cx + wx else raw
+    # sampled once per box: the elementary and the jumps together on the box that avoids x = 0
+    # (x**-2 is unbounded there: the enclosure says so), the jumps alone on the box as drawn
+    union = ELEMENTARY + JUMPS
+    both = _samples(union, [x, y], *shifted)
+    samples = {"elementary": tuple(v[:, :len(ELEMENTARY)] for v in both),
+               "jumps": _samples(JUMPS, [x, y], *raw),
+               "mixed": tuple(v[:, [union.index(e) for e in MIXED]] for v in both)}
     for name, exprs in EXPRESSIONS.items():
-        lo, hi = np.array([cx, cy]), np.array([cx + wx, cy + wy])
-        if name != "jumps" and lo[0] <= 0 <= hi[0]:   # x**-2 is unbounded there: the enclosure says so
-            lo[0], hi[0] = 0.1, 0.2 + wx
-        down, up = _samples(exprs, [x, y], lo, hi)
+        lo, hi = raw if name == "jumps" else shifted
+        down, up = samples[name]
         real = ~np.isnan(down)
         for mean_value in (False, True):
             enclosures = []

@@ -109,11 +109,18 @@ def kin(robot):
     return compile_robot(robot)
 
 
+_TREES: dict = {}
+
+
 def workspace_tree(robot, mode: int, options: Options):
-    """W of one working mode as `analyse` builds it in its first step (same depths and forms)."""
+    """W of one working mode as `analyse` builds it in its first step (same depths and forms),
+    built once per mode and options."""
     o = options
-    return build_workspace(compile_robot(robot.in_mode(mode)), o.depth, o.min_depth, o.mean_value,
-                           singular_depth=o.w_singular_depth())
+    key = (robot.fingerprint(), mode, o.key())
+    if key not in _TREES:
+        _TREES[key] = build_workspace(compile_robot(robot.in_mode(mode)), o.depth, o.min_depth, o.mean_value,
+                                      singular_depth=o.w_singular_depth())
+    return _TREES[key]
 
 
 def test_the_robot_file_declares_eight_modes_whose_ikm_is_the_closed_form(robot):

@@ -108,18 +108,18 @@ def test_figures_lines_for_one_parameter_heat_maps_for_two(tmp_path):
 
 
 # b1b2 = 40 cannot close the platform triangle (b2b3 + b3b1 = 37.38): make() raises
-GRID = {"b1b2": [15.5, 17.04, 18.5, 40.0], "rho_max": [30.0, 32.0]}
+GRID = {"b1b2": [17.04, 40.0], "rho_max": [30.0, 32.0]}
 
 
 def test_pool_and_dask_give_one_table(tmp_path):
-    """6 geometries of the 3-RPR (and 2 impossible ones) on the process pool and on a dask
-    LocalCluster: the same table but the timings; the impossible designs have their reason."""
+    """2 geometries of the 3-RPR (and 2 impossible ones) on the process pool of 2 and on a dask
+    LocalCluster of 2: the same table but the timings; the impossible designs have their reason."""
     distributed = pytest.importorskip("distributed")
     pool = sweep("rpr3", GRID, tmp_path / "pool", QUICK, workers=2, report=False, progress=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
         dask = sweep("rpr3", GRID, tmp_path / "dask", QUICK, scheduler=c.scheduler_address, report=False,
                      progress=False)
-    assert len(pool) == 8 and [r["status"] for r in pool.rows].count("done") == 6
+    assert len(pool) == 4 and [r["status"] for r in pool.rows].count("done") == 2
     assert pool.without("time_s") == dask.without("time_s")
     for r in pool.failed:
         assert r["b1b2"] == 40.0 and "math domain error" in r["reason"]

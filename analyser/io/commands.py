@@ -220,7 +220,7 @@ def _solution_index(kin, q, index, pose, flag) -> int:
         raise InputError(f"{flag} has {len(pose)} values, the pose has {robot.n} ({', '.join(s.name for s in robot.pose)})")
     sols = solve_dkm(kin, q)
     if len(sols) == 0:
-        raise InputError(f"the joint vector has no real DKM solution (it lies outside Q)")
+        raise InputError("the joint vector has no real DKM solution (it lies outside Q)")
     d = wrap_pose(robot, sols.poses - np.asarray(pose))
     return int(np.argmin(np.abs(d).max(axis=1))) + 1
 
