@@ -41,6 +41,7 @@ from .sets.raster_c import library as raster_library
 from .sets.sampling import dkm_solutions, measure_domains
 from .sets.sheets import carry_sheets
 from .sets.singular_image import mark_singular_image, singular_pieces
+from .sets.volumes_c import library as volumes_library
 from .sets.workspace import build_workspace
 
 __all__ = ["analyse", "analyse_modes"]
@@ -114,7 +115,7 @@ def _build(kin, o: Options) -> None:
     """Build what the steps compile on first use, two jobs at a time: on a cold cache each waits
     on the C compiler for much of its time, so the symbolic work of one overlaps the other's."""
     jobs = [lambda: kin.start_system(o.dkm_seed), lambda: kin.enclosure(centred=False),
-            lambda: kin.enclosure(centred=o.mean_value), kin.g_jacobian_enclosure, raster_library]
+            lambda: kin.enclosure(centred=o.mean_value), kin.g_jacobian_enclosure, raster_library, volumes_library]
     with ThreadPoolExecutor(2) as pool:
         for job in [pool.submit(j) for j in jobs]:
             job.result()

@@ -59,7 +59,7 @@ int band_shares(const int32_t* bd, long long M, int s, int n, int D, double* out
 
 
 @lru_cache(maxsize=1)
-def _library():
+def library():
     lib = compile_c(SOURCE, "volumes")
     if lib is None:
         return None
@@ -73,7 +73,7 @@ def _library():
 
 def count_labels(labels: np.ndarray, D: int) -> np.ndarray | None:
     """(D,) int64: how many entries of ``labels`` equal each of 0..D-1; None without a compiler."""
-    lib = _library()
+    lib = library()
     if lib is None:
         return None
     labels = np.ascontiguousarray(labels, dtype=np.int32)
@@ -85,7 +85,7 @@ def count_labels(labels: np.ndarray, D: int) -> np.ndarray | None:
 def band_shares(block_domain: np.ndarray, s: int, n: int, D: int) -> np.ndarray | None:
     """(D,) the band cells' shares (in fine cells) of each domain, from the blocks' labels
     (M, s^n); None without a compiler or for n > MAX_N."""
-    lib = _library()
+    lib = library()
     if lib is None or n > MAX_N:
         return None
     bd = np.ascontiguousarray(block_domain, dtype=np.int32)
