@@ -131,3 +131,24 @@ def test_progress_on_request(capsys, rpr2):
     assert "workspace: level 3" in err and "joint space:" in err and "sheets:" in err and "checks:" in err
     analyse(rpr2.robot, Options(depth=5, check_samples=50), progress=False)
     assert capsys.readouterr().err == ""
+
+
+def test_an_unwritable_cache_still_leaves_the_analysis_in_the_output_folder(tmp_path, monkeypatch, capsys):
+    """The cache is written in a thread and the output folder copies it; where the cache cannot be
+    written, the analysis is saved into the output folder directly, and the user is told."""
+    from pathlib import Path
+
+    from analyser.numerics.cache import cache_dir
+
+    real = Analysis.save
+
+    def save(self, folder):
+        if Path(folder).is_relative_to(cache_dir()):
+            raise OSError("read-only file system")
+        return real(self, folder)
+
+    monkeypatch.setattr(Analysis, "save", save)
+    out = tmp_path / "out"
+    assert main(["analyse", "rpr2", "--depth", "5", "--no-figures", "--no-cache", "--out", str(out)]) == 0
+    assert "cache could not be written" in capsys.readouterr().err
+    assert len(Analysis.load(out).aspects.aspects) == 2

@@ -53,17 +53,22 @@ def _real(v):
 
 def _samples(exprs, symbols, lo, hi, count=300, seed=0):
     """Values at random points, at the corners and on the axes through 0 inside the box, in 40-digit
-    arithmetic (a float evaluation has rounding errors of its own), as the floats either side of
-    them; NaN where an expression is not real."""
+    arithmetic (a float evaluation has rounding errors of its own), rounded down and up to floats;
+    NaN where an expression is not real."""
     f = sp.lambdify([symbols], exprs, "mpmath")
     rng = np.random.default_rng(seed)
     inner = lo + rng.random((count, len(lo))) * (hi - lo)
     on_axes = [np.where(np.arange(len(lo)) == i, 0.0, inner[:20]) for i in range(len(lo)) if lo[i] <= 0 <= hi[i]]
     pts = np.vstack([inner, *itertools.product(*zip(lo, hi)), *on_axes])
     with mpmath.workdps(40):
-        nearest = np.array([[float(_real(v)) for v in f([mpmath.mpf(float(c)) for c in p])] for p in pts])
-    # the 40-digit value lies within half an ulp of its nearest float: one float either side holds it
-    return np.nextafter(nearest, -np.inf), np.nextafter(nearest, np.inf)
+        vals = [[_real(v) for v in f([mpmath.mpf(float(c)) for c in p])] for p in pts]
+        nearest = np.array([[float(v) for v in row] for row in vals])
+        # where the nearest float lies above (below) the 40-digit value, the one below (above) it
+        side = np.array([[0 if mpmath.isnan(v) else (mpmath.mpf(float(v)) > v) - (mpmath.mpf(float(v)) < v)
+                          for v in row] for row in vals])
+    down = np.where(side > 0, np.nextafter(nearest, -np.inf), nearest)
+    up = np.where(side < 0, np.nextafter(nearest, np.inf), nearest)
+    return down, up
 
 
 _FUNCTIONS: dict = {}

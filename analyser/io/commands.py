@@ -362,9 +362,14 @@ def _write_analysis(result, out: Path, args, saving: Future) -> int:
         write_vtu(q_tree, out / "joint_space.vtu", domain=q_domain.astype("int32"))
     atomic_write_json(out / "robot.json", {"robot_file": str(robot_file(args.robot)), "params": _geometry(args.param),
                                            "mode": robot.mode})
-    saved = saving.result()
-    for name in ("analysis.npz", "analysis.json"):
-        atomic_copy(saved / name, out / name)
+    try:
+        saved = saving.result()
+    except OSError as e:   # the cache could not be written: the output folder still gets the analysis
+        print(f"analyser: the cache could not be written ({e}); saving into {out} alone", file=sys.stderr)
+        result.save(out)
+    else:
+        for name in ("analysis.npz", "analysis.json"):
+            atomic_copy(saved / name, out / name)
     if args.report:
         from .report import write_report
         print(f"report: {write_report(result, out / 'report.html', out)}")
