@@ -54,14 +54,16 @@ def _process_umask() -> int:
 _UMASK = _process_umask()
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that a reader sees the old file or the new one, never half."""
+def _replace_atomically(path: Path, fill) -> None:
+    """Write a temporary file beside ``path`` with ``fill(file)``, flush it to disk, give it the
+    permissions of any new file, and move it onto ``path``: a reader sees the old file or the
+    new one, never half."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+            fill(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; a result file is as readable as any other
@@ -71,21 +73,17 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         raise
 
 
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` so that a reader sees the old file or the new one, never half."""
+    _replace_atomically(path, lambda fh: fh.write(data))
+
+
 def atomic_copy(src: Path, dst: Path) -> None:
     """Copy the file ``src`` to ``dst`` atomically (as `atomic_write_bytes`)."""
-    dst = Path(dst)
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=dst.parent, prefix=f".{dst.name}.")
-    os.close(fd)
-    try:
-        shutil.copyfile(src, tmp)
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_UMASK)
-        os.replace(tmp, dst)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    def fill(fh):
+        with open(src, "rb") as source:
+            shutil.copyfileobj(source, fh, 1 << 22)
+    _replace_atomically(dst, fill)
 
 
 def atomic_write_text(path: Path, text: str) -> None:

@@ -82,21 +82,7 @@ class IntervalFunction:
         return sp.cse(self.gradients, optimizations=None if large else "basic")
 
     def __call__(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        lo = np.ascontiguousarray(lo, dtype=float)
-        hi = np.ascontiguousarray(hi, dtype=float)
-        if self._c is not None:
-            return self._c(lo, hi)
-        if len(lo) > self.CHUNK:
-            parts = [self(lo[i:i + self.CHUNK], hi[i:i + self.CHUNK]) for i in range(0, len(lo), self.CHUNK)]
-            return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # infinities are valid bounds
-            out_lo, out_hi = evaluate_plan(self.plan, self.symbols, lo, hi)
-            if not self.mean_value:
-                return out_lo, out_hi
-            mlo, mhi = self._centred(lo, hi)
-            # fmax, fmin as the C code: a NaN bound of one form (a centre where the expression is
-            # not real) leaves the other's
-            return np.fmax(out_lo, mlo), np.fmin(out_hi, mhi)
+        return self._enclose(lo, hi, derivatives=False)
 
     def derivatives(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, ...]:
         """The enclosures (lo, hi) as `__call__` gives them, then, for the outputs with the
@@ -104,27 +90,37 @@ class IntervalFunction:
         gradients over the boxes (N, mc, k), each as a (lo, hi) pair: six arrays."""
         if not self.mean_value:
             raise ValueError("derivatives need the centred form (mean_value=True)")
+        return self._enclose(lo, hi, derivatives=True)
+
+    def _enclose(self, lo, hi, derivatives: bool) -> tuple[np.ndarray, ...]:
         lo = np.ascontiguousarray(lo, dtype=float)
         hi = np.ascontiguousarray(hi, dtype=float)
         if self._c is not None:
-            return self._c(lo, hi, derivatives=True)
+            return self._c(lo, hi, derivatives=derivatives)
         if len(lo) > self.CHUNK:
-            parts = [self.derivatives(lo[i:i + self.CHUNK], hi[i:i + self.CHUNK]) for i in range(0, len(lo), self.CHUNK)]
-            return tuple(np.concatenate([p[j] for p in parts]) for j in range(6))
-        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            parts = [self._enclose(lo[i:i + self.CHUNK], hi[i:i + self.CHUNK], derivatives)
+                     for i in range(0, len(lo), self.CHUNK)]
+            return tuple(np.concatenate(arrays) for arrays in zip(*parts))
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # infinities are valid bounds
             out_lo, out_hi = evaluate_plan(self.plan, self.symbols, lo, hi)
-            (mlo, mhi), centre, grads = self._centred(lo, hi, parts=True)
+            if not self.mean_value:
+                return out_lo, out_hi
+            (mlo, mhi), centre, grads = self._centred(lo, hi)
+        # fmax, fmin as the C code: a NaN bound of one form (a centre where the expression is
+        # not real) leaves the other's
+        bounds = np.fmax(out_lo, mlo), np.fmin(out_hi, mhi)
+        if not derivatives:
+            return bounds
         rows = np.flatnonzero(self.centred)
-        k = len(self.symbols)
-        shape = (len(lo), len(rows), k)
-        return (np.fmax(out_lo, mlo), np.fmin(out_hi, mhi), centre[0][:, rows], centre[1][:, rows],
-                grads[0].reshape(shape), grads[1].reshape(shape))
+        shape = (len(lo), len(rows), len(self.symbols))
+        return (*bounds, centre[0][:, rows], centre[1][:, rows], grads[0].reshape(shape), grads[1].reshape(shape))
 
-    def _centred(self, lo, hi, parts: bool = False):
+    def _centred(self, lo, hi):
+        """The centred form's bounds, the values at the centres and the gradients' enclosures."""
         c = (lo + hi) / 2
         f_lo, f_hi = evaluate_plan(self.plan, self.symbols, c, c)
         g_lo, g_hi = evaluate_plan(self.gradient_plan, self.symbols, lo, hi)
-        centre = (f_lo.copy(), f_hi.copy()) if parts else None
+        centre = (f_lo.copy(), f_hi.copy())
         k = len(self.symbols)
         d = (_down(lo - c), _up(hi - c))
         rows = [j for j, centred in enumerate(self.centred) if centred]
@@ -134,6 +130,6 @@ class IntervalFunction:
             for i in range(k):
                 t = _mul((g_lo[:, row * k + i], g_hi[:, row * k + i]), (d[0][:, i], d[1][:, i]))
                 f_lo[:, j], f_hi[:, j] = _add((f_lo[:, j], f_hi[:, j]), t)
-        return ((f_lo, f_hi), centre, (g_lo, g_hi)) if parts else (f_lo, f_hi)
+        return (f_lo, f_hi), centre, (g_lo, g_hi)
 
 

@@ -141,11 +141,11 @@ class JointSpace:
     def clean_volumes(self) -> np.ndarray:
         """(D,) the volume of each domain's clean cells: a certified lower bound of its volume."""
         D = self.n_domains
-        coarse, fine = (count_labels(a, D) for a in (self.coarse_domain, self.block_domain))
-        if coarse is None:   # no C compiler
-            cd = self.coarse_domain
-            coarse = np.bincount(cd[cd >= 0], minlength=D)
-            fine = np.bincount(self.block_domain.reshape(-1) + 1, minlength=D + 1)[1:]   # -1 (the band) first
+        def count(labels):   # C, else numpy: the band's and the mixed cells' -1 counted first, dropped
+            c = count_labels(labels, D)
+            return np.bincount(labels.reshape(-1) + 1, minlength=D + 1)[1:] if c is None else c
+
+        coarse, fine = count(self.coarse_domain), count(self.block_domain)
         return coarse * self.cell_volume(self.coarse) + fine * self.cell_volume(self.fine)
 
     @cached_property
