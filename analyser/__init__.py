@@ -13,9 +13,20 @@ The package's folders are the stages of the data flow:
     io/        figures, drawings, exports, progress, the command line
     options.py, analysis.py, result.py   the analysis: its options, its steps, its result
     paths.py, cusps.py                   assembly-mode changing trajectories, cusp points
+
+Memory: numpy advises the kernel to back its large arrays with transparent huge pages; where
+the kernel must compact memory to find them, as on the small virtual machines this tool is
+benchmarked on, first touching fresh memory became 10-20 times slower (400 MB: 5.7 s against
+0.3 s) and the default analysis spent a quarter of its time there. Imported before numpy,
+analyser turns that advice off unless ``NUMPY_MADVISE_HUGEPAGE`` is already set (numpy reads
+it once, at its import; set it to 1 to keep the advice).
 """
 
-from .analysis import analyse, analyse_modes
+import os
+
+os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
+
+from .analysis import analyse, analyse_modes  # noqa: E402  (numpy reads the variable at its import)
 from .model.errors import AnalyserError, InputError, RobotError
 from .model.loader import list_robots, load_robot
 from .model.robot import Robot

@@ -187,3 +187,18 @@ def test_cusps_outside_the_joint_limits_say_so(capsys):
     assert main(["cusps", "rpr3", "--section", "rho1=50"]) == 2
     err = capsys.readouterr().err
     assert "--section: rho1=50 lies outside the joint limits of rho1 (10 .. 32)" in err
+
+
+def test_numpy_huge_page_advice_off_unless_the_user_set_it():
+    """Imported before numpy, analyser turns numpy's transparent-huge-page advice off (its page
+    faults dominated the analysis on the benchmark machine); a value the user set is kept."""
+    import os
+    import subprocess
+    import sys
+    probe = ("import analyser, numpy as np; core = getattr(np, '_core', None) or np.core; "
+             "print(core.multiarray._get_madvise_hugepage())")
+    env = {k: v for k, v in os.environ.items() if k != "NUMPY_MADVISE_HUGEPAGE"}
+    for value, expected in ((None, "False"), ("1", "True")):
+        run_env = env if value is None else {**env, "NUMPY_MADVISE_HUGEPAGE": value}
+        out = subprocess.run([sys.executable, "-c", probe], env=run_env, capture_output=True, text=True, check=True)
+        assert out.stdout.strip() == expected

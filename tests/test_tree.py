@@ -37,7 +37,8 @@ def dense_cells(tree: Tree) -> np.ndarray:
     return owner
 
 
-def dense_adjacency(owner: np.ndarray, periodic) -> set:
+def dense_adjacency(owner: np.ndarray, periodic, with_axes=False) -> set:
+    """Pairs of leaves whose cells touch (i < j), with the axis of the face if ``with_axes``."""
     pairs = set()
     for axis, per in enumerate(periodic):
         a = owner
@@ -48,8 +49,15 @@ def dense_adjacency(owner: np.ndarray, periodic) -> set:
             a, b = a[tuple(sl)], b[tuple(sl)]
         diff = a != b
         for u, v in zip(a[diff], b[diff]):
-            pairs.add((min(u, v), max(u, v)))
+            pairs.add((min(u, v), max(u, v)) + ((axis,) if with_axes else ()))
     return pairs
+
+
+def assert_adjacency(tree, owner, periodic):
+    """The tree's adjacency is the dense grid's, each pair once, i < j, with its face's axis."""
+    i, j, ax = tree.adjacency()
+    assert (i < j).all() and len(set(zip(i.tolist(), j.tolist()))) == len(i)
+    assert set(zip(i.tolist(), j.tolist(), ax.tolist())) == dense_adjacency(owner, periodic, with_axes=True)
 
 
 def dense_classes(lo, hi, periodic, classify, depth) -> np.ndarray:
@@ -60,18 +68,18 @@ def dense_classes(lo, hi, periodic, classify, depth) -> np.ndarray:
     return labels["cls"].reshape((1 << depth,) * n)
 
 
-@pytest.mark.parametrize("n, periodic", [(2, (False, True)), (3, (False, False, True)), (3, (True, False, False))])
-def test_tree_equals_the_dense_grid(n, periodic):
+@pytest.mark.parametrize("n, periodic, depth", [(2, (False, True), 5), (3, (False, False, True), 4),
+                                                (3, (True, False, False), 4), (2, (True, True), 1), (2, (True, False), 2)])
+def test_tree_equals_the_dense_grid(n, periodic, depth):
+    """Depths 1 and 2: leaves two cells wide along a periodic axis, whose two faces meet one leaf."""
     lo, hi = np.zeros(n), np.array([2.0, 1.0, 1.5][:n])
     classify = ball_classifier(np.array([0.3, 0.05, 0.7][:n]), 0.45)   # crosses the seams at 0
-    depth = 5 if n == 2 else 4
     tree, labels = build_tree(lo, hi, periodic, classify, depth)
     owner = dense_cells(tree)
     assert (owner >= 0).all()
     np.testing.assert_array_equal(labels["cls"][owner], dense_classes(lo, hi, periodic, classify, depth))
-    i, j, _ = tree.adjacency()
-    assert set(zip(i.tolist(), j.tolist())) == dense_adjacency(owner, periodic)
-    assert len(tree) < (1 << depth) ** n
+    assert_adjacency(tree, owner, periodic)
+    assert depth <= 2 or len(tree) < (1 << depth) ** n
 
 
 def test_workspace_tree_equals_the_dense_grid():
@@ -84,8 +92,8 @@ def test_workspace_tree_equals_the_dense_grid():
     dense = build_workspace(compile_robot(robot), depth=4, min_depth=4, mean_value=False)
     dense_owner = dense_cells(dense.tree)
     np.testing.assert_array_equal(ws.cls[owner], dense.cls[dense_owner])
+    assert_adjacency(ws.tree, owner, (False, False, True))
     i, j, _ = ws.tree.adjacency()
-    assert set(zip(i.tolist(), j.tolist())) == dense_adjacency(owner, (False, False, True))
     seam = [(a, b) for a, b in zip(i, j) if {ws.tree.coords[a, 2] * 2 ** (4 - ws.tree.level[a]),
                                               ws.tree.coords[b, 2] * 2 ** (4 - ws.tree.level[b])} >= {0}
             and abs(ws.tree.centres([a])[0, 2] - ws.tree.centres([b])[0, 2]) > np.pi]

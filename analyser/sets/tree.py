@@ -169,13 +169,18 @@ class Tree:
     def _adjacency_pairs(self, sources: np.ndarray | None = None):
         """Face-adjacent pairs among the leaves ``sources`` look for: each leaf finds the leaf holding
         its same-level neighbour cell across each face (by dilated-integer arithmetic on its Morton
-        code); a neighbour found at a finer level is left to find this leaf itself."""
+        code); a neighbour found at a finer level is left to find this leaf itself.
+
+        Each pair is kept once without sorting them all: a pair of one level is found from both
+        sides and kept from its lower index; a pair of two levels is found only by the finer leaf.
+        (Two leaves touch across one face only; on a periodic axis of two cells at a leaf's level
+        both steps reach the same cell, so the upward step is skipped there.)"""
         n, D = self.n, self.depth
         sources = np.arange(len(self)) if sources is None else sources
         level = self.level[sources].astype(np.int64)
         code = self._starts_sorted[sources] >> (n * (D - level))        # Morton codes at their own level
         coords = self.coords[sources]
-        pairs, axes = [], []
+        found_i, found_j, axes = [], [], []
         for axis in range(n):
             full = np.int64(sum(1 << (b * n + axis) for b in range(D)))
             mask = full & ((np.int64(1) << (n * level)) - 1)            # the axis's bits at each level
@@ -187,19 +192,22 @@ class Tree:
                 else:
                     moved = ((code & mask) - 1) & mask
                     edge = coords[:, axis] == 0
-                ok = (level > 0) if self.periodic[axis] else ~edge
+                if self.periodic[axis]:
+                    ok = (level > 1) if step > 0 else (level > 0)
+                else:
+                    ok = ~edge
                 nb_code = (rest | moved)[ok] << (n * (D - level[ok]))
                 nb = self._holding(nb_code, level[ok])
                 src = sources[ok]
-                hit = (nb >= 0) & (nb != src)
-                pairs.append(np.stack([src[hit], nb[hit]], axis=1))
-                axes.append(np.full(hit.sum(), axis, dtype=np.int8))
-        p = np.concatenate(pairs)
-        ax = np.concatenate(axes)
-        p.sort(axis=1)
-        key = p[:, 0] * len(self) + p[:, 1]
-        key, first = np.unique(key, return_index=True)
-        return p[first, 0], p[first, 1], ax[first]
+                nb_level = self.level[np.maximum(nb, 0)]
+                hit = (nb >= 0) & ((nb_level < level[ok]) | ((nb_level == level[ok]) & (src < nb)))
+                src, nb = src[hit], nb[hit]
+                found_i.append(np.minimum(src, nb))
+                found_j.append(np.maximum(src, nb))
+                axes.append(np.full(len(src), axis, dtype=np.int8))
+        i, j, ax = np.concatenate(found_i), np.concatenate(found_j), np.concatenate(axes)
+        order = np.argsort(i * len(self) + j)
+        return i[order], j[order], ax[order]
 
     # --- storage ------------------------------------------------------------------------
     def arrays(self, prefix: str) -> dict[str, np.ndarray]:
