@@ -3,12 +3,12 @@
     2.2   the workspace tree W over the pose box (octree model)
     2.3   the type-1 and type-2 singular sets, as leaf sets of W
     3.1   the reachable joint space Q: the band covering g(S), and the joint-space domains
-    4     the characteristic surfaces S_c, with W refined around them
-    3.1   the aspects: components of W minus the singular surface
+    4     the characteristic surfaces S_c, with W refined around them   } in a thread, beside
+    3.1   the aspects: components of W minus the singular surface     } the Q side's 5.1
     5.1   the DKM count of every domain, measured; necks where the band cut one domain in two,
           decided by certified paths; the sheets of solutions over each domain
-          (Q side), their adjacency across g(S), and the fragments of WA - S_c (W side): the
-          basic regions and components
+          (Q side), their adjacency across g(S); the solutions placed in the aspects; the
+          fragments of WA - S_c (W side): the basic regions and components
     5.2   the uniqueness domains
     5     sampled checks of Proposition 1 and Theorems 1 and 2
 
@@ -38,8 +38,8 @@ from .sets.domains import find_domains, kept_domains
 from .sets.jointspace import build_domains
 from .sets.necks import find_necks, join_domains
 from .sets.raster_c import library as raster_library
-from .sets.sampling import dkm_solutions, measure_domains
-from .sets.sheets import carry_sheets
+from .sets.sampling import dkm_solutions, measure_domains, place_in_aspects
+from .sets.sheets import carry_sheets, place_sheets
 from .sets.singular_image import mark_singular_image, singular_pieces
 from .sets.volumes_c import library as volumes_library
 from .sets.workspace import build_workspace
@@ -77,24 +77,33 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | None 
         band = mark_singular_image(pieces, lo_q, hi_q, fine)
         n_pieces = len(pieces)
         js = build_domains(band, lo_q, hi_q, fine, [p is not None for p in robot.joint_periods])
-    with log.step("characteristic surfaces"):
-        ws, image_domain = characteristic_surfaces(kin, ws, js, o.depth, o.sc_depth(), o.mean_value,
-                                                   progress=log.levels("workspace refined around S_c"))
-    with log.step("aspects"):
-        aspects = find_aspects(ws, o.speck_fraction)
+    # Sections 4 and 3.1 on the W side (S_c, then the aspects) run in a thread beside the DKM work
+    # of section 5.1 on the Q side (counts, necks, sheets), which needs the aspects only to place
+    # its solutions in them, at the end: on two cores the one's compiled loops fill the other's
+    # Python and numpy stretches
+    with ThreadPoolExecutor(1) as beside:
+        w_side = beside.submit(_w_side, kin, ws, js, o)
+        with log.step("domain counts"):
+            kept = kept_domains(js, o.speck_fraction / 2)   # below half the threshold of the box: specks
+            counts = measure_domains(kin, js, kept, o.count_samples, rng, o.dkm_seed)
+        with log.step("necks"):
+            necks = find_necks(kin, pieces, js, counts, kept, remainder, np.random.default_rng([o.seed, 1]))
+            js, counts = join_domains(js.with_counts(counts), counts, necks.lut)
+            kept = np.unique(necks.lut[kept])
+            del pieces
+        with log.step("sheets"):
+            seeds = lambda q: _solutions_per_point(kin, q, o.dkm_seed)
+            sheets = carry_sheets(kin, js, seeds, kept, counts.counts)
+            sheets = cross_band(kin, js, sheets, o.crossings_per_pair, rng)
+        with log.step("waiting for S_c and the aspects"):
+            ws, image_domain, aspects, w_timings = w_side.result()
+    log.timings.update(w_timings)
+    image_domain = necks.relabel(image_domain)   # S_c was found before the join
+    with log.step("solutions in the aspects"):
         aspect_of = lambda X: aspects.of_leaves(ws.tree.locate(X))
-    with log.step("domain counts"):
-        kept = kept_domains(js, o.speck_fraction / 2)   # below half the threshold of the box: specks
-        counts = measure_domains(kin, js, kept, aspect_of, len(aspects.aspects), o.count_samples, rng, o.dkm_seed)
-    with log.step("necks"):
-        necks = find_necks(kin, pieces, js, counts, kept, remainder, np.random.default_rng([o.seed, 1]))
-        js, counts = join_domains(js.with_counts(counts), counts, necks.lut)
-        kept = np.unique(necks.lut[kept])
-        del pieces
-    with log.step("sheets"):
-        seeds = lambda q: _solutions_per_point(kin, q, o.dkm_seed)
-        sheets = carry_sheets(kin, js, seeds, kept, aspect_of, rng, counts.counts)
-        sheets = cross_band(kin, js, sheets, o.crossings_per_pair, rng)
+        counts = place_in_aspects(counts, aspect_of, len(aspects.aspects))
+        js = js.with_counts(counts)
+        sheets = place_sheets(sheets, aspect_of, np.random.default_rng([o.seed, 2]))
     with log.step("basic regions and domains"):
         domains = find_domains(kin, ws, aspects, image_domain, js, counts, sheets, o.speck_fraction)
     with log.step("checks"):
@@ -111,9 +120,20 @@ def analyse_modes(robot: Robot, options: Options | None = None, progress: bool |
     return [analyse(robot.in_mode(m), options, progress) for m in range(len(robot.modes))]
 
 
+def _w_side(kin, ws, js, o: Options):
+    """S_c with W refined around it, then the aspects, timed apart (run beside the Q side: quiet)."""
+    log = Progress(False)
+    with log.step("characteristic surfaces"):
+        ws, image_domain = characteristic_surfaces(kin, ws, js, o.depth, o.sc_depth(), o.mean_value)
+    with log.step("aspects"):
+        aspects = find_aspects(ws, o.speck_fraction)
+    return ws, image_domain, aspects, log.timings
+
+
 def _build(kin, o: Options) -> None:
     """Build what the steps compile on first use, two jobs at a time: on a cold cache each waits
-    on the C compiler for much of its time, so the symbolic work of one overlaps the other's."""
+    on the C compiler for much of its time, so the symbolic work of one overlaps the other's.
+    (Leaving the jobs the workspace does not need to run beside it gained nothing: measured.)"""
     jobs = [lambda: kin.start_system(o.dkm_seed), lambda: kin.enclosure(centred=False),
             lambda: kin.enclosure(centred=o.mean_value), kin.g_jacobian_enclosure, raster_library, volumes_library]
     with ThreadPoolExecutor(2) as pool:

@@ -18,8 +18,8 @@ from analyser.sets.crossings import cross_band
 from analyser.sets.domains import find_domains, kept_domains
 from analyser.sets.jointspace import build_domains
 from analyser.sets.necks import find_necks, join_domains
-from analyser.sets.sampling import dkm_solutions, measure_domains
-from analyser.sets.sheets import carry_sheets
+from analyser.sets.sampling import dkm_solutions, measure_domains, place_in_aspects
+from analyser.sets.sheets import carry_sheets, place_sheets
 from analyser.sets.singular_image import mark_singular_image, singular_pieces
 from analyser.sets.workspace import build_workspace
 
@@ -41,15 +41,19 @@ ws, image_domain = characteristic_surfaces(kin, ws, js, depth, depth)   # 4: S_c
 aspects = find_aspects(ws)                                              # 3.1: the aspects
 print(f"aspects: {[round(a.volume, 1) for a in aspects.aspects]}")
 
-aspect_of = lambda X: aspects.of_leaves(ws.tree.locate(X))              # 5.1: counts, sheets, regions
-kept = kept_domains(js, 5e-5)
-counts = measure_domains(kin, js, kept, aspect_of, len(aspects.aspects), 3, rng)
+kept = kept_domains(js, 5e-5)                                           # 5.1: counts, sheets, regions
+counts = measure_domains(kin, js, kept, 3, rng)
 necks = find_necks(kin, pieces, js, counts, kept, remainder, rng)     # where the band cut a domain
 js, counts = join_domains(js.with_counts(counts), counts, necks.lut)
 kept = np.unique(necks.lut[kept])
+image_domain = necks.relabel(image_domain)                            # S_c's domains, joined
 print(f"necks: {len(necks.necks)} joined by a certified path, of {necks.pairs} pairs tried")
 seeds = lambda q: [s.poses[s.owner == i] for s in [dkm_solutions(kin, q)] for i in range(len(q))]
-sheets = cross_band(kin, js, carry_sheets(kin, js, seeds, kept, aspect_of, rng=rng), rng=rng)
+sheets = cross_band(kin, js, carry_sheets(kin, js, seeds, kept), rng=rng)
+aspect_of = lambda X: aspects.of_leaves(ws.tree.locate(X))              # the solutions in the aspects
+counts = place_in_aspects(counts, aspect_of, len(aspects.aspects))
+js = js.with_counts(counts)
+sheets = place_sheets(sheets, aspect_of, rng)
 domains = find_domains(kin, ws, aspects, image_domain, js, counts, sheets)
 print("joint-space domains by DKM count:", sorted(j.solutions for j in domains.joint_domains))
 print(f"basic regions: {len(domains.regions)}, uniqueness domains: {len(domains.uniqueness_domains)}")

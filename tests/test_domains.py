@@ -104,11 +104,24 @@ def test_rpr3_neck_is_a_path_of_constant_count(rpr3, rpr3_default):
     assert k["dkm_counts_along"] == [count]
 
 
+def test_rpr3_image_domains_name_the_joined_domains(rpr3, rpr3_default):
+    """Each W leaf whose image lies in one domain names that domain in the joined numbering: the
+    image of its centre lies there, where it lies in the joint box (boundary leaves: only part
+    of the image does). S_c is found before the neck joins two domains: leaves of the smaller
+    one named its old id, another domain's after the join."""
+    a = rpr3_default
+    assert a.necks["joined"]
+    leaves = np.flatnonzero(a.image_domain >= 0)
+    at_centre = a.joint_space.locate(rpr3.g(a.workspace.tree.centres(leaves)))
+    in_box = at_centre != -2
+    assert in_box.mean() > 0.5
+    np.testing.assert_array_equal(at_centre[in_box], a.image_domain[leaves][in_box])
+
+
 def test_a_band_that_cuts_a_domain_is_crossed_by_certified_paths(rpr2):
     """A slab of band cells laid across the joint box (no singular value there) cuts rpr2's
     domain in two; the neck search certifies segments across the slab and joins the halves back:
     the same domains with solutions as without the slab, and every join crosses the slab."""
-    from analyser.sets.aspects import find_aspects
     from analyser.sets.jointspace import build_domains
     from analyser.sets.necks import find_necks, join_domains
     from analyser.sets.sampling import measure_domains
@@ -119,8 +132,6 @@ def test_a_band_that_cuts_a_domain_is_crossed_by_certified_paths(rpr2):
 
     rng = np.random.default_rng(0)
     ws = build_workspace(rpr2, 6, singular_depth=8)
-    aspects = find_aspects(ws)
-    aspect_of = lambda X: aspects.of_leaves(ws.tree.locate(X))
     jlo, jhi = np.array(rpr2.robot.joint_limits, dtype=float).T
     fine = 9
     target = 0.15 * (jhi - jlo) / (1 << fine)
@@ -130,7 +141,7 @@ def test_a_band_that_cuts_a_domain_is_crossed_by_certified_paths(rpr2):
 
     def with_solutions(js):
         kept = kept_domains(js, 5e-5)
-        counts = measure_domains(rpr2, js, kept, aspect_of, len(aspects.aspects), 3, rng)
+        counts = measure_domains(rpr2, js, kept, 3, rng)
         return kept, counts, sorted(int(counts.counts[d]) for d in kept if counts.counts[d] > 0)
 
     plain = build_domains(band, jlo, jhi, fine)

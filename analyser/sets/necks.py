@@ -5,7 +5,9 @@ of Q - g(S). The converse fails where two sheets of g(S) pass closer than the ba
 the band closes the passage between them (a neck), and one component of Q - g(S) is found as
 two domains. Such a split is decided here by a certified path, not by the resolution:
 
-1. **Candidates.** Two kept domains with the same measured DKM count per aspect, both in the
+1. **Candidates.** Two kept domains with the same measured DKM count (and per aspect, where
+   the solutions are placed in the aspects already: the analysis finds the necks before the
+   aspects, and a certified path keeps every solution in its aspect anyway), both in the
    neighbourhood (3^n coarse cells) of a mixed block; from a band cell of such a block, along
    an axis, the nearest clean fine cells on either side (within ``reach`` fine cells) lie in
    the two domains. The axis segment between their centres crosses band cells only.
@@ -63,7 +65,7 @@ class NeckSearch:
     """The outcome of `find_necks`.
 
     necks : the certified paths (one per joined pair); pairs : pairs of domains tried (same
-    DKM count per aspect, close across the band); segments : candidate segments tried;
+    DKM count, close across the band); segments : candidate segments tried;
     uncertified : pairs tried whose segments all met an enclosure of g(S) to the last round;
     lut : (D,) the new id of each old domain.
     """
@@ -72,6 +74,12 @@ class NeckSearch:
     segments: int
     uncertified: tuple[tuple[int, int], ...]
     lut: np.ndarray
+
+    def relabel(self, domain_ids: np.ndarray) -> np.ndarray:
+        """Old domain ids (any array; negative values, no domain, kept) in the joined numbering:
+        for what was labelled before the join, such as the image domains of S_c."""
+        ids = np.asarray(domain_ids)
+        return np.where(ids >= 0, self.lut[np.maximum(ids, 0)], ids)
 
     def summary(self) -> dict:
         return {"joined": [{**k.to_json(), "into": int(self.lut[k.domains[0]])} for k in self.necks],
@@ -325,7 +333,8 @@ def join_domains(js: JointSpace, counts: DomainCounts, lut: np.ndarray) -> tuple
         first[lut[old]] = old
     c = DomainCounts(counts=counts.counts[first], per_aspect=counts.per_aspect[first],
                      unplaced=np.bincount(lut, weights=counts.unplaced, minlength=D).astype(np.int64),
-                     disagreements=np.bincount(lut, weights=counts.disagreements, minlength=D).astype(np.int64))
+                     disagreements=np.bincount(lut, weights=counts.disagreements, minlength=D).astype(np.int64),
+                     draws=None if counts.draws is None else counts.draws.relabelled(lut))
     new = JointSpace(lo=js.lo, hi=js.hi, coarse=js.coarse, fine=js.fine, coarse_domain=cd, blocks=js.blocks,
                      block_domain=bd, counts=np.zeros(D, dtype=np.int64), count_disagreements=np.zeros(D, dtype=np.int64),
                      periodic=js.periodic)

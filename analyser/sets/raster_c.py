@@ -75,8 +75,21 @@ static uint64_t children(int n, int A, const double* z, const double* ax, const 
   return alive;
 }
 
+/* whether the 2^bits fine cells from Morton index `first` (aligned) are all set already; bits <= 9 */
+static int all_set(const uint64_t* bm, uint64_t first, int bits) {
+  if (bits < 6) {
+    uint64_t m = (((uint64_t)1 << (1 << bits)) - 1) << (first & 63);
+    return (__atomic_load_n(&bm[first >> 6], __ATOMIC_RELAXED) & m) == m;
+  }
+  for (uint64_t w = first >> 6, end = (first >> 6) + ((uint64_t)1 << (bits - 6)); w < end; ++w)
+    if (__atomic_load_n(&bm[w], __ATOMIC_RELAXED) != ~(uint64_t)0) return 0;
+  return 1;
+}
+
 /* one piece: descend from the cells [a, b] at level `start`; in Morton order the children of a
-   cell at level fine - 1 are 2^n consecutive, aligned bits, set at once */
+   cell at level fine - 1 are 2^n consecutive, aligned bits, set at once. Pieces overlap (the band
+   is several pieces thick): a cell whose fine cells another piece has all set already is skipped,
+   which changes no bit (bits are only ever set) */
 static void piece(int n, int A, const double* z, const double* ax, const double* zr,
                   const double* lo, const double* span, int start, int fine,
                   const long long* a, const long long* b, uint64_t* bm) {
@@ -97,7 +110,10 @@ static void piece(int n, int A, const double* z, const double* ax, const double*
       e[k] = 0.5 * w;
     }
     int top = 0;
-    if (meets(n, A, z, ax, zr, p, e)) {
+    int sub = n * (fine - start);
+    if (sub <= 9 && all_set(bm, m0 << sub, sub)) {
+      /* all its fine cells are in the band already */
+    } else if (meets(n, A, z, ax, zr, p, e)) {
       if (start == fine) {
         __atomic_fetch_or(&bm[m0 >> 6], (uint64_t)1 << (m0 & 63), __ATOMIC_RELAXED);
       } else {
@@ -119,6 +135,8 @@ static void piece(int n, int A, const double* z, const double* ax, const double*
         p[k] = lo[k] + ((double)c[k] + 0.5) * w;
         h[k] = 0.25 * w;
       }
+      int below = n * (fine - L);
+      if (below <= 9 && all_set(bm, mc << below, below)) continue;
       uint64_t alive = children(n, A, z, ax, zr, p, h);
       if (!alive) continue;
       if (L == fine - 1) {

@@ -7,13 +7,13 @@ joint vectors; they do it here, the same way:
   box (the box of the workspace tree: solutions outside it are not part of W) and in the
   robot's working mode (g(X) = q), with their owner and the count per joint vector;
 - `sample_domains(js, domains, per_domain, rng)`: joint vectors uniform in each joint-space
-  domain, and `measure_domains`, the DKM count of every domain measured at them (in total and
-  per aspect).
+  domain, and `measure_domains`, the DKM count of every domain measured at them (in total;
+  per aspect by `place_in_aspects`, once the aspects are known).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -21,7 +21,8 @@ from ..numerics.dkm import DKMBatch, solve_dkm
 from ..numerics.kinematics import Kinematics
 from .graph import lookup
 
-__all__ = ["CountedSolutions", "dkm_solutions", "sample_domains", "DomainCounts", "measure_domains"]
+__all__ = ["CountedSolutions", "dkm_solutions", "sample_domains", "DomainCounts", "DomainDraws", "measure_domains",
+           "place_in_aspects"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,49 +114,91 @@ def _row_table(want: dict, D: int) -> np.ndarray:
     return table
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
+class DomainDraws:
+    """The joint vectors drawn in the domains to count their solutions, kept so that the solutions
+    can be placed in the aspects once those are known (`place_in_aspects`).
+
+    domain : (Q,) the domain of each draw (relabelled when domains are joined).
+    rank : (Q,) its rank among the draws of the domain it was drawn in.
+    solutions : their DKM solutions (`dkm_solutions`).
+    per_domain : the draws of rank below it give a domain's counts.
+    """
+    domain: np.ndarray
+    rank: np.ndarray
+    solutions: CountedSolutions
+    per_domain: int
+
+    def relabelled(self, lut: np.ndarray) -> "DomainDraws":
+        return DomainDraws(domain=lut[self.domain], rank=self.rank, solutions=self.solutions, per_domain=self.per_domain)
+
+
+@dataclass(frozen=True, eq=False)
 class DomainCounts:
     """The DKM counts measured in the joint-space domains.
 
     counts : (D,) the majority count over the samples of each domain.
-    per_aspect : (D, A) the majority count of solutions lying in each aspect.
+    per_aspect : (D, A) the majority count of solutions lying in each aspect; (D, 0) until the
+        solutions are placed in the aspects (`place_in_aspects`).
     unplaced : (D,) samples of the domain with a solution in no aspect (in W's singular band).
     disagreements : (D,) samples of the domain whose count differs from the majority.
+    draws : the sampled joint vectors and their solutions.
     """
     counts: np.ndarray
     per_aspect: np.ndarray
     unplaced: np.ndarray
     disagreements: np.ndarray
+    draws: DomainDraws | None = None
 
 
-def measure_domains(kinematics: Kinematics, js, domains: np.ndarray, aspect_of_pose, n_aspects: int,
-                    per_domain: int, rng: np.random.Generator, dkm_seed: int | None = None) -> DomainCounts:
+def measure_domains(kinematics: Kinematics, js, domains: np.ndarray, per_domain: int, rng: np.random.Generator,
+                    dkm_seed: int | None = None) -> DomainCounts:
     """The DKM count of the ``domains`` of ``js``, measured at ``per_domain`` random joint vectors in
-    each, and per aspect (``aspect_of_pose`` (M, n) -> (M,) aspect, -1 for none) at ``per_domain``
-    of four times as many whose solutions all lie in aspect leaves (a solution in W's boundary
+    each; four times as many are drawn and kept, so that `place_in_aspects` can count per aspect
+    at ``per_domain`` of them whose solutions all lie in aspect leaves (a solution in W's boundary
     or singular band has no aspect at the tree's resolution). ``disagreements`` counts the draws
-    whose total differs from the majority. The other domains (specks) get -1: not measured, and
-    so do the per-aspect counts of a domain none of whose draws has its solutions all placed."""
+    whose total differs from the majority. The other domains (specks) get -1: not measured."""
     D = len(domains)
-    draws = 4 * per_domain   # the count from per_domain of them, the aspects from those fully placed
+    draws = 4 * per_domain
     q = sample_domains(js, np.asarray(domains), draws, rng).reshape(-1, js.n)
     sols = dkm_solutions(kinematics, q, dkm_seed)
-    asp = aspect_of_pose(sols.poses) if len(sols.poses) else np.empty(0, dtype=np.int64)
-    table = np.zeros((len(q), n_aspects), dtype=np.int64)
-    ok = asp >= 0
-    np.add.at(table, (sols.owner[ok], asp[ok]), 1)
-    unplaced = (np.bincount(sols.owner[~ok], minlength=len(q)) > 0).reshape(D, draws)
     c = sols.counts.reshape(D, draws)
-    t = table.reshape(D, draws, n_aspects)
     counts = np.full(js.n_domains, -1, dtype=np.int64)
-    per = np.full((js.n_domains, n_aspects), -1, dtype=np.int64)
-    unplaced_d = np.zeros(js.n_domains, dtype=np.int64)
     disagree = np.zeros(js.n_domains, dtype=np.int64)
     for k, d in enumerate(domains):
         counts[d] = np.bincount(c[k, :per_domain]).argmax()
-        placed = np.flatnonzero(~unplaced[k])[:per_domain]   # solutions all in an aspect leaf
-        if len(placed):   # else not measured (-1): every draw has a solution in W's singular band
-            per[d] = [np.bincount(t[k, placed, a]).argmax() for a in range(n_aspects)]
-        unplaced_d[d] = unplaced[k, :per_domain].sum()
         disagree[d] = (c[k] != counts[d]).sum()
-    return DomainCounts(counts=counts, per_aspect=per, unplaced=unplaced_d, disagreements=disagree)
+    kept = DomainDraws(domain=np.repeat(np.asarray(domains, dtype=np.int64), draws),
+                       rank=np.tile(np.arange(draws), D), solutions=sols, per_domain=per_domain)
+    return DomainCounts(counts=counts, per_aspect=np.zeros((js.n_domains, 0), dtype=np.int64),
+                        unplaced=np.zeros(js.n_domains, dtype=np.int64), disagreements=disagree, draws=kept)
+
+
+def place_in_aspects(counts: DomainCounts, aspect_of_pose, n_aspects: int) -> DomainCounts:
+    """``counts`` with the count per aspect (``aspect_of_pose`` (M, n) -> (M,) aspect, -1 for
+    none): in each domain, the majority over the first ``per_domain`` draws whose solutions all
+    lie in aspect leaves (a joined domain: its first part's draws first); -1 where no draw has
+    them all placed. ``unplaced`` counts the counting draws with a solution in no aspect."""
+    dr = counts.draws
+    sols = dr.solutions
+    asp = aspect_of_pose(sols.poses) if len(sols.poses) else np.empty(0, dtype=np.int64)
+    table = np.zeros((len(sols.q), n_aspects), dtype=np.int64)
+    ok = asp >= 0
+    np.add.at(table, (sols.owner[ok], asp[ok]), 1)
+    unplaced = np.bincount(sols.owner[~ok], minlength=len(sols.q)) > 0
+    D = len(counts.counts)
+    per = np.full((D, n_aspects), -1, dtype=np.int64)
+    unplaced_d = np.bincount(dr.domain[dr.rank < dr.per_domain], weights=unplaced[dr.rank < dr.per_domain],
+                             minlength=D).astype(np.int64)
+    order = np.argsort(dr.domain, kind="stable")   # each domain's draws in the order they were drawn
+    for d, rows in zip(*_groups(dr.domain[order], order)):
+        placed = rows[~unplaced[rows]][:dr.per_domain]
+        if len(placed):   # else not measured (-1): every draw has a solution in W's singular band
+            per[d] = [np.bincount(table[placed, a]).argmax() for a in range(n_aspects)]
+    return replace(counts, per_aspect=per, unplaced=unplaced_d)
+
+
+def _groups(sorted_keys: np.ndarray, values: np.ndarray):
+    """The distinct keys of a sorted array and, for each, its values."""
+    starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]]) if len(sorted_keys) else np.empty(0, int)
+    return sorted_keys[starts].tolist(), np.split(values, starts[1:])

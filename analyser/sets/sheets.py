@@ -12,6 +12,8 @@ no singular value and the continuation there is safe (`analyser.numerics.continu
    permuted. The orbits of these permutations are the basic regions over D (paper,
    Theorem 1): more than one sheet in an orbit is Theorem 1's gap (a domain covered twice by
    one region), found by computation, not assumed away.
+4. The aspect of each sheet, where its poses lie in W's aspect leaves (`place_sheets`, once
+   the W side has found the aspects: the analysis carries the sheets meanwhile).
 
 Crossing g(S) between the domains, the region adjacency, is `analyser.sets.crossings`.
 
@@ -21,7 +23,7 @@ joined to it only through fine cells in the band's blocks) are counted and left 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -32,7 +34,7 @@ from ..numerics.kinematics import Kinematics
 from .jointspace import JointSpace
 from .tree import Tree
 
-__all__ = ["Sheets", "carry_sheets", "solution_slots", "MATCH_TOL"]
+__all__ = ["Sheets", "carry_sheets", "place_sheets", "solution_slots", "MATCH_TOL"]
 
 MATCH_TOL = 1e-6     # two poses are one solution when they agree to this, relative to 1 + |X|
 LOOP_CHUNK = 200_000  # loops checked together
@@ -50,7 +52,7 @@ class Sheets:
     solutions : (N, K, n) the sheets at each reached leaf's centre (NaN where absent).
     seeds : {domain: leaf index}.
     sheet_aspect : {domain: (k,) aspect of each sheet, where its poses lie in W's aspect leaves
-        (-1: in none at the cells looked at)}.
+        (-1: in none at the cells looked at, or not placed yet: `place_sheets`)}.
     orbit : {domain: (k,) orbit of each sheet: the basic regions over the domain}.
     loops : {domain: number of loops (non-tree edges) checked}.
     nontrivial : list of (domain, leaf u, leaf v, permutation) where a loop permuted the sheets.
@@ -170,19 +172,18 @@ def _graph(tree: Tree, dom: np.ndarray):
     return i[same], j[same]
 
 
-def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains, aspect_of_pose,
-                 rng: np.random.Generator | None = None, expected: np.ndarray | None = None) -> Sheets:
-    """Carry each domain's sheets over its clean coarse cells (see the module docstring).
+def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains,
+                 expected: np.ndarray | None = None) -> Sheets:
+    """Carry each domain's sheets over its clean coarse cells (see the module docstring); their
+    aspects are placed by `place_sheets`.
 
     Parameters
     ----------
     seed_solutions : callable (q (M, n)) -> list of (k_i, n) arrays: the DKM solutions in the
         pose box (the one definition of the DKM count, `analyser.sets.sampling`).
     domains : the domains to carry (the others get no sheets).
-    aspect_of_pose : callable (X (M, n)) -> (M,) aspect of each pose (-1: in no aspect).
     expected : the measured DKM count of each domain: the seed is a cell with that count.
     """
-    rng = np.random.default_rng(0) if rng is None else rng
     robot = kin.robot
     n = robot.n
     tree, dom = _node_tree(js, domains)
@@ -220,7 +221,7 @@ def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains, aspec
     for d, leaf in seeds.items():
         S = solutions_at_seed[d]
         solutions[leaf, :len(S)] = S
-        sheet_aspect[d] = np.zeros(len(S), dtype=np.int64)   # placeholders: the aspects come below
+        sheet_aspect[d] = np.full(len(S), -1, dtype=np.int64)   # not placed yet: `place_sheets`
         dist, pred = dijkstra(G, directed=False, indices=leaf, unweighted=True, return_predecessors=True)
         order = np.flatnonzero(np.isfinite(dist))
         reached[order] = True
@@ -295,15 +296,24 @@ def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains, aspec
     for d in seeds:
         roots = np.array([_find(union[d], a) for a in range(len(union[d]))])
         orbit[d] = np.unique(roots, return_inverse=True)[1]
-    # the aspect of each sheet: where its poses lie in aspect leaves of W, at up to 256 of the
-    # domain's cells (a sheet stays in one aspect: det A keeps its sign along it)
-    mixed_aspects = []
-    for d, leaf in seeds.items():
-        cells = np.flatnonzero((dom == d) & reached)
+    return Sheets(tree=tree, node_domain=dom, reached=reached, solutions=solutions, seeds=seeds,
+                  sheet_aspect=sheet_aspect, orbit=orbit, loops=loops, nontrivial=nontrivial,
+                  failures=failures, unreached_volume=unreached)
+
+
+def place_sheets(sheets: Sheets, aspect_of_pose, rng: np.random.Generator) -> Sheets:
+    """``sheets`` with the aspect of each sheet: where its poses lie in aspect leaves of W
+    (``aspect_of_pose`` (M, n) -> (M,), -1 in none), at up to 256 of its domain's cells (a sheet
+    stays in one aspect: det A keeps its sign along it); a sheet found in several is listed in
+    ``mixed_aspects``."""
+    n = sheets.solutions.shape[2]
+    sheet_aspect, mixed_aspects = {}, []
+    for d in sheets.seeds:
+        cells = np.flatnonzero((sheets.node_domain == d) & sheets.reached)
         if len(cells) > 256:
             cells = rng.choice(cells, 256, replace=False)
-        k = len(solutions_at_seed[d])
-        X = solutions[cells, :k].reshape(-1, n)
+        k = len(sheets.sheet_aspect[d])
+        X = sheets.solutions[cells, :k].reshape(-1, n)
         asp = np.full(len(X), -1, dtype=np.int64)
         ok = np.isfinite(X).all(axis=1)
         asp[ok] = aspect_of_pose(X[ok])
@@ -316,9 +326,7 @@ def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains, aspec
             if len(values) > 1:
                 mixed_aspects.append((d, s_, values.tolist()))
         sheet_aspect[d] = np.array(found, dtype=np.int64)
-    return Sheets(tree=tree, node_domain=dom, reached=reached, solutions=solutions, seeds=seeds,
-                  sheet_aspect=sheet_aspect, orbit=orbit, loops=loops, nontrivial=nontrivial,
-                  failures=failures, unreached_volume=unreached, mixed_aspects=mixed_aspects)
+    return replace(sheets, sheet_aspect=sheet_aspect, mixed_aspects=mixed_aspects)
 
 
 def solution_slots(items: np.ndarray, counts: np.ndarray):
