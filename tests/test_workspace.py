@@ -9,7 +9,7 @@ import pytest
 
 from analyser import solve_dkm
 from analyser.sets.aspects import find_aspects
-from analyser.sets.workspace import INSIDE_NEG, INSIDE_POS, OUTSIDE, SINGULAR, build_workspace
+from analyser.sets.workspace import INSIDE_NEG, INSIDE_POS, OUTSIDE, build_workspace
 
 TABLE_1_Q = [14.98, 15.38, 12.0]
 
