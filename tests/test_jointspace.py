@@ -21,8 +21,14 @@ def _band_of_shells(n, fine, radii, width):
     return band
 
 
+@pytest.mark.parametrize("compiled", [True, False])
 @pytest.mark.parametrize("n, fine", [(2, 7), (3, 6)])
-def test_domains_equal_the_dense_components(n, fine):
+def test_domains_equal_the_dense_components(n, fine, compiled, monkeypatch):
+    """With the blocks labelled in C and by numpy's ndimage (no compiler)."""
+    import analyser.sets.jointspace as jointspace_module
+
+    if not compiled:
+        monkeypatch.setattr(jointspace_module, "band_blocks", lambda *a: None)
     band = _band_of_shells(n, fine, radii=(0.17, 0.3, 0.41), width=0.012 if n == 3 else 0.006)
     # a sliver between two close shells, and a gap that joins two shells' sides
     coords = np.argwhere(band)
@@ -42,6 +48,25 @@ def test_domains_equal_the_dense_components(n, fine):
     assert np.isclose(js.clean_volumes.sum() + js.band_volume(), 1.0)
     np.testing.assert_allclose(np.sort(js.clean_volumes), np.sort(np.bincount(want[want >= 0]) * cell))
     assert js.clean_volumes.sum() < js.territory_volumes.sum() <= 1.0 + 1e-12
+
+
+@pytest.mark.parametrize("n, fine", [(1, 9), (2, 6), (3, 5), (4, 4)])
+def test_blocks_labelled_in_c_as_by_ndimage(n, fine, monkeypatch):
+    """The mixed blocks and their clean cells' components, from random bands (a few cells to most
+    of the box): the same arrays, numbering included, in C as by ndimage over the stacked blocks."""
+    import analyser.sets.jointspace as jointspace_module
+
+    rng = np.random.default_rng(n)
+    for density in (0.002, 0.05, 0.4, 0.9):
+        cells = np.flatnonzero(rng.random(1 << (n * fine)) < density)
+        s_lev = min(jointspace_module.block_levels(n), fine)
+        c_path = jointspace_module._labelled_blocks(cells, n, fine - s_lev, fine)
+        with monkeypatch.context() as m:
+            m.setattr(jointspace_module, "band_blocks", lambda *a: None)
+            numpy_path = jointspace_module._labelled_blocks(cells, n, fine - s_lev, fine)
+        np.testing.assert_array_equal(c_path[0], numpy_path[0])
+        np.testing.assert_array_equal(c_path[1], numpy_path[1])
+        assert c_path[2] == numpy_path[2] and c_path[1].max(initial=0) == c_path[2]
 
 
 @pytest.mark.parametrize("compiled", [True, False])

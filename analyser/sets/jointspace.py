@@ -30,7 +30,7 @@ from scipy.sparse.csgraph import connected_components
 
 from .raster_c import label_pyramid
 from .tree import tree_from_grid, unmorton
-from .volumes_c import band_shares, count_labels
+from .volumes_c import band_blocks, band_shares, count_labels, label_blocks
 
 __all__ = ["JointSpace", "build_domains", "block_shape"]
 
@@ -231,6 +231,33 @@ def _blocks_of(band: np.ndarray, n: int, coarse: int, fine: int):
     return flat[order], mask[order]
 
 
+def _labelled_blocks(band: np.ndarray, n: int, coarse: int, fine: int):
+    """The mixed coarse cells (sorted C-order flat indices), the components of the clean fine cells
+    inside each ((M,) + (s,) * n int32, 1.. numbered over the blocks, 0 in the band) and their
+    number: in C (`volumes_c.label_blocks`), else by `ndimage.label` over the stacked blocks."""
+    s_lev = fine - coarse
+    s = 1 << s_lev
+    t = np.arange(1 << (n * s_lev))
+    local_c = np.ravel_multi_index(unmorton(t, n, s_lev).T, (s,) * n)   # Morton-local -> C order
+    found = band_blocks(band, n * s_lev)
+    if found is not None:
+        codes, words = found
+        flat = np.ravel_multi_index(unmorton(codes, n, coarse).T, (1 << coarse,) * n)
+        order = np.argsort(flat)
+        morton_of = np.empty_like(local_c)
+        morton_of[local_c] = t
+        labelled = label_blocks(words[order], s, n, morton_of)
+        if labelled is not None:
+            fl, nf = labelled
+            return flat[order], fl.reshape((len(order),) + (s,) * n), nf
+    blocks, mask = _blocks_of(band, n, coarse, fine)
+    structure = np.zeros((3,) * (n + 1), dtype=bool)   # the blocks stacked along a first axis that
+    structure[1] = _FACE(n, 1)                         # the structure does not connect
+    fl = np.empty((len(blocks),) + (s,) * n, dtype=np.int32)
+    nf = ndimage.label(~mask.reshape((len(blocks),) + (s,) * n), structure=structure, output=fl)
+    return blocks, fl, int(nf)
+
+
 def _first_of_runs(a: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
     """(m, k) bool: the cells of each face where the pair (a, b) differs from the face's previous
     cell: the same edge many times over is given once per run."""
@@ -252,21 +279,14 @@ def build_domains(band: np.ndarray, lo: np.ndarray, hi: np.ndarray, fine: int,
     s_lev = min(block_levels(n), fine)
     coarse = fine - s_lev
     s = 1 << s_lev
-    blocks, mask = _blocks_of(band, n, coarse, fine)
+    blocks, fl, nf = _labelled_blocks(band, n, coarse, fine)
     M = len(blocks)
     shape_c = (1 << coarse,) * n
     mixed = np.zeros(int(np.prod(shape_c)), dtype=bool)
     mixed[blocks] = True
     # clean coarse cells: components by face connectivity
-    clab, nc = ndimage.label(~mixed.reshape(shape_c), structure=_FACE(n, 1))
-    clab = clab.ravel().astype(np.int64) - 1                       # -1: mixed
-    # clean fine cells inside each block: components, the blocks stacked along a first axis that
-    # the structure does not connect
-    structure = np.zeros((3,) * (n + 1), dtype=bool)
-    structure[1] = _FACE(n, 1)
-    fl = np.empty((M,) + (s,) * n, dtype=np.int32)
-    nf = ndimage.label(~mask.reshape((M,) + (s,) * n), structure=structure, output=fl)
-    del mask
+    craw, nc = ndimage.label(~mixed.reshape(shape_c), structure=_FACE(n, 1))   # 0: mixed
+    craw = craw.ravel()                                            # int32: the grid is large
     # nodes: coarse components 1..nc, fine components nc+1..nc+nf (0: none); edges across block faces
     ei, ej = [], []
     grid_c = np.stack(np.unravel_index(blocks, shape_c), axis=1)
@@ -285,7 +305,7 @@ def build_domains(band: np.ndarray, lo: np.ndarray, hi: np.ndarray, fine: int,
             clean_nb = ~mixed[nbi]
             bb = np.flatnonzero(clean_nb)                              # next to a clean coarse cell
             a_ = mine[bb]
-            other = np.broadcast_to((clab[nbi[bb]] + 1)[:, None], a_.shape)
+            other = np.broadcast_to(craw[nbi[bb]][:, None], a_.shape)
             keep = (a_ > 0) & _first_of_runs(a_)
             ei.append(a_[keep].astype(np.int64) + nc)
             ej.append(other[keep])
@@ -299,20 +319,24 @@ def build_domains(band: np.ndarray, lo: np.ndarray, hi: np.ndarray, fine: int,
                 keep = (a_ > 0) & (theirs > 0) & _first_of_runs(a_, theirs)
                 ei.append(a_[keep].astype(np.int64) + nc)
                 ej.append(theirs[keep].astype(np.int64) + nc)
-    grid = clab.reshape(shape_c)
+    grid = craw.reshape(shape_c)
     for axis in np.flatnonzero(wraps):   # clean coarse cells facing each other across the seam
         a_, b_ = np.take(grid, 0, axis=axis).ravel(), np.take(grid, -1, axis=axis).ravel()
-        keep = (a_ >= 0) & (b_ >= 0)
-        ei.append(a_[keep] + 1)
-        ej.append(b_[keep] + 1)
+        keep = (a_ > 0) & (b_ > 0)
+        ei.append(a_[keep].astype(np.int64))
+        ej.append(b_[keep].astype(np.int64))
     ei = np.concatenate(ei) if ei else np.empty(0, dtype=np.int64)
     ej = np.concatenate(ej) if ej else np.empty(0, dtype=np.int64)
     N = nc + nf + 1                                    # node 0: no cell (never joined)
     G = coo_matrix((np.ones(len(ei), dtype=bool), (ei, ej)), shape=(N, N))
     nd, comp = connected_components(G, directed=False)
     # domains numbered by decreasing clean volume, ties by first node: reproducible ids
-    node_vol = np.concatenate([[0.0], np.bincount(clab[clab >= 0], minlength=nc) * float(1 << (n * s_lev)),
-                               np.bincount(fl.reshape(-1), minlength=nf + 1)[1:].astype(float)])
+    def cells_per_label(labels, count):   # C, else numpy (which first copies the labels to int64)
+        c = count_labels(labels, count + 1)
+        return (np.bincount(labels.reshape(-1), minlength=count + 1) if c is None else c)[1:]
+
+    node_vol = np.concatenate([[0.0], cells_per_label(craw, nc) * float(1 << (n * s_lev)),
+                               cells_per_label(fl, nf).astype(float)])
     comp = np.where(np.arange(N) == 0, -1, comp)
     real = comp >= 0
     _, comp_r = np.unique(comp[real], return_inverse=True)
@@ -327,8 +351,9 @@ def build_domains(band: np.ndarray, lo: np.ndarray, hi: np.ndarray, fine: int,
     rank[order] = np.arange(nd)
     lut = np.full(N, -1, dtype=np.int32)
     lut[real] = rank[comp[real]]
-    coarse_domain = lut[clab + 1]
-    block_domain = lut[np.where(fl > 0, fl + nc, 0)].reshape(M, s ** n)
+    coarse_domain = lut[:nc + 1][craw]                      # node k of the coarse cells is label k
+    fine_lut = np.concatenate([lut[:1], lut[nc + 1:]])        # fine label k (0: band) is node nc + k
+    block_domain = fine_lut[fl].reshape(M, s ** n)
     return JointSpace(lo=lo, hi=hi, coarse=coarse, fine=fine, coarse_domain=coarse_domain, blocks=blocks,
                       block_domain=block_domain, counts=np.zeros(nd, dtype=np.int64),
                       count_disagreements=np.zeros(nd, dtype=np.int64), periodic=wraps)

@@ -218,18 +218,22 @@ def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains,
     nontrivial = []
     parent = np.full(N, -1, dtype=np.int64)
     depth = np.full(N, -1, dtype=np.int64)
+    if seeds:   # breadth-first trees from all seeds at once (edges join cells of one domain only)
+        roots = np.array(list(seeds.values()), dtype=np.int64)
+        dist, pred, _ = dijkstra(G, directed=False, indices=roots, unweighted=True, return_predecessors=True,
+                                 min_only=True)
+        order = np.flatnonzero(np.isfinite(dist))
+        reached[order] = True
+        parent[order] = pred[order]
+        parent[roots] = -1
+        depth[order] = dist[order].astype(np.int64)
+    unreached_vol = np.bincount(dom[(dom >= 0) & ~reached], weights=vol[(dom >= 0) & ~reached],
+                                minlength=js.n_domains)
     for d, leaf in seeds.items():
         S = solutions_at_seed[d]
         solutions[leaf, :len(S)] = S
         sheet_aspect[d] = np.full(len(S), -1, dtype=np.int64)   # not placed yet: `place_sheets`
-        dist, pred = dijkstra(G, directed=False, indices=leaf, unweighted=True, return_predecessors=True)
-        order = np.flatnonzero(np.isfinite(dist))
-        reached[order] = True
-        parent[order] = pred[order]
-        parent[leaf] = -1
-        depth[order] = dist[order].astype(np.int64)
-        members = dom == d
-        unreached[d] = float(vol[members & ~reached].sum())
+        unreached[d] = float(unreached_vol[d])
         failures[d] = 0
         loops[d] = 0
     # carry the sheets down the trees, one depth at a time, every domain at once
