@@ -77,6 +77,7 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | None 
         band = mark_singular_image(pieces, lo_q, hi_q, fine)
         n_pieces = len(pieces)
         js = build_domains(band, lo_q, hi_q, fine, [p is not None for p in robot.joint_periods])
+        del band, lo, hi   # the fine preset's band alone is 41 million cells
     # Sections 4 and 3.1 on the W side (S_c, then the aspects) run in a thread beside the DKM work
     # of section 5.1 on the Q side (counts, necks, sheets), which needs the aspects only to place
     # its solutions in them, at the end: on two cores the one's compiled loops fill the other's
