@@ -152,3 +152,27 @@ def test_an_unwritable_cache_still_leaves_the_analysis_in_the_output_folder(tmp_
     assert main(["analyse", "rpr2", "--depth", "5", "--no-figures", "--no-cache", "--out", str(out)]) == 0
     assert "cache could not be written" in capsys.readouterr().err
     assert len(Analysis.load(out).aspects.aspects) == 2
+
+
+def test_figures_drawn_in_a_forked_process_are_the_serial_ones(tmp_path, rpr3_fast, monkeypatch):
+    """The command line draws the domains' figures in a forked process: the same files, byte for
+    byte, as drawn in one; and if that process fails, this one draws them."""
+    import os
+
+    from analyser.io import plot
+
+    serial = plot.figures(rpr3_fast, tmp_path / "serial")
+    forked = plot.figures(rpr3_fast, tmp_path / "forked", fork=True)
+    assert [p.name for p in forked] == [p.name for p in serial] and len(serial) > 10
+    for a, b in zip(serial, forked):
+        assert a.read_bytes() == b.read_bytes(), a.name
+    parent, draw = os.getpid(), plot.domain_figures
+
+    def fails_in_the_child(*args):
+        if os.getpid() != parent:
+            raise RuntimeError("a child that fails")
+        return draw(*args)
+
+    monkeypatch.setattr(plot, "domain_figures", fails_in_the_child)
+    again = plot.figures(rpr3_fast, tmp_path / "again", fork=True)
+    assert [p.name for p in again] == [p.name for p in serial] and all(p.stat().st_size > 0 for p in again)

@@ -350,7 +350,7 @@ def _write_analysis(result, out: Path, args, saving: Future) -> int:
     if not args.no_figures:
         from .plot import figures
         paths = figures(result, out / "figures", _assignments(args.w_section, "--w-section"),
-                        _assignments(args.q_section, "--q-section"))
+                        _assignments(args.q_section, "--q-section"), fork=True)
         print(f"figures: {', '.join(str(p) for p in paths)}")
     graphs = write_graphs(result.domains, out)
     print(f"graphs: {', '.join(str(p) for p in graphs)}")

@@ -7,6 +7,11 @@ symbols, ``at={phi: 0.2}``, and drawn by locating a grid of pixels in the tree.
 
 from __future__ import annotations
 
+import json
+import os
+import sys
+import traceback
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -146,15 +151,19 @@ def _axes_and_at(symbols, at: dict, bounds, default_axis: int) -> tuple[tuple[in
     return (free[0], free[1]), fixed, label
 
 
-def figures(analysis, folder: str | Path, w_section: dict | None = None, q_section: dict | None = None) -> list[Path]:
+def figures(analysis, folder: str | Path, w_section: dict | None = None, q_section: dict | None = None,
+            fork: bool = False) -> list[Path]:
     """Write the figures of an analysis into ``folder``; returns their paths.
 
     ``w_section`` and ``q_section`` fix the section planes by symbol name, e.g.
     ``{"phi": 0.0}`` and ``{"rho1": 14.98}``; by default the middle of the last pose axis and
-    of the first joint.
+    of the first joint. With ``fork`` (where the system has it), a forked process draws the
+    regions' and domains' figures (`domain_figures`) beside this one: the command line's
+    figures in about half the time on two cores; they are drawn here if that process fails.
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
+    beside = _fork(lambda: domain_figures(analysis, folder, w_section, q_section)) if fork else None
     robot, ws, js, asp = analysis.robot, analysis.workspace, analysis.joint_space, analysis.aspects
     pose_names = [s.name for s in robot.pose]
     joint_names = [s.name for s in robot.joints]
@@ -220,8 +229,45 @@ def figures(analysis, folder: str | Path, w_section: dict | None = None, q_secti
                     f"Q section {text}: number of DKM solutions; black: g(S)" if text else "Q: number of DKM solutions",
                     path, [(f"{k} solutions", colours[k + 1]) for k in sorted(set(np.maximum(js.counts, 0).tolist()))])
     out.append(path)
-    out += domain_figures(analysis, folder, w_section, q_section)
+    drawn = beside() if beside is not None else None
+    out += drawn if drawn is not None else domain_figures(analysis, folder, w_section, q_section)
     return out
+
+
+def _fork(draw):
+    """Run ``draw`` (-> list of paths) in a forked process; returns a callable that waits for it and
+    gives its paths, or None if it failed (its traceback on stderr). None without os.fork. The
+    process only draws (numpy, matplotlib): nothing it inherits is written back."""
+    if not hasattr(os, "fork"):
+        return None
+    sys.stdout.flush()
+    sys.stderr.flush()
+    read, write = os.pipe()
+    with warnings.catch_warnings():   # Python 3.12 warns of forking with threads (the cache's saver, OpenMP's)
+        warnings.simplefilter("ignore", DeprecationWarning)
+        pid = os.fork()
+    if pid == 0:   # the child: draw, report the paths, exit without running the parent's exit handlers
+        code = 1
+        try:
+            os.close(read)
+            paths = [str(p) for p in draw()]
+            with os.fdopen(write, "w") as pipe:
+                json.dump(paths, pipe)
+            code = 0
+        except BaseException:
+            traceback.print_exc(file=sys.stderr)
+        finally:
+            os._exit(code)
+    os.close(write)
+
+    def wait():
+        with os.fdopen(read) as pipe:
+            text = pipe.read()
+        _, status = os.waitpid(pid, 0)
+        if os.waitstatus_to_exitcode(status) != 0 or not text:
+            return None
+        return [Path(p) for p in json.loads(text)]
+    return wait
 
 
 def _palette(k: int) -> np.ndarray:
