@@ -49,6 +49,12 @@ def code_version(*modules) -> str:
     return h.hexdigest()[:12]
 
 
+# -O2, not -O3: the 3-RPR's ten libraries compile in 4.8 s instead of 6.6 s (one thread), and
+# their kernels (interval enclosures, zonotope marking, DKM tracking) ran as fast (within 5 %:
+# measured; -O1 too, kept out as the riskier for other robots' generated code)
+OPTIMISE = "-O2"
+
+
 def compile_c(source: str | Callable[[], str], label: str, key: str | None = None) -> ctypes.CDLL | None:
     """Compile C ``source`` into a shared library, cached on disk; None without a compiler.
 
@@ -64,7 +70,7 @@ def compile_c(source: str | Callable[[], str], label: str, key: str | None = Non
         key = hashlib.sha256(source.encode()).hexdigest()[:24]
     folder = cache_dir() / "lib"
     folder.mkdir(parents=True, exist_ok=True)
-    key = hashlib.sha256(f"{CODEGEN_VERSION} {cc} {key}".encode()).hexdigest()[:24]
+    key = hashlib.sha256(f"{CODEGEN_VERSION} {cc} {OPTIMISE} {key}".encode()).hexdigest()[:24]
     lib_path = folder / f"{label}-{key}.so"
     if not lib_path.exists():
         text = source() if callable(source) else source
@@ -74,7 +80,7 @@ def compile_c(source: str | Callable[[], str], label: str, key: str | None = Non
             tmp_lib = Path(tmp) / "lib.so"
             for flags in (["-fopenmp"], []):  # without libgomp, one thread
                 # no semantic interposition: calls between the library's own functions can be inlined
-                cmd = [cc, "-O3", "-fPIC", "-fno-semantic-interposition", "-shared", *flags, str(src), "-o",
+                cmd = [cc, OPTIMISE, "-fPIC", "-fno-semantic-interposition", "-shared", *flags, str(src), "-o",
                        str(tmp_lib), "-lm"]
                 if subprocess.run(cmd, capture_output=True).returncode == 0:
                     break
