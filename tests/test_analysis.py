@@ -176,3 +176,21 @@ def test_figures_drawn_in_a_forked_process_are_the_serial_ones(tmp_path, rpr3_fa
     monkeypatch.setattr(plot, "domain_figures", fails_in_the_child)
     again = plot.figures(rpr3_fast, tmp_path / "again", fork=True)
     assert [p.name for p in again] == [p.name for p in serial] and all(p.stat().st_size > 0 for p in again)
+    # a child that hangs is killed after the timeout; one that cannot be forked is not needed
+    def hangs_in_the_child(*args):
+        if os.getpid() != parent:
+            import time
+            time.sleep(60)
+        return draw(*args)
+
+    monkeypatch.setattr(plot, "domain_figures", hangs_in_the_child)
+    monkeypatch.setattr(plot, "FORKED_TIMEOUT", 0.5)
+    hung = plot.figures(rpr3_fast, tmp_path / "hung", fork=True)
+    assert [p.name for p in hung] == [p.name for p in serial]
+
+    def no_fork():
+        raise OSError("Resource temporarily unavailable")
+
+    monkeypatch.setattr(plot.os, "fork", no_fork)
+    unforked = plot.figures(rpr3_fast, tmp_path / "unforked", fork=True)
+    assert [p.name for p in unforked] == [p.name for p in serial]

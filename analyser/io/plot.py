@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import select
 import sys
 import traceback
 import warnings
@@ -164,6 +165,18 @@ def figures(analysis, folder: str | Path, w_section: dict | None = None, q_secti
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     beside = _fork(lambda: domain_figures(analysis, folder, w_section, q_section)) if fork else None
+    try:
+        out = _pose_and_joint_figures(analysis, folder, w_section, q_section)
+    except BaseException:
+        if beside is not None:
+            beside.cancel()
+        raise
+    drawn = beside.wait() if beside is not None else None
+    return out + (drawn if drawn is not None else domain_figures(analysis, folder, w_section, q_section))
+
+
+def _pose_and_joint_figures(analysis, folder: Path, w_section=None, q_section=None) -> list[Path]:
+    """The paper's Figures 2, 3, 5 and 6 and the sections of W and Q."""
     robot, ws, js, asp = analysis.robot, analysis.workspace, analysis.joint_space, analysis.aspects
     pose_names = [s.name for s in robot.pose]
     joint_names = [s.name for s in robot.joints]
@@ -229,23 +242,62 @@ def figures(analysis, folder: str | Path, w_section: dict | None = None, q_secti
                     f"Q section {text}: number of DKM solutions; black: g(S)" if text else "Q: number of DKM solutions",
                     path, [(f"{k} solutions", colours[k + 1]) for k in sorted(set(np.maximum(js.counts, 0).tolist()))])
     out.append(path)
-    drawn = beside() if beside is not None else None
-    out += drawn if drawn is not None else domain_figures(analysis, folder, w_section, q_section)
     return out
 
 
-def _fork(draw):
-    """Run ``draw`` (-> list of paths) in a forked process; returns a callable that waits for it and
-    gives its paths, or None if it failed (its traceback on stderr). None without os.fork. The
-    process only draws (numpy, matplotlib): nothing it inherits is written back."""
+FORKED_TIMEOUT = 600.0   # seconds: a child drawing longer than this is taken to hang, killed, redrawn here
+
+
+class _Forked:
+    """A forked process drawing figures: `wait` gives its paths, or None if it failed, hung or
+    was killed (its traceback on stderr); `cancel` ends it (this process failed meanwhile)."""
+
+    def __init__(self, pid: int, read: int):
+        self.pid, self.read = pid, read
+
+    def wait(self, timeout: float | None = None):
+        try:
+            ready, _, _ = select.select([self.read], [], [], FORKED_TIMEOUT if timeout is None else timeout)
+            if not ready:
+                self.cancel()
+                return None
+            with os.fdopen(self.read) as pipe:
+                text = pipe.read()
+            _, status = os.waitpid(self.pid, 0)
+        except (OSError, ValueError):
+            self.cancel()
+            return None
+        if os.waitstatus_to_exitcode(status) != 0 or not text:
+            return None
+        return [Path(p) for p in json.loads(text)]
+
+    def cancel(self) -> None:
+        for end in (lambda: os.kill(self.pid, 9), lambda: os.waitpid(self.pid, 0), lambda: os.close(self.read)):
+            try:
+                end()
+            except OSError:
+                pass
+
+
+def _fork(draw) -> _Forked | None:
+    """Run ``draw`` (-> list of paths) in a forked process; None where the system cannot fork.
+    The process only draws (numpy, matplotlib): nothing it inherits is written back."""
     if not hasattr(os, "fork"):
         return None
     sys.stdout.flush()
     sys.stderr.flush()
-    read, write = os.pipe()
-    with warnings.catch_warnings():   # Python 3.12 warns of forking with threads (the cache's saver, OpenMP's)
-        warnings.simplefilter("ignore", DeprecationWarning)
-        pid = os.fork()
+    try:
+        read, write = os.pipe()
+    except OSError:
+        return None
+    try:
+        with warnings.catch_warnings():   # Python 3.12 warns of forking with threads (the cache's saver, OpenMP's)
+            warnings.simplefilter("ignore", DeprecationWarning)
+            pid = os.fork()
+    except OSError:   # no memory or processes left for a child: drawn here
+        os.close(read)
+        os.close(write)
+        return None
     if pid == 0:   # the child: draw, report the paths, exit without running the parent's exit handlers
         code = 1
         try:
@@ -259,15 +311,7 @@ def _fork(draw):
         finally:
             os._exit(code)
     os.close(write)
-
-    def wait():
-        with os.fdopen(read) as pipe:
-            text = pipe.read()
-        _, status = os.waitpid(pid, 0)
-        if os.waitstatus_to_exitcode(status) != 0 or not text:
-            return None
-        return [Path(p) for p in json.loads(text)]
-    return wait
+    return _Forked(pid, read)
 
 
 def _palette(k: int) -> np.ndarray:
