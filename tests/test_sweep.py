@@ -140,13 +140,19 @@ def test_interrupted_sweep_resumes_with_the_missing_designs(tmp_path):
     out = tmp_path / "study"
     argv = [sys.executable, "-m", "analyser", "sweep", "rpr2", "--param", "d=7:12:6", "--depth", "6",
             "--workers", "1", "--no-report", "--out", str(out)]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    # started as a shell starts it, SIGINT neither blocked nor ignored: both are inherited across
+    # exec, and a library in this test process may have left either (so a wrapper resets them)
+    here = (signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, []), signal.getsignal(signal.SIGINT))
+    clean = ("import os, signal, sys; signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT]); "
+             "signal.signal(signal.SIGINT, signal.SIG_DFL); os.execv(sys.argv[1], sys.argv[1:])")
+    proc = subprocess.Popen([sys.executable, "-c", clean, *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
     deadline = time.monotonic() + 120
     while len(_results(out)) < 2 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGINT)                            # as Ctrl-C on a terminal: the whole group
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err.decode()
+    assert proc.returncode == 130, f"SIGINT blocked, handler in the test process: {here}\n" + err.decode()
     before = _results(out)
     assert 2 <= len(before) < 6, before
     assert {r["design"] for r in load_table(out).rows} <= set(before)   # the table of what had finished
