@@ -159,7 +159,7 @@ def test_figures_drawn_in_a_forked_process_are_the_serial_ones(tmp_path, rpr3_fa
     byte, as drawn in one; and if that process fails, this one draws them."""
     import os
 
-    from analyser.io import plot
+    from analyser.io import forked as forking, plot
 
     serial = plot.figures(rpr3_fast, tmp_path / "serial")
     forked = plot.figures(rpr3_fast, tmp_path / "forked", fork=True)
@@ -184,13 +184,13 @@ def test_figures_drawn_in_a_forked_process_are_the_serial_ones(tmp_path, rpr3_fa
         return draw(*args)
 
     monkeypatch.setattr(plot, "domain_figures", hangs_in_the_child)
-    monkeypatch.setattr(plot, "FORKED_TIMEOUT", 0.5)
+    monkeypatch.setattr(forking, "FORKED_TIMEOUT", 0.5)
     hung = plot.figures(rpr3_fast, tmp_path / "hung", fork=True)
     assert [p.name for p in hung] == [p.name for p in serial]
 
     def no_fork():
         raise OSError("Resource temporarily unavailable")
 
-    monkeypatch.setattr(plot.os, "fork", no_fork)
+    monkeypatch.setattr(forking.os, "fork", no_fork)
     unforked = plot.figures(rpr3_fast, tmp_path / "unforked", fork=True)
     assert [p.name for p in unforked] == [p.name for p in serial]

@@ -7,12 +7,6 @@ symbols, ``at={phi: 0.2}``, and drawn by locating a grid of pixels in the tree.
 
 from __future__ import annotations
 
-import json
-import os
-import select
-import sys
-import traceback
-import warnings
 from pathlib import Path
 
 import matplotlib
@@ -23,6 +17,7 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 
 from ..model.errors import InputError  # noqa: E402
+from .forked import fork_drawing  # noqa: E402
 from ..numerics.kinematics import wrap_pose  # noqa: E402
 from ..sets.graph import lookup  # noqa: E402
 from ..sets.workspace import CLASS_NAMES, INSIDE_NEG, INSIDE_POS, LIMIT, SINGULAR  # noqa: E402
@@ -164,7 +159,7 @@ def figures(analysis, folder: str | Path, w_section: dict | None = None, q_secti
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    beside = _fork(lambda: domain_figures(analysis, folder, w_section, q_section)) if fork else None
+    beside = fork_drawing(lambda: domain_figures(analysis, folder, w_section, q_section)) if fork else None
     try:
         out = _pose_and_joint_figures(analysis, folder, w_section, q_section)
     except BaseException:
@@ -243,75 +238,6 @@ def _pose_and_joint_figures(analysis, folder: Path, w_section=None, q_section=No
                     path, [(f"{k} solutions", colours[k + 1]) for k in sorted(set(np.maximum(js.counts, 0).tolist()))])
     out.append(path)
     return out
-
-
-FORKED_TIMEOUT = 600.0   # seconds: a child drawing longer than this is taken to hang, killed, redrawn here
-
-
-class _Forked:
-    """A forked process drawing figures: `wait` gives its paths, or None if it failed, hung or
-    was killed (its traceback on stderr); `cancel` ends it (this process failed meanwhile)."""
-
-    def __init__(self, pid: int, read: int):
-        self.pid, self.read = pid, read
-
-    def wait(self, timeout: float | None = None):
-        try:
-            ready, _, _ = select.select([self.read], [], [], FORKED_TIMEOUT if timeout is None else timeout)
-            if not ready:
-                self.cancel()
-                return None
-            with os.fdopen(self.read) as pipe:
-                text = pipe.read()
-            _, status = os.waitpid(self.pid, 0)
-        except (OSError, ValueError):
-            self.cancel()
-            return None
-        if os.waitstatus_to_exitcode(status) != 0 or not text:
-            return None
-        return [Path(p) for p in json.loads(text)]
-
-    def cancel(self) -> None:
-        for end in (lambda: os.kill(self.pid, 9), lambda: os.waitpid(self.pid, 0), lambda: os.close(self.read)):
-            try:
-                end()
-            except OSError:
-                pass
-
-
-def _fork(draw) -> _Forked | None:
-    """Run ``draw`` (-> list of paths) in a forked process; None where the system cannot fork.
-    The process only draws (numpy, matplotlib): nothing it inherits is written back."""
-    if not hasattr(os, "fork"):
-        return None
-    sys.stdout.flush()
-    sys.stderr.flush()
-    try:
-        read, write = os.pipe()
-    except OSError:
-        return None
-    try:
-        with warnings.catch_warnings():   # Python 3.12 warns of forking with threads (the cache's saver, OpenMP's)
-            warnings.simplefilter("ignore", DeprecationWarning)
-            pid = os.fork()
-    except OSError:   # no memory or processes left for a child: drawn here
-        os.close(read)
-        os.close(write)
-        return None
-    if pid == 0:   # the child: draw, report the paths, exit without running the parent's exit handlers
-        code = 1
-        try:
-            os.close(read)
-            paths = [str(p) for p in draw()]
-            with os.fdopen(write, "w") as pipe:
-                json.dump(paths, pipe)
-            code = 0
-        except BaseException:
-            traceback.print_exc(file=sys.stderr)
-        finally:
-            os._exit(code)
-    os.close(write)
-    return _Forked(pid, read)
 
 
 def _palette(k: int) -> np.ndarray:

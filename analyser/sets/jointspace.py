@@ -141,11 +141,7 @@ class JointSpace:
     def clean_volumes(self) -> np.ndarray:
         """(D,) the volume of each domain's clean cells: a certified lower bound of its volume."""
         D = self.n_domains
-        def count(labels):   # C, else numpy: the band's and the mixed cells' -1 counted first, dropped
-            c = count_labels(labels, D)
-            return np.bincount(labels.reshape(-1) + 1, minlength=D + 1)[1:] if c is None else c
-
-        coarse, fine = count(self.coarse_domain), count(self.block_domain)
+        coarse, fine = _cells_per_label(self.coarse_domain, D), _cells_per_label(self.block_domain, D)
         return coarse * self.cell_volume(self.coarse) + fine * self.cell_volume(self.fine)
 
     @cached_property
@@ -213,6 +209,13 @@ class JointSpace:
                    block_domain=np.asarray(data["q_block_domain"]), counts=np.asarray(data["q_counts"]),
                    count_disagreements=np.asarray(data["q_count_disagreements"]),
                    periodic=tuple(bool(v) for v in data["q_periodic"]) if "q_periodic" in data else None)
+
+
+def _cells_per_label(labels: np.ndarray, D: int) -> np.ndarray:
+    """(D,) how many entries of ``labels`` (values -1..D-1) equal each of 0..D-1: in C, else numpy
+    (which first copies the labels to int64, shifted past the -1)."""
+    c = count_labels(labels, D)
+    return np.bincount(labels.reshape(-1) + 1, minlength=D + 1)[1:] if c is None else c
 
 
 def _blocks_of(band: np.ndarray, n: int, coarse: int, fine: int):
@@ -331,12 +334,8 @@ def build_domains(band: np.ndarray, lo: np.ndarray, hi: np.ndarray, fine: int,
     G = coo_matrix((np.ones(len(ei), dtype=bool), (ei, ej)), shape=(N, N))
     nd, comp = connected_components(G, directed=False)
     # domains numbered by decreasing clean volume, ties by first node: reproducible ids
-    def cells_per_label(labels, count):   # C, else numpy (which first copies the labels to int64)
-        c = count_labels(labels, count + 1)
-        return (np.bincount(labels.reshape(-1), minlength=count + 1) if c is None else c)[1:]
-
-    node_vol = np.concatenate([[0.0], cells_per_label(craw, nc) * float(1 << (n * s_lev)),
-                               cells_per_label(fl, nf).astype(float)])
+    node_vol = np.concatenate([[0.0], _cells_per_label(craw, nc + 1)[1:] * float(1 << (n * s_lev)),
+                               _cells_per_label(fl, nf + 1)[1:].astype(float)])
     comp = np.where(np.arange(N) == 0, -1, comp)
     real = comp >= 0
     _, comp_r = np.unique(comp[real], return_inverse=True)
