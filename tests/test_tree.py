@@ -126,6 +126,45 @@ def test_tree_from_grid_round_trip():
     assert np.isclose(tree.volumes().sum(), 1.0)
 
 
+@pytest.mark.parametrize("n, D", [(1, 6), (2, 5), (3, 4), (4, 3)])
+def test_tree_from_grid_in_c_equals_numpy(monkeypatch, n, D):
+    """The compiled compression gives the numpy one's leaves, order and labels (blocky grids with
+    random specks, the all-uniform grid, and a grid of distinct cells)."""
+    import analyser.sets.tree as tree_module
+    from analyser.sets.volumes_c import library
+    if library() is None:
+        pytest.skip("no C compiler")
+    rng = np.random.default_rng(n)
+    side = 1 << D
+    blocky = np.kron(rng.integers(-1, 3, size=(2,) * n), np.ones((side // 2,) * n, dtype=np.int64))
+    blocky[tuple(rng.integers(0, side, size=(n, 5)))] = 7
+    grids = [blocky.astype(np.int32), np.full((side,) * n, 3, dtype=np.int16),
+             np.arange(side ** n, dtype=np.int32).reshape((side,) * n)]
+    for grid in grids:
+        periodic = (True,) + (False,) * (n - 1)
+        fast, lab_fast = tree_from_grid(np.zeros(n), np.ones(n), periodic, grid)
+        with monkeypatch.context() as m:
+            m.setattr(tree_module, "compress_grid", lambda g: None)
+            slow, lab_slow = tree_from_grid(np.zeros(n), np.ones(n), periodic, grid)
+        np.testing.assert_array_equal(fast.level, slow.level)
+        np.testing.assert_array_equal(fast.coords, slow.coords)
+        np.testing.assert_array_equal(lab_fast, lab_slow)
+        assert lab_fast.dtype == grid.dtype and fast.periodic == slow.periodic
+        np.testing.assert_array_equal(lab_fast[dense_cells(fast)], grid)
+
+
+def test_compress_grid_more_leaves_than_its_first_guess():
+    """A grid of distinct cells has a leaf per cell: more than the first buffer holds (a second pass)."""
+    from analyser.sets.volumes_c import compress_grid
+    grid = np.arange(1 << 18, dtype=np.int32).reshape(512, 512)
+    out = compress_grid(grid)
+    if out is None:
+        pytest.skip("no C compiler")
+    level, coords, label = out
+    assert len(level) == grid.size and (level == 9).all()
+    np.testing.assert_array_equal(label, grid[coords[:, 0], coords[:, 1]])
+
+
 def test_save_and_reload():
     tree, _ = build_tree([0, 0], [1, 1], (False, True), ball_classifier([0.5, 0.5], 0.3), 4)
     again = Tree.from_arrays(tree.arrays("t_"), "t_")

@@ -27,6 +27,8 @@ from typing import Callable
 
 import numpy as np
 
+from .volumes_c import compress_grid
+
 __all__ = ["Tree", "build_tree", "refine_tree", "tree_from_grid", "tree_to_grid", "blocks_of_cells", "morton", "unmorton"]
 
 
@@ -361,6 +363,12 @@ def tree_from_grid(lo, hi, periodic, grid: np.ndarray) -> tuple[Tree, np.ndarray
     D = int(round(np.log2(grid.shape[0])))
     if grid.shape != (1 << D,) * n:
         raise ValueError(f"grid shape {grid.shape} is not (2^D,) * n")
+    box = dict(lo=np.asarray(lo, dtype=float), hi=np.asarray(hi, dtype=float),
+               periodic=tuple(bool(p) for p in periodic), depth=D)
+    fast = compress_grid(grid) if np.can_cast(grid.dtype, np.int32) else None
+    if fast is not None:   # the same leaves in C, already in Morton order
+        level, coords, label = fast
+        return Tree(**box, level=level, coords=coords), label.astype(grid.dtype)
     levels = [grid]
     uniform = [np.ones(grid.shape, dtype=bool)]
     for _ in range(D):
@@ -380,9 +388,7 @@ def tree_from_grid(lo, hi, periodic, grid: np.ndarray) -> tuple[Tree, np.ndarray
         out_level.append(np.full(len(c), L, dtype=np.int8))
         out_coords.append(c.astype(np.int64))
         out_labels.append(g[leaf])
-    tree = Tree(lo=np.asarray(lo, dtype=float), hi=np.asarray(hi, dtype=float),
-                periodic=tuple(bool(p) for p in periodic), depth=D,
-                level=np.concatenate(out_level), coords=np.concatenate(out_coords))
+    tree = Tree(**box, level=np.concatenate(out_level), coords=np.concatenate(out_coords))
     return tree, np.concatenate(out_labels)[tree.build_order]
 
 
