@@ -24,11 +24,12 @@ def _band_of_shells(n, fine, radii, width):
 @pytest.mark.parametrize("compiled", [True, False])
 @pytest.mark.parametrize("n, fine", [(2, 7), (3, 6)])
 def test_domains_equal_the_dense_components(n, fine, compiled, monkeypatch):
-    """With the blocks labelled in C and by numpy's ndimage (no compiler)."""
+    """With the blocks labelled and relabelled in C and by numpy (ndimage, gathers: no compiler)."""
     import analyser.sets.jointspace as jointspace_module
 
     if not compiled:
         monkeypatch.setattr(jointspace_module, "band_blocks", lambda *a: None)
+        monkeypatch.setattr(jointspace_module, "relabel", lambda *a: False)
     band = _band_of_shells(n, fine, radii=(0.17, 0.3, 0.41), width=0.012 if n == 3 else 0.006)
     # a sliver between two close shells, and a gap that joins two shells' sides
     coords = np.argwhere(band)

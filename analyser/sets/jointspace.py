@@ -30,7 +30,7 @@ from scipy.sparse.csgraph import connected_components
 
 from .raster_c import label_pyramid
 from .tree import tree_from_grid, unmorton
-from .volumes_c import band_blocks, band_shares, count_labels, label_blocks
+from .volumes_c import band_blocks, band_shares, count_labels, label_blocks, relabel
 
 __all__ = ["JointSpace", "build_domains", "block_shape"]
 
@@ -350,9 +350,10 @@ def build_domains(band: np.ndarray, lo: np.ndarray, hi: np.ndarray, fine: int,
     rank[order] = np.arange(nd)
     lut = np.full(N, -1, dtype=np.int32)
     lut[real] = rank[comp[real]]
-    coarse_domain = lut[:nc + 1][craw]                      # node k of the coarse cells is label k
     fine_lut = np.concatenate([lut[:1], lut[nc + 1:]])        # fine label k (0: band) is node nc + k
-    block_domain = fine_lut[fl].reshape(M, s ** n)
+    # node k of the coarse cells is label k; both relabelled in place where C is there
+    coarse_domain = craw if relabel(craw, lut[:nc + 1]) else lut[:nc + 1][craw]
+    block_domain = (fl if relabel(fl, fine_lut) else fine_lut[fl]).reshape(M, s ** n)
     return JointSpace(lo=lo, hi=hi, coarse=coarse, fine=fine, coarse_domain=coarse_domain, blocks=blocks,
                       block_domain=block_domain, counts=np.zeros(nd, dtype=np.int64),
                       count_disagreements=np.zeros(nd, dtype=np.int64), periodic=wraps)
