@@ -186,6 +186,23 @@ def test_a_segment_among_too_many_pieces_is_left_uncertified(rpr2):
         assert not certify_segments(rpr2, one, start, end, target, lo, span)[0][0]
 
 
+def test_a_pairs_segments_stop_at_its_first_certified_round(rpr2):
+    """Segments of one group stop where the first of them is certified: the others, which only a
+    later round would certify, are left uncertified; in groups of their own, each goes on."""
+    from analyser.sets.necks import certify_segments
+    from analyser.sets.singular_image import SingularPieces
+
+    one = SingularPieces(z=np.array([[5.0, 5.0]]), G=0.01 * np.eye(2)[None], r=np.full((1, 2), 1e-3),
+                         lo=np.array([[0.0, 0.0]]), hi=np.array([[0.1, 0.1]]), source=np.zeros(1, dtype=np.int64),
+                         evaluations=0)
+    start, end = np.array([[4.0, 5.5], [4.0, 5.0]]), np.array([[6.0, 5.5], [6.0, 5.0]])   # clear; through it
+    lo, span, target = np.zeros(2), np.full(2, 10.0), np.full(2, 0.01)
+    ok, at = certify_segments(rpr2, one, start, end, target, lo, span)
+    assert ok.all() and at[0] == 0 and at[1] > 0      # the second once the piece is cut again
+    ok, at = certify_segments(rpr2, one, start, end, target, lo, span, group=np.array([7, 7]))
+    assert ok.tolist() == [True, False] and at.tolist() == [0, -1]
+
+
 def test_rpr3_shares(rpr3_default):
     s = rpr3_default.shares()
     assert s["w_in_neither_aspect"] <= 0.02
