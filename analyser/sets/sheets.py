@@ -24,6 +24,7 @@ joined to it only through fine cells in the band's blocks) are counted and left 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import reduce
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -129,8 +130,15 @@ def _periodic_difference(robot, d: np.ndarray) -> np.ndarray:
 
 def _same(robot, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """(M,) bool: the poses X[i] and Y[i] (M, n) are one solution (to MATCH_TOL)."""
-    d = np.abs(_periodic_difference(robot, Y - X)).max(axis=1)
-    return d <= MATCH_TOL * (1 + np.abs(X).max(axis=1))
+    d = _periodic_difference(robot, Y - X)
+    np.abs(d, out=d)
+    return _row_max(d) <= MATCH_TOL * (1 + _row_max(np.abs(X)))
+
+
+def _row_max(a: np.ndarray) -> np.ndarray:
+    """The maximum of each row of a (M, n): column by column (a reduction along a short last axis
+    is several times slower); NaN where a row holds one."""
+    return reduce(np.maximum, [a[:, k] for k in range(a.shape[1])]) if a.shape[1] else np.full(len(a), -np.inf)
 
 
 def _match(robot, X: np.ndarray, S: np.ndarray) -> np.ndarray:
@@ -286,9 +294,11 @@ def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains,
         cols = np.arange(K)[None, :]
         used = cols < k_e[:, None]
         filled = np.where(used, perms, K + cols)          # unused slots: distinct fillers
-        valid = np.all(np.where(used, perms >= 0, True), axis=1)
-        valid &= np.all(np.diff(np.sort(filled, axis=1), axis=1) > 0, axis=1)
         identity = np.all(np.where(used, perms == cols, True), axis=1)
+        valid = identity.copy()   # the others: every slot matched, no two to one sheet
+        rest = np.flatnonzero(~identity)
+        valid[rest] = np.all(np.where(used[rest], perms[rest] >= 0, True), axis=1) \
+            & np.all(np.diff(np.sort(filled[rest], axis=1), axis=1) > 0, axis=1)
         for d_, c in zip(*np.unique(dom[i[loop[~valid]]], return_counts=True)):
             failures[int(d_)] += int(c)
         for e in np.flatnonzero(valid & ~identity):
