@@ -2,6 +2,6 @@
 
 import sys
 
-from .io.cli import main
+from .io.cli import run
 
-sys.exit(main())
+sys.exit(run())
