@@ -98,3 +98,15 @@ def test_wrap_pose():
     X = wrap_pose(robot, [[1.0, 2.0, 3 * np.pi], [0.0, 0.0, -np.pi - 0.1]])
     np.testing.assert_allclose(X[:, 2], [-np.pi, np.pi - 0.1])
     np.testing.assert_allclose(X[:, :2], [[1.0, 2.0], [0.0, 0.0]])
+
+
+def test_the_optimisation_flag_is_part_of_a_librarys_cache_key():
+    """A library compiled with another flag is another file (generated code at GENERATED, the
+    hand-written kernels at OPTIMISE), each loading and computing the same."""
+    from analyser.numerics.ccompile import GENERATED, OPTIMISE, compile_c, compiler
+    if compiler() is None:
+        pytest.skip("no C compiler")
+    source = "int three(void) { return 3; }\n"
+    libs = [compile_c(source, "flag_probe", optimise=flag) for flag in (GENERATED, OPTIMISE)]
+    assert GENERATED != OPTIMISE and libs[0]._name != libs[1]._name
+    assert [lib.three() for lib in libs] == [3, 3]

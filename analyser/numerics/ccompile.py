@@ -24,7 +24,7 @@ from typing import Callable
 
 from .cache import cache_dir
 
-__all__ = ["compiler", "threads", "compile_c", "code_version"]
+__all__ = ["compiler", "threads", "compile_c", "code_version", "OPTIMISE", "GENERATED"]
 
 CODEGEN_VERSION = "3"
 
@@ -51,16 +51,22 @@ def code_version(*modules) -> str:
 
 # -O2, not -O3: the 3-RPR's ten libraries compile in 4.8 s instead of 6.6 s (one thread), and
 # their kernels (interval enclosures, zonotope marking, DKM tracking) ran as fast (within 5 %:
-# measured; -O1 too, kept out as the riskier for other robots' generated code)
+# measured). The generated code (casadi's functions with their batch loops, the interval
+# enclosures, the Krawczyk tests: long straight-line expressions) is compiled with -O1: the
+# 3-RPR's set-up 3.9 -> 3.0 s on two cores, its analysis's steps as fast (measured); the
+# hand-written kernels (zonotope marking, joint-grid volumes) keep -O2.
 OPTIMISE = "-O2"
+GENERATED = "-O1"
 
 
-def compile_c(source: str | Callable[[], str], label: str, key: str | None = None) -> ctypes.CDLL | None:
+def compile_c(source: str | Callable[[], str], label: str, key: str | None = None,
+              optimise: str = OPTIMISE) -> ctypes.CDLL | None:
     """Compile C ``source`` into a shared library, cached on disk; None without a compiler.
 
     ``source`` may be a callable producing the source: with a ``key``, it is only called
     when the library for that key is not cached yet. Without a key, the key is the hash
-    of the source. OpenMP is used where the compiler has it.
+    of the source. OpenMP is used where the compiler has it; ``optimise`` is the compiler's
+    optimisation flag (GENERATED for generated code), part of the key.
     """
     cc = compiler()
     if cc is None:
@@ -70,7 +76,7 @@ def compile_c(source: str | Callable[[], str], label: str, key: str | None = Non
         key = hashlib.sha256(source.encode()).hexdigest()[:24]
     folder = cache_dir() / "lib"
     folder.mkdir(parents=True, exist_ok=True)
-    key = hashlib.sha256(f"{CODEGEN_VERSION} {cc} {OPTIMISE} {key}".encode()).hexdigest()[:24]
+    key = hashlib.sha256(f"{CODEGEN_VERSION} {cc} {optimise} {key}".encode()).hexdigest()[:24]
     lib_path = folder / f"{label}-{key}.so"
     if not lib_path.exists():
         text = source() if callable(source) else source
@@ -80,7 +86,7 @@ def compile_c(source: str | Callable[[], str], label: str, key: str | None = Non
             tmp_lib = Path(tmp) / "lib.so"
             for flags in (["-fopenmp"], []):  # without libgomp, one thread
                 # no semantic interposition: calls between the library's own functions can be inlined
-                cmd = [cc, OPTIMISE, "-fPIC", "-fno-semantic-interposition", "-shared", *flags, str(src), "-o",
+                cmd = [cc, optimise, "-fPIC", "-fno-semantic-interposition", "-shared", *flags, str(src), "-o",
                        str(tmp_lib), "-lm"]
                 if subprocess.run(cmd, capture_output=True).returncode == 0:
                     break

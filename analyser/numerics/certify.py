@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.errors import InputError
-from .ccompile import compile_c, code_version, threads
+from .ccompile import GENERATED, compile_c, code_version, threads
 from . import certify_c, interval, interval_c
 from .certify_c import krawczyk_source
 from .certify_np import krawczyk_numpy
@@ -89,7 +89,7 @@ class Krawczyk:
         self._args = (poly.system, poly.unknowns, kinematics.robot.joints)
         version = code_version(certify_c, interval, interval_c)
         lib = compile_c(lambda: krawczyk_source(*self._args), f"krawczyk_{self.robot.name.replace('-', '_')}",
-                        key=f"{kinematics.key}-krawczyk-{version}")
+                        key=f"{kinematics.key}-krawczyk-{version}", optimise=GENERATED)
         self._c = None
         if lib is not None:
             self._c = lib.krawczyk

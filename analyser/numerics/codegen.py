@@ -23,7 +23,7 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
-from .ccompile import compile_c, compiler, threads
+from .ccompile import GENERATED, compile_c, compiler, threads
 
 __all__ = ["BatchFunction", "build_library"]
 
@@ -84,7 +84,7 @@ def build_library(functions: Sequence[ca.Function], label: str, key: str | None 
             text = (Path(tmp) / f"{label}.c").read_text()
         return text + "".join(_wrapper(f) for f in functions) + extra_source
 
-    return compile_c(source, label, key)
+    return compile_c(source, label, key, optimise=GENERATED)
 
 
 class BatchFunction:

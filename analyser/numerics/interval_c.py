@@ -13,7 +13,7 @@ import ctypes
 
 import numpy as np
 
-from .ccompile import compile_c, threads
+from .ccompile import GENERATED, compile_c, threads
 from .interval import walk
 
 __all__ = ["compile_intervals"]
@@ -298,7 +298,7 @@ def compile_intervals(f, key: str | None = None):
 
     With a ``key``, a cached library is loaded without writing the source (no symbolic work).
     """
-    lib = compile_c(lambda: source(f), "intervals", key)
+    lib = compile_c(lambda: source(f), "intervals", key, optimise=GENERATED)
     if lib is None:
         return None
     fn = lib.enclose
