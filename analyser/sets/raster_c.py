@@ -49,8 +49,50 @@ static int meets(int n, int A, const double* z, const double* ax, const double* 
 /* which of the 2^n children (half-widths h, centres p +- h) of a cell of centre p meet the
    zonotope: the projections of the children on each axis differ from the parent's by
    +- a_k h_k, so each axis costs n multiplications for all children together */
+#define KEEP(o, c) ((uint64_t)!(fabs(d - (o)) > rad) << (c))
+/* the same arithmetic unrolled for n = 3 and n = 2 (the same bits; a third of the time) */
+static uint64_t children3(int A, const double* z, const double* ax, const double* zr,
+                          const double* p, const double* h) {
+  uint64_t alive = 0xff;
+  const double dz0 = z[0] - p[0], dz1 = z[1] - p[1], dz2 = z[2] - p[2];
+  for (int a = 0; a < A && alive; ++a) {
+    const double* v = ax + a * 3;
+    double d = v[0] * dz0;
+    d += v[1] * dz1;
+    d += v[2] * dz2;
+    const double s0 = v[0] * h[0], s1 = v[1] * h[1], s2 = v[2] * h[2];
+    double rad = zr[a] + fabs(s0);
+    rad += fabs(s1);
+    rad += fabs(s2);
+    rad = rad * (1 + SLACK) + 1e-300;
+    const double o0 = ((0 - s0) - s1) - s2, t0 = 2 * s0, t1 = 2 * s1, t2 = 2 * s2;
+    const double o2 = o0 + t1, o4 = o0 + t2, o6 = o4 + t1;
+    alive &= KEEP(o0, 0) | KEEP(o0 + t0, 1) | KEEP(o2, 2) | KEEP(o2 + t0, 3) | KEEP(o4, 4) | KEEP(o4 + t0, 5)
+             | KEEP(o6, 6) | KEEP(o6 + t0, 7);
+  }
+  return alive;
+}
+static uint64_t children2(int A, const double* z, const double* ax, const double* zr,
+                          const double* p, const double* h) {
+  uint64_t alive = 0xf;
+  const double dz0 = z[0] - p[0], dz1 = z[1] - p[1];
+  for (int a = 0; a < A && alive; ++a) {
+    const double* v = ax + a * 2;
+    double d = v[0] * dz0;
+    d += v[1] * dz1;
+    const double s0 = v[0] * h[0], s1 = v[1] * h[1];
+    double rad = zr[a] + fabs(s0);
+    rad += fabs(s1);
+    rad = rad * (1 + SLACK) + 1e-300;
+    const double o0 = (0 - s0) - s1, t0 = 2 * s0, o2 = o0 + 2 * s1;
+    alive &= KEEP(o0, 0) | KEEP(o0 + t0, 1) | KEEP(o2, 2) | KEEP(o2 + t0, 3);
+  }
+  return alive;
+}
 static uint64_t children(int n, int A, const double* z, const double* ax, const double* zr,
                          const double* p, const double* h) {
+  if (n == 3) return children3(A, z, ax, zr, p, h);
+  if (n == 2) return children2(A, z, ax, zr, p, h);
   int nc = 1 << n;
   uint64_t alive = (nc == 64) ? ~(uint64_t)0 : (((uint64_t)1 << nc) - 1);
   double off[64];
