@@ -44,9 +44,13 @@ static inline I signed_iv(double l, double h, int nonneg, int nonpos) {
 static inline I I_add(I a, I b) {
   return signed_iv(DN(a.l + b.l), UP(a.h + b.h), a.l >= 0 && b.l >= 0, a.h <= 0 && b.h <= 0);
 }
+/* min and max of two products, by comparison (no library call): a NaN among them is replaced
+   below, and the sign of a zero bound is lost to DN and UP alike */
+static inline double MIN2(double a, double b) { return b < a ? b : a; }
+static inline double MAX2(double a, double b) { return b > a ? b : a; }
 static inline I I_mul(I a, I b) {
   double p1 = a.l * b.l, p2 = a.l * b.h, p3 = a.h * b.l, p4 = a.h * b.h;
-  double lo = fmin(fmin(p1, p2), fmin(p3, p4)), hi = fmax(fmax(p1, p2), fmax(p3, p4));
+  double lo = MIN2(MIN2(p1, p2), MIN2(p3, p4)), hi = MAX2(MAX2(p1, p2), MAX2(p3, p4));
   if (isnan(p1) || isnan(p2) || isnan(p3) || isnan(p4)) { lo = -INFINITY; hi = INFINITY; }
   int pa = a.l >= 0, na = a.h <= 0, pb = b.l >= 0, nb = b.h <= 0;
   return signed_iv(DN(lo), UP(hi), (pa && pb) || (na && nb), (pa && nb) || (na && pb));
