@@ -27,6 +27,7 @@ import numpy as np
 
 from .io.progress import Progress
 from .model.robot import Robot
+from .numerics.ccompile import sharing_cores
 from .numerics.kinematics import compile_robot
 from .options import PRESETS, Options
 from .result import Analysis
@@ -39,7 +40,7 @@ from .sets.jointspace import build_domains
 from .sets.necks import find_necks, join_domains
 from .sets.raster_c import library as raster_library
 from .sets.sampling import dkm_solutions, measure_domains, place_in_aspects
-from .sets.sheets import carry_sheets, place_sheets
+from .sets.sheets import carry_sheets, clean_cells, place_sheets
 from .sets.singular_image import mark_singular_image, singular_pieces
 from .sets.volumes_c import library as volumes_library
 from .sets.workspace import build_workspace
@@ -81,20 +82,23 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | None 
     # Sections 4 and 3.1 on the W side (S_c, then the aspects) run in a thread beside the DKM work
     # of section 5.1 on the Q side (counts, necks, sheets), which needs the aspects only to place
     # its solutions in them, at the end: on two cores the one's compiled loops fill the other's
-    # Python and numpy stretches
+    # Python and numpy stretches. The thread first builds the graph of clean cells that the
+    # sheets are carried on (a neck's join only relabels it), which balances the two sides
     with ThreadPoolExecutor(1) as beside:
-        w_side = beside.submit(_w_side, kin, ws, js, o)
-        with log.step("domain counts"):
+        clean = beside.submit(_beside, clean_cells, js)   # the sheets' graph first: a join only relabels it
+        w_side = beside.submit(_beside, _w_side, kin, ws, js, o)
+        with sharing_cores(), log.step("domain counts"):
             kept = kept_domains(js, o.speck_fraction / 2)   # below half the threshold of the box: specks
             counts = measure_domains(kin, js, kept, o.count_samples, rng, o.dkm_seed)
-        with log.step("necks"):
+        with sharing_cores(), log.step("necks"):
             necks = find_necks(kin, pieces, js, counts, kept, remainder, np.random.default_rng([o.seed, 1]))
             js, counts = join_domains(js.with_counts(counts), counts, necks.lut)
             kept = np.unique(necks.lut[kept])
             del pieces
-        with log.step("sheets"):
+        with sharing_cores(), log.step("sheets"):
             seeds = lambda q: _solutions_per_point(kin, q, o.dkm_seed)
-            sheets = carry_sheets(kin, js, seeds, kept, counts.counts)
+            nodes, node_domain = clean.result()
+            sheets = carry_sheets(kin, js, seeds, kept, counts.counts, clean=(nodes, necks.relabel(node_domain)))
             sheets = cross_band(kin, js, sheets, o.crossings_per_pair, rng)
         with log.step("waiting for S_c and the aspects"):
             ws, image_domain, aspects, w_timings = w_side.result()
@@ -119,6 +123,12 @@ def analyse_modes(robot: Robot, options: Options | None = None, progress: bool |
     singular sets, aspects and domains per choice of IKM branch per joint), in mode order; one
     analysis for a robot with a single IKM."""
     return [analyse(robot.in_mode(m), options, progress) for m in range(len(robot.modes))]
+
+
+def _beside(job, *args):
+    """``job(*args)`` in the thread beside the Q side, sharing the cores with it."""
+    with sharing_cores():
+        return job(*args)
 
 
 def _w_side(kin, ws, js, o: Options):

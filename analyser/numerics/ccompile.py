@@ -19,12 +19,14 @@ import os
 import shutil
 import subprocess
 import tempfile
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable
 
 from .cache import cache_dir
 
-__all__ = ["compiler", "threads", "compile_c", "code_version", "OPTIMISE", "GENERATED"]
+__all__ = ["compiler", "threads", "sharing_cores", "compile_c", "code_version", "OPTIMISE", "GENERATED"]
 
 CODEGEN_VERSION = "3"
 
@@ -36,9 +38,29 @@ def compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
 
 
+_SHARING = [0]
+_SHARING_LOCK = threading.Lock()
+
+
 def threads() -> int:
-    """Threads for batch loops: ANALYSER_THREADS, else the machine's cores."""
-    return max(1, int(os.environ.get("ANALYSER_THREADS", os.cpu_count() or 1)))
+    """Threads for batch loops: ANALYSER_THREADS, else the machine's cores; divided among the
+    Python threads that run compiled loops side by side (`sharing_cores`)."""
+    n = max(1, int(os.environ.get("ANALYSER_THREADS", os.cpu_count() or 1)))
+    return max(1, n // max(1, _SHARING[0]))
+
+
+@contextmanager
+def sharing_cores():
+    """Within the block, this Python thread is one of several running compiled loops side by side:
+    while k of them are, each loop uses 1/k of the threads (on two cores, one each instead of
+    four threads on two cores: 0.5 s of the 3-RPR's default analysis, measured)."""
+    with _SHARING_LOCK:
+        _SHARING[0] += 1
+    try:
+        yield
+    finally:
+        with _SHARING_LOCK:
+            _SHARING[0] -= 1
 
 
 def code_version(*modules) -> str:

@@ -35,7 +35,7 @@ from ..numerics.kinematics import Kinematics
 from .jointspace import JointSpace
 from .tree import Tree
 
-__all__ = ["Sheets", "carry_sheets", "place_sheets", "solution_slots", "MATCH_TOL"]
+__all__ = ["Sheets", "carry_sheets", "clean_cells", "place_sheets", "solution_slots", "MATCH_TOL"]
 
 MATCH_TOL = 1e-6     # two poses are one solution when they agree to this, relative to 1 + |X|
 LOOP_CHUNK = 200_000  # loops checked together
@@ -152,14 +152,30 @@ def _match(robot, X: np.ndarray, S: np.ndarray) -> np.ndarray:
     return np.where(best <= MATCH_TOL * (1 + np.abs(X).max(axis=1)), k, -1)
 
 
-def _node_tree(js: JointSpace, domains) -> tuple[Tree, np.ndarray]:
-    """The cells that carry the sheets: the clean leaves of the compressed coarse grid, and, for a
-    domain without any (thinner than a coarse cell everywhere), its fine cells. A tree with holes
-    where the other fine cells are; returns it and the domain of each leaf."""
+def clean_cells(js: JointSpace) -> tuple[Tree, np.ndarray]:
+    """The clean leaves of the compressed coarse grid (a tree at the fine depth, with holes), the
+    domain of each, and their face adjacency computed (cached in the tree): the sheets' graph.
+    A join of domains only relabels it (a block of clean coarse cells lies in one domain), so the
+    analysis builds it beside the DKM counts and the necks."""
     tree, dom = js.coarse_tree
+    keep = dom >= 0
+    nodes = Tree(lo=js.lo, hi=js.hi, periodic=tree.periodic, depth=js.fine, level=tree.level[keep],
+                 coords=tree.coords[keep])
+    nodes.adjacency()
+    return nodes, dom[keep][nodes.build_order]
+
+
+def _node_tree(js: JointSpace, domains, clean=None) -> tuple[Tree, np.ndarray]:
+    """The cells that carry the sheets: the clean leaves of the compressed coarse grid (``clean``,
+    from `clean_cells`, if given), and, for a domain without any (thinner than a coarse cell
+    everywhere), its fine cells. A tree with holes where the other fine cells are; returns it and
+    the domain of each leaf."""
+    tree, dom = js.coarse_tree if clean is None else clean
     has_coarse = np.zeros(js.n_domains + 1, dtype=bool)
     has_coarse[dom[dom >= 0]] = True
     thin = [int(d) for d in domains if not has_coarse[int(d)]]
+    if clean is not None and not thin:
+        return clean
     keep = dom >= 0
     level, coords, labels = [tree.level[keep]], [tree.coords[keep]], [dom[keep]]
     if thin:
@@ -181,7 +197,7 @@ def _graph(tree: Tree, dom: np.ndarray):
 
 
 def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains,
-                 expected: np.ndarray | None = None) -> Sheets:
+                 expected: np.ndarray | None = None, clean=None) -> Sheets:
     """Carry each domain's sheets over its clean coarse cells (see the module docstring); their
     aspects are placed by `place_sheets`.
 
@@ -191,10 +207,11 @@ def carry_sheets(kin: Kinematics, js: JointSpace, seed_solutions, domains,
         pose box (the one definition of the DKM count, `analyser.sets.sampling`).
     domains : the domains to carry (the others get no sheets).
     expected : the measured DKM count of each domain: the seed is a cell with that count.
+    clean : `clean_cells` of ``js`` (built beside), or None to build them here.
     """
     robot = kin.robot
     n = robot.n
-    tree, dom = _node_tree(js, domains)
+    tree, dom = _node_tree(js, domains, clean)
     N = len(tree)
     i, j = _graph(tree, dom)
     G = coo_matrix((np.ones(len(i), dtype=bool), (i, j)), shape=(N, N)).tocsr()
