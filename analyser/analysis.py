@@ -84,7 +84,8 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | None 
     # its solutions in them, at the end: on two cores the one's compiled loops fill the other's
     # Python and numpy stretches. The thread first builds the graph of clean cells that the
     # sheets are carried on (a neck's join only relabels it), which balances the two sides
-    with ThreadPoolExecutor(1) as beside:
+    beside = ThreadPoolExecutor(1)
+    try:
         clean = beside.submit(_beside, clean_cells, js)   # the sheets' graph first: a join only relabels it
         w_side = beside.submit(_beside, _w_side, kin, ws, js, o)
         with sharing_cores(), log.step("domain counts"):
@@ -102,6 +103,10 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | None 
             sheets = cross_band(kin, js, sheets, o.crossings_per_pair, rng)
         with log.step("waiting for S_c and the aspects"):
             ws, image_domain, aspects, w_timings = w_side.result()
+    except BaseException:   # an interrupt or an error here: return now, the thread's job ends on its own
+        beside.shutdown(wait=False, cancel_futures=True)
+        raise
+    beside.shutdown()
     log.timings.update(w_timings)
     image_domain = necks.relabel(image_domain)   # S_c was found before the join
     with log.step("solutions in the aspects"):

@@ -194,3 +194,43 @@ def test_figures_drawn_in_a_forked_process_are_the_serial_ones(tmp_path, rpr3_fa
     monkeypatch.setattr(forking.os, "fork", no_fork)
     unforked = plot.figures(rpr3_fast, tmp_path / "unforked", fork=True)
     assert [p.name for p in unforked] == [p.name for p in serial]
+
+
+def test_an_interrupt_on_the_q_side_returns_without_waiting_for_the_w_side(monkeypatch):
+    """Ctrl-C while the W side still runs in its thread: `analyse` raises at once (the thread's
+    job is left to end on its own), and the command ends at once with 130 though a thread is
+    still busy (it does not wait for the W side's compiled loops)."""
+    import subprocess
+    import sys
+    import threading
+    import time
+
+    import analyser.analysis as analysis_module
+
+    release = threading.Event()
+
+    def slow_w_side(*args):
+        release.wait(60)
+        raise RuntimeError("released")
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(analysis_module, "_w_side", slow_w_side)
+    monkeypatch.setattr(analysis_module, "carry_sheets", interrupted)
+    t = time.monotonic()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            analyse(load_robot("rpr2"), Options(depth=5), progress=False)
+        assert time.monotonic() - t < 30
+    finally:
+        release.set()
+    script = ("import threading, time, analyser.io.cli as cli\n"
+              "def main():\n"
+              "    threading.Thread(target=time.sleep, args=(60,)).start()   # a busy thread, not a daemon\n"
+              "    return 130\n"
+              "cli.main = main\n"
+              "cli.run()\n")
+    t = time.monotonic()
+    done = subprocess.run([sys.executable, "-c", script], timeout=50)
+    assert done.returncode == 130 and time.monotonic() - t < 30

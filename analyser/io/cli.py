@@ -145,8 +145,15 @@ def main(argv: list[str] | None = None) -> int:
 
 def run() -> int:
     """The ``analyser`` command: `main`, then the process ends without the garbage collector's last
-    pass over every object the analysis left (sympy's and casadi's: 0.2-0.4 s at exit, measured)."""
+    pass over every object the analysis left (sympy's and casadi's: 0.2-0.4 s at exit, measured).
+    Interrupted, it ends at once, without waiting for a compiled loop that a thread beside is
+    still in (the analysis's W side: seconds, a minute at the fine preset); files are only ever
+    written whole (renamed into place), so none is left half written."""
     code = main()
+    if code == 130:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
     gc.freeze()
     return code
 
