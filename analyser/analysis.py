@@ -103,7 +103,7 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | None 
             sheets = cross_band(kin, js, sheets, o.crossings_per_pair, rng)
         with log.step("waiting for S_c and the aspects"):
             ws, image_domain, aspects, w_timings = w_side.result()
-    except BaseException:   # an interrupt or an error here: return now, the thread's job ends on its own
+    except BaseException:   # an interrupt or an error here: return now; the thread's job ends on its own
         beside.shutdown(wait=False, cancel_futures=True)
         raise
     beside.shutdown()

@@ -27,9 +27,17 @@ def test_domains_equal_the_dense_components(n, fine, compiled, monkeypatch):
     """With the blocks labelled and relabelled in C and by numpy (ndimage, gathers: no compiler)."""
     import analyser.sets.jointspace as jointspace_module
 
+    relabelled = []
     if not compiled:
         monkeypatch.setattr(jointspace_module, "band_blocks", lambda *a: None)
         monkeypatch.setattr(jointspace_module, "relabel", lambda *a: False)
+    else:
+        c_relabel = jointspace_module.relabel
+
+        def spy(a, lut):
+            relabelled.append(c_relabel(a, lut))
+            return relabelled[-1]
+        monkeypatch.setattr(jointspace_module, "relabel", spy)
     band = _band_of_shells(n, fine, radii=(0.17, 0.3, 0.41), width=0.012 if n == 3 else 0.006)
     # a sliver between two close shells, and a gap that joins two shells' sides
     coords = np.argwhere(band)
@@ -49,6 +57,43 @@ def test_domains_equal_the_dense_components(n, fine, compiled, monkeypatch):
     assert np.isclose(js.clean_volumes.sum() + js.band_volume(), 1.0)
     np.testing.assert_allclose(np.sort(js.clean_volumes), np.sort(np.bincount(want[want >= 0]) * cell))
     assert js.clean_volumes.sum() < js.territory_volumes.sum() <= 1.0 + 1e-12
+    from analyser.sets.volumes_c import library
+    if compiled and library() is not None:
+        assert relabelled == [True, True]            # the coarse and the fine labels, in place in C
+
+
+@pytest.mark.parametrize("n, fine", [(2, 7), (3, 6)])
+def test_the_sheets_graph_built_before_a_join_is_the_joined_ones_relabelled(n, fine):
+    """The clean coarse cells' tree and adjacency, built before domains are joined and relabelled
+    after (as the analysis does beside the necks), equal those built after the join, where thin
+    domains (no clean coarse cell) get their fine cells too."""
+    from analyser.sets.jointspace import JointSpace
+    from analyser.sets.sheets import _node_tree, clean_cells
+
+    band = _band_of_shells(n, fine, radii=(0.17, 0.3, 0.41), width=0.012 if n == 3 else 0.006)
+    rng = np.random.default_rng(n)
+    corner = (slice(0, 1 << (fine - 2)),) * n                     # a speckled corner: thin domains
+    band[corner] |= rng.random(band[corner].shape) < 0.6
+    keys = np.sort(morton(np.argwhere(band), fine))
+    js = build_domains(keys, np.zeros(n), np.ones(n), fine)
+    lut = rng.integers(0, max(2, js.n_domains // 2), js.n_domains)      # random joins, many to one
+    lut = np.unique(lut, return_inverse=True)[1]
+    table = np.concatenate([lut, [-1]]).astype(np.int32)
+    joined = JointSpace(lo=js.lo, hi=js.hi, coarse=js.coarse, fine=js.fine, coarse_domain=table[js.coarse_domain],
+                        blocks=js.blocks, block_domain=table[js.block_domain], counts=np.zeros(lut.max() + 1, int),
+                        count_disagreements=np.zeros(lut.max() + 1, int), periodic=js.periodic)
+    nodes, dom = clean_cells(js)
+    before = (nodes, np.where(dom >= 0, lut[np.maximum(dom, 0)], dom))
+    kept = np.arange(joined.n_domains)
+    has_coarse = np.isin(kept, before[1])
+    for domains in (kept[has_coarse], kept):               # without, then with thin domains
+        got, want = _node_tree(joined, domains, clean=before), _node_tree(joined, domains)
+        np.testing.assert_array_equal(got[0].level, want[0].level)
+        np.testing.assert_array_equal(got[0].coords, want[0].coords)
+        np.testing.assert_array_equal(got[1], want[1])
+        for a, b in zip(got[0].adjacency(), want[0].adjacency()):
+            np.testing.assert_array_equal(a, b)
+    assert not has_coarse.all()                            # thin domains were there
 
 
 @pytest.mark.parametrize("n, fine", [(1, 9), (2, 6), (3, 5), (4, 4)])

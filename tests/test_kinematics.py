@@ -110,3 +110,18 @@ def test_the_optimisation_flag_is_part_of_a_librarys_cache_key():
     libs = [compile_c(source, "flag_probe", optimise=flag) for flag in (GENERATED, OPTIMISE)]
     assert GENERATED != OPTIMISE and libs[0]._name != libs[1]._name
     assert [lib.three() for lib in libs] == [3, 3]
+
+
+def test_compiled_loops_share_the_cores_while_several_threads_run_them():
+    """Inside `sharing_cores`, k Python threads divide the threads of the compiled loops (at
+    least one each); the count is restored when a block ends, by an error too."""
+    from analyser.numerics import ccompile
+    full = ccompile.threads()
+    with ccompile.sharing_cores():
+        assert ccompile.threads() == full
+        with pytest.raises(RuntimeError):
+            with ccompile.sharing_cores():
+                assert ccompile.threads() == max(1, full // 2)
+                raise RuntimeError
+        assert ccompile.threads() == full
+    assert ccompile.threads() == full and ccompile._SHARING[0] == 0

@@ -148,7 +148,8 @@ def run() -> int:
     pass over every object the analysis left (sympy's and casadi's: 0.2-0.4 s at exit, measured).
     Interrupted, it ends at once, without waiting for a compiled loop that a thread beside is
     still in (the analysis's W side: seconds, a minute at the fine preset); files are only ever
-    written whole (renamed into place), so none is left half written."""
+    written whole (renamed into place), so none is left half written (a cache write still
+    queued is dropped)."""
     code = main()
     if code == 130:
         sys.stdout.flush()

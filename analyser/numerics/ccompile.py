@@ -73,12 +73,15 @@ def code_version(*modules) -> str:
 
 # -O2, not -O3: the 3-RPR's ten libraries compile in 4.8 s instead of 6.6 s (one thread), and
 # their kernels (interval enclosures, zonotope marking, DKM tracking) ran as fast (within 5 %:
-# measured). The generated code (casadi's functions with their batch loops, the interval
-# enclosures, the Krawczyk tests: long straight-line expressions) is compiled with -O1: the
-# 3-RPR's set-up 3.9 -> 3.0 s on two cores, its analysis's steps as fast (measured); the
-# hand-written kernels (zonotope marking, joint-grid volumes) keep -O2.
+# measured). The generated code (casadi's functions with their batch loops and the DKM
+# tracker's loop compiled with them, the interval enclosures, the Krawczyk tests: long
+# straight-line expressions) is compiled with -O1: the 3-RPR's set-up 3.9 -> 3.0 s on two
+# cores, its analysis's steps and the DKM as fast (measured); the other hand-written kernels
+# (zonotope marking, joint-grid volumes, condition numbers) keep -O2. No contraction of
+# multiply-adds into FMA instructions at any level: the same bits on every machine and level.
 OPTIMISE = "-O2"
 GENERATED = "-O1"
+NO_CONTRACTION = "-ffp-contract=off"
 
 
 def compile_c(source: str | Callable[[], str], label: str, key: str | None = None,
@@ -98,7 +101,7 @@ def compile_c(source: str | Callable[[], str], label: str, key: str | None = Non
         key = hashlib.sha256(source.encode()).hexdigest()[:24]
     folder = cache_dir() / "lib"
     folder.mkdir(parents=True, exist_ok=True)
-    key = hashlib.sha256(f"{CODEGEN_VERSION} {cc} {optimise} {key}".encode()).hexdigest()[:24]
+    key = hashlib.sha256(f"{CODEGEN_VERSION} {cc} {optimise} {NO_CONTRACTION} {key}".encode()).hexdigest()[:24]
     lib_path = folder / f"{label}-{key}.so"
     if not lib_path.exists():
         text = source() if callable(source) else source
@@ -108,7 +111,7 @@ def compile_c(source: str | Callable[[], str], label: str, key: str | None = Non
             tmp_lib = Path(tmp) / "lib.so"
             for flags in (["-fopenmp"], []):  # without libgomp, one thread
                 # no semantic interposition: calls between the library's own functions can be inlined
-                cmd = [cc, optimise, "-fPIC", "-fno-semantic-interposition", "-shared", *flags, str(src), "-o",
+                cmd = [cc, optimise, NO_CONTRACTION, "-fPIC", "-fno-semantic-interposition", "-shared", *flags, str(src), "-o",
                        str(tmp_lib), "-lm"]
                 if subprocess.run(cmd, capture_output=True).returncode == 0:
                     break

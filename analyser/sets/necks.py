@@ -197,13 +197,13 @@ PAIR_BUDGET = 5_000_000  # (piece, segment) candidates over all segments: the mo
 
 
 def _initial_pairs(pieces: SingularPieces, p: np.ndarray, half: np.ndarray, lo: np.ndarray, span: np.ndarray,
-                   max_per_segment: int, wanted: np.ndarray):
+                   max_per_segment: int):
     """(piece, segment) pairs whose enclosure may meet the segment, by a k-d tree on the pieces'
     centres (in units of the joint box), the largest pieces tested against every segment; and
     the segments within reach of more than CROWDED x ``max_per_segment`` pieces, and the most
     crowded beyond PAIR_BUDGET candidates in all (crowded: left uncertified, their pairs not
     listed, which bounds the memory where S is cut into millions of pieces; the 3-RPR's
-    segments are far below both). Segments not ``wanted`` get no pairs."""
+    segments are far below both)."""
     hull = (np.abs(pieces.G).sum(axis=2) + pieces.r) / span
     rad = np.linalg.norm(hull, axis=1)
     R = float(np.quantile(rad, 0.999)) if len(rad) else 0.0
@@ -212,19 +212,18 @@ def _initial_pairs(pieces: SingularPieces, p: np.ndarray, half: np.ndarray, lo: 
     seg_r = np.linalg.norm(half / span, axis=1)
     tree = cKDTree((pieces.z[small] - lo) / span)
     centre, radius = (p - lo) / span, seg_r + R + 1e-12
-    reach = np.where(wanted, tree.query_ball_point(centre, radius, return_length=True) + big.size, 0)
+    reach = tree.query_ball_point(centre, radius, return_length=True) + big.size
     crowded = reach > CROWDED * max_per_segment
     order = np.argsort(np.where(crowded, np.iinfo(np.int64).max, reach), kind="stable")
     crowded[order[np.cumsum(reach[order]) > PAIR_BUDGET]] = True   # the total stays within the budget
     lists = [[] for _ in range(len(p))]
-    take = wanted & ~crowded
-    for i, v in zip(np.flatnonzero(take), tree.query_ball_point(centre[take], radius[take])):
+    for i, v in zip(np.flatnonzero(~crowded), tree.query_ball_point(centre[~crowded], radius[~crowded])):
         lists[i] = v
     k = np.array([len(v) for v in lists], dtype=np.int64)
     piece = small[np.concatenate([np.asarray(v, dtype=np.int64) for v in lists])] if k.sum() else np.empty(0, int)
     seg = np.repeat(np.arange(len(p)), k)
     if big.size:
-        calm = np.flatnonzero(take)
+        calm = np.flatnonzero(~crowded)
         piece = np.concatenate([piece, np.repeat(big, len(calm))])
         seg = np.concatenate([seg, np.tile(calm, big.size)])
     return piece, seg, crowded
@@ -234,7 +233,8 @@ def certify_segments(kin: Kinematics, pieces: SingularPieces, start: np.ndarray,
                      target: np.ndarray, lo: np.ndarray, span: np.ndarray, rounds: int = 8,
                      max_per_segment: int = 4000, group: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Which segments [start, end] (m, n) certainly hold no point of g(S) (see the module
-    docstring): (m,) bool, and (m,) the round at which the last enclosure left it (-1: never).
+    docstring): (m,) bool, and (m,) the round at which the last enclosure left it (-1: not
+    certified, to the last round, or stopped where another segment of its group was).
 
     ``group`` (m,) ints: once a segment of a group is certified, the others of its group stop
     at that round (not certified: they could be only at a later round, and the caller takes a
@@ -245,13 +245,12 @@ def certify_segments(kin: Kinematics, pieces: SingularPieces, start: np.ndarray,
     done = np.full(m, -1, dtype=np.int64)
     if m == 0:
         return np.zeros(0, dtype=bool), done
-    alive = np.ones(m, dtype=bool)
     group = np.arange(m) if group is None else np.asarray(group)
-    piece, seg, crowded = _initial_pairs(pieces, p, half, lo, span, max_per_segment, alive)
+    piece, seg, crowded = _initial_pairs(pieces, p, half, lo, span, max_per_segment)
     hit = _meets(pieces.z[piece], pieces.G[piece], pieces.r[piece], p[seg], half[seg])
     piece, seg = piece[hit], seg[hit]
     box_lo, box_hi = pieces.lo[piece], pieces.hi[piece]
-    alive &= ~crowded
+    alive = ~crowded
     for k in range(rounds + 1):
         per = np.bincount(seg, minlength=m)
         newly = alive & (per == 0)

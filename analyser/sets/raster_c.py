@@ -46,11 +46,10 @@ static int meets(int n, int A, const double* z, const double* ax, const double* 
   return 1;
 }
 
-/* which of the 2^n children (half-widths h, centres p +- h) of a cell of centre p meet the
-   zonotope: the projections of the children on each axis differ from the parent's by
-   +- a_k h_k, so each axis costs n multiplications for all children together */
+/* `children` for n = 3 and n = 2, unrolled: the generic code's arithmetic in the same order
+   (the same bits; a third of the time). KEEP: the bit of child c, kept unless the projection
+   d - o of its centre is farther than rad (a NaN keeps it, as in the generic code) */
 #define KEEP(o, c) ((uint64_t)!(fabs(d - (o)) > rad) << (c))
-/* the same arithmetic unrolled for n = 3 and n = 2 (the same bits; a third of the time) */
 static uint64_t children3(int A, const double* z, const double* ax, const double* zr,
                           const double* p, const double* h) {
   uint64_t alive = 0xff;
@@ -89,6 +88,10 @@ static uint64_t children2(int A, const double* z, const double* ax, const double
   }
   return alive;
 }
+#undef KEEP
+/* which of the 2^n children (half-widths h, centres p +- h) of a cell of centre p meet the
+   zonotope: the projections of the children on each axis differ from the parent's by
+   +- a_k h_k, so each axis costs n multiplications for all children together */
 static uint64_t children(int n, int A, const double* z, const double* ax, const double* zr,
                          const double* p, const double* h) {
   if (n == 3) return children3(A, z, ax, zr, p, h);

@@ -271,8 +271,8 @@ def compress_grid(grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 def relabel(a: np.ndarray, lut: np.ndarray) -> bool:
-    """a[...] = lut[a] in place (int32 arrays, a's values in range of lut); False (a unchanged)
-    without a compiler."""
+    """a[...] = lut[a] in place (int32 arrays; a's values must index lut: not checked, as the
+    callers' labels do by construction); False (a unchanged) without a compiler."""
     lib = library()
     if lib is None or a.dtype != np.int32 or not a.flags.c_contiguous:
         return False
