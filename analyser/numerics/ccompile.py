@@ -53,7 +53,7 @@ def threads() -> int:
 def sharing_cores():
     """Within the block, this Python thread is one of several running compiled loops side by side:
     while k of them are, each loop uses 1/k of the threads (on two cores, one each instead of
-    four threads on two cores: 0.5 s of the 3-RPR's default analysis, measured)."""
+    four threads on two cores: 0.4 s of the 3-RPR's default analysis, measured)."""
     with _SHARING_LOCK:
         _SHARING[0] += 1
     try:
@@ -111,8 +111,8 @@ def compile_c(source: str | Callable[[], str], label: str, key: str | None = Non
             tmp_lib = Path(tmp) / "lib.so"
             for flags in (["-fopenmp"], []):  # without libgomp, one thread
                 # no semantic interposition: calls between the library's own functions can be inlined
-                cmd = [cc, optimise, NO_CONTRACTION, "-fPIC", "-fno-semantic-interposition", "-shared", *flags, str(src), "-o",
-                       str(tmp_lib), "-lm"]
+                cmd = [cc, optimise, NO_CONTRACTION, "-fPIC", "-fno-semantic-interposition", "-shared", *flags,
+                       str(src), "-o", str(tmp_lib), "-lm"]
                 if subprocess.run(cmd, capture_output=True).returncode == 0:
                     break
             else:
