@@ -7,9 +7,10 @@ preset). `count_labels` counts each domain's cells in a label array (the clean c
 fine cells of the blocks); `band_shares` gives each domain its share of the band, a band cell
 split equally among the domains of its clean face neighbours inside its block, as
 `JointSpace.territory_volumes` defines it; `compress_grid` compresses the coarse grid into the
-2^n-tree of its uniform blocks (`analyser.sets.tree.tree_from_grid`). At the fine preset the arrays hold 134 million
-coarse and 150 million fine cells, where numpy's masks and bincounts took 20 s; numpy does the
-same where no C compiler is found (`analyser.sets.jointspace`).
+2^n-tree of its uniform blocks (`analyser.sets.tree.tree_from_grid`), `relabel` maps labels in
+place. At the fine preset the arrays hold 134 million coarse and 150 million fine cells, where
+numpy's masks and bincounts took 20 s; numpy does the same where no C compiler is found
+(`analyser.sets.jointspace`, `analyser.sets.tree`).
 """
 
 from __future__ import annotations
