@@ -107,13 +107,8 @@ static uint64_t children(int n, int A, const double* z, const double* ax, const 
     rad = rad * (1 + SLACK) + 1e-300;
     off[0] = 0;
     for (int k = 0; k < n; ++k) off[0] -= s[k];
-    for (int c = 1; c < nc; ++c) {   /* flip the lowest set bit of c from its predecessor without it */
-      int k = __builtin_ctz(c);
-      off[c] = off[c & (c - 1)] + 2 * s[k];
-      if (c & (c - 1)) { /* more than one bit: off[c] = off[c ^ (1<<k)] + 2 s_k */
-        off[c] = off[c ^ (1 << k)] + 2 * s[k];
-      }
-    }
+    for (int c = 1; c < nc; ++c)     /* from c without its lowest set bit k: add 2 s_k */
+      off[c] = off[c & (c - 1)] + 2 * s[__builtin_ctz(c)];
     for (int c = 0; c < nc; ++c)
       if (((alive >> c) & 1) && fabs(d - off[c]) > rad) alive &= ~((uint64_t)1 << c);
   }
