@@ -174,6 +174,7 @@ def test_a_segment_among_too_many_pieces_is_left_uncertified(rpr2):
 
     one = SingularPieces(z=np.array([[5.0, 5.0]]), G=0.01 * np.eye(2)[None], r=np.full((1, 2), 1e-3),
                          lo=np.array([[0.0, 0.0]]), hi=np.array([[0.1, 0.1]]), source=np.zeros(1, dtype=np.int64),
+                         surface=np.zeros(1, dtype=np.int64),
                          evaluations=0)
     start, end = np.array([[4.0, 5.5]]), np.array([[6.0, 5.5]])    # 0.5 from the piece, which reaches 0.011
     lo, span, target = np.zeros(2), np.full(2, 10.0), np.full(2, 0.01)
@@ -194,6 +195,7 @@ def test_a_pairs_segments_stop_at_its_first_certified_round(rpr2):
 
     one = SingularPieces(z=np.array([[5.0, 5.0]]), G=0.01 * np.eye(2)[None], r=np.full((1, 2), 1e-3),
                          lo=np.array([[0.0, 0.0]]), hi=np.array([[0.1, 0.1]]), source=np.zeros(1, dtype=np.int64),
+                         surface=np.zeros(1, dtype=np.int64),
                          evaluations=0)
     start, end = np.array([[4.0, 5.5], [4.0, 5.0]]), np.array([[6.0, 5.5], [6.0, 5.0]])   # clear; through it
     lo, span, target = np.zeros(2), np.full(2, 10.0), np.full(2, 0.01)
@@ -288,3 +290,30 @@ def test_rpr3_inventory_one_level_deeper(rpr3, rpr3_default):
         assert ja.solutions == jb.solutions and abs(ja.volume - jb.volume) <= 0.02 * jb.volume
     assert len(a.regions) == len(b.regions) and len(a.uniqueness_domains) == len(b.uniqueness_domains)
     _zero_checks(deeper.checks)
+
+
+def test_a_segment_across_an_edge_of_gs_domain_is_not_certified():
+    """A segment across the image of an edge of g's domain (the 2-PRR's leg 1 square to its
+    guide, y = l1: the boundary of Q inside the joint box) stays uncertified round after round:
+    its pieces are cut again as pieces of that edge, not as pieces of S (where det A is far from
+    0 and they would vanish, joining a domain to the empty side of Q's boundary). The DKM, in
+    the working mode, finds a solution at one end of the segment and none at the other."""
+    from analyser import compile_robot, load_robot, solve_dkm
+    from analyser.sets.necks import certify_segments
+    from analyser.sets.singular_image import singular_pieces
+
+    kin = compile_robot(load_robot("prr2"))          # mode 0: rho1 = x - sqrt(l1^2 - y^2), ...
+    X = np.array([2.0, 10.0])                         # on leg 1's edge, |y| = l1
+    q0 = np.array([2.0, 10.0 - np.sqrt(96.0)])        # g there
+    none = np.empty((0, 2))
+    pieces = singular_pieces(kin, none, none, np.full(2, 1e-3), edge_boxes=(X[None] - 0.05, X[None] + 0.05))
+    assert len(pieces) and set(pieces.surface.tolist()) == {1}
+    start, end = q0[None] - [[0.0, 0.2]], q0[None] + [[0.0, 0.2]]
+    lo, hi = np.array(kin.robot.joint_limits, dtype=float).T
+    ok, at = certify_segments(kin, pieces, start, end, np.full(2, 1e-3), lo, hi - lo, rounds=4)
+    assert not ok[0] and at[0] == -1
+    in_mode = []
+    for q in (start[0], end[0]):
+        poses = solve_dkm(kin, q).poses
+        in_mode.append(int(kin.in_mode(np.repeat(q[None], len(poses), 0), poses).sum()) if len(poses) else 0)
+    assert sorted(in_mode) == [0, 1]

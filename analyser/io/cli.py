@@ -54,7 +54,8 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("robot", help="a shipped robot's name or the path of a robot file")
     a.add_argument("--preset", default="default", help="fast, default or fine")
     a.add_argument("--depth", type=int, help="workspace tree depth (2^depth cells per axis)")
-    a.add_argument("--joint-depth", type=int, help="joint-space grid depth (default: --depth + 1)")
+    a.add_argument("--joint-depth", type=int,
+                   help="the fine joint grid's depth around g(S) (default: --depth + 3, at most 33 // n)")
     a.add_argument("--seed", type=int, help="seed of the sampled joint vectors (default 0)")
     a.add_argument("--dkm-seed", type=int, help="seed of the monodromy loops of the DKM start system")
     a.add_argument("--out", metavar="DIR", help="output folder (default out/ROBOT)")

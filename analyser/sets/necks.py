@@ -33,7 +33,7 @@ from ..numerics.kinematics import Kinematics
 from .jointspace import JointSpace
 from .raster_c import separating_axes
 from .sampling import DomainCounts, dkm_solutions
-from .singular_image import SingularPieces, singular_pieces
+from .singular_image import SingularPieces, cut_again
 
 __all__ = ["Neck", "NeckSearch", "find_necks", "certify_segments", "join_domains", "neck_candidates"]
 
@@ -249,7 +249,7 @@ def certify_segments(kin: Kinematics, pieces: SingularPieces, start: np.ndarray,
     piece, seg, crowded = _initial_pairs(pieces, p, half, lo, span, max_per_segment)
     hit = _meets(pieces.z[piece], pieces.G[piece], pieces.r[piece], p[seg], half[seg])
     piece, seg = piece[hit], seg[hit]
-    box_lo, box_hi = pieces.lo[piece], pieces.hi[piece]
+    box_lo, box_hi, surface = pieces.lo[piece], pieces.hi[piece], pieces.surface[piece]
     alive = ~crowded
     for k in range(rounds + 1):
         per = np.bincount(seg, minlength=m)
@@ -261,11 +261,13 @@ def certify_segments(kin: Kinematics, pieces: SingularPieces, start: np.ndarray,
         if not alive.any() or k == rounds:
             break
         use = alive[seg]
-        box_lo, box_hi, seg = box_lo[use], box_hi[use], seg[use]
-        sub = singular_pieces(kin, box_lo, box_hi, target / 4.0 ** (k + 1))
+        box_lo, box_hi, surface, seg = box_lo[use], box_hi[use], surface[use], seg[use]
+        # each piece cut again as a piece of its own surface: an edge of g's domain (its image
+        # bounds Q) is no zero of det A, and cut as S it would vanish from the test
+        sub = cut_again(kin, box_lo, box_hi, surface, target / 4.0 ** (k + 1))
         seg = seg[sub.source]
         hit = _meets(sub.z, sub.G, sub.r, p[seg], half[seg])
-        box_lo, box_hi, seg = sub.lo[hit], sub.hi[hit], seg[hit]
+        box_lo, box_hi, surface, seg = sub.lo[hit], sub.hi[hit], sub.surface[hit], seg[hit]
     return done >= 0, done
 
 

@@ -35,8 +35,8 @@ import numpy as np
 from ..numerics.kinematics import Kinematics
 from .raster_c import mark_zonotopes, separating_axes
 
-__all__ = ["SingularPieces", "singular_pieces", "mark_singular_image", "zonotope_tests", "affine_enclosure",
-           "wrap_copies"]
+__all__ = ["SingularPieces", "singular_pieces", "cut_again", "mark_singular_image", "zonotope_tests",
+           "affine_enclosure", "wrap_copies"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,6 +45,8 @@ class SingularPieces:
 
     z : (P, n) centres g(c); G : (P, n, n) generators (column j: M e_j h_j); r : (P, n).
     lo, hi : (P, n) the pose box of each piece; source : (P,) the input box it was cut from.
+    surface : (P,) which surface the piece covers: 0 for S, k + 1 for the edge k of g's domain
+        (`Kinematics.edges`), so that it is cut again as the same surface (`cut_again`).
     evaluations : interval evaluations spent cutting them.
     """
     z: np.ndarray
@@ -53,6 +55,7 @@ class SingularPieces:
     lo: np.ndarray
     hi: np.ndarray
     source: np.ndarray
+    surface: np.ndarray
     evaluations: int
 
     def __len__(self) -> int:
@@ -121,18 +124,49 @@ def singular_pieces(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray, targ
     (g on the edge), so that the band covers the image of every surface that bounds a
     joint-space domain inside the joint box. ``progress(what, split, pending, pieces)`` hears
     of each round of splits."""
-    n = kinematics.robot.n
     say = (lambda what: None) if progress is None else (lambda what: lambda *a: progress(what, *a))
-    parts = [_pieces(kinematics, kinematics.enclosure(centred=mean_value), kinematics.g_jacobian_enclosure(),
-                     kinematics.g, lo, hi, target, max_splits, n + 2, say("S"))]
-    for k, edge in enumerate(kinematics.edges if edge_boxes is not None else ()):
-        parts.append(_pieces(kinematics, edge.enclosure, edge.jacobian, _point_value(edge.enclosure, n),
-                             *edge_boxes, target, max_splits, n + 1, say(f"edge {k + 1} of g's domain")))
+    parts = [_pieces(kinematics, 0, lo, hi, target, max_splits, mean_value, say("S"))]
+    for k in range(len(kinematics.edges) if edge_boxes is not None else 0):
+        parts.append(_pieces(kinematics, k + 1, *edge_boxes, target, max_splits, mean_value,
+                             say(f"edge {k + 1} of g's domain")))
+    return _concatenate(parts)
+
+
+def cut_again(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray, surface: np.ndarray, target: np.ndarray,
+              max_splits: int = 40, mean_value: bool = True) -> SingularPieces:
+    """Cut the pose boxes [lo, hi] (M, n) of pieces of ``surface`` (M,) (their `SingularPieces.surface`)
+    again with the remainder ``target``, each as a piece of its own surface (S, or an edge of g's
+    domain); ``source`` indexes the input rows."""
+    surface = np.asarray(surface)
+    parts = []
+    for s in np.unique(surface):
+        rows = np.flatnonzero(surface == s)
+        part = _pieces(kinematics, int(s), lo[rows], hi[rows], target, max_splits, mean_value)
+        parts.append(SingularPieces(**{**part.__dict__, "source": rows[part.source]}))
+    return _concatenate(parts, kinematics.robot.n)
+
+
+def _concatenate(parts: list[SingularPieces], n: int | None = None) -> SingularPieces:
     if len(parts) == 1:
         return parts[0]
+    if not parts:
+        e = np.empty((0, n))
+        return SingularPieces(z=e, G=np.empty((0, n, n)), r=e, lo=e, hi=e, source=np.empty(0, dtype=np.int64),
+                              surface=np.empty(0, dtype=np.int64), evaluations=0)
     cat = lambda name: np.concatenate([getattr(p, name) for p in parts])
     return SingularPieces(z=cat("z"), G=cat("G"), r=cat("r"), lo=cat("lo"), hi=cat("hi"), source=cat("source"),
-                          evaluations=sum(p.evaluations for p in parts))
+                          surface=cat("surface"), evaluations=sum(p.evaluations for p in parts))
+
+
+def _surface(kinematics: Kinematics, surface: int, mean_value: bool):
+    """What `_pieces` cuts for a surface (0: S, k + 1: the edge k of g's domain): the enclosure
+    whose output n vanishes on it, the Jacobian of g on it, g's value at points, and the first
+    output that says where g is real."""
+    n = kinematics.robot.n
+    if surface == 0:
+        return kinematics.enclosure(centred=mean_value), kinematics.g_jacobian_enclosure(), kinematics.g, n + 2
+    edge = kinematics.edges[surface - 1]
+    return edge.enclosure, edge.jacobian, _point_value(edge.enclosure, n), n + 1
 
 
 def _point_value(enclosure, n: int):
@@ -144,13 +178,14 @@ def _point_value(enclosure, n: int):
     return value
 
 
-def _pieces(kinematics: Kinematics, enclose, jac, point, lo, hi, target, max_splits, real_from,
+def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, mean_value,
             progress=None) -> SingularPieces:
-    """Pieces of the zero set of output n of ``enclose`` (det A, or an edge's condition) where
-    its first n outputs (g, or g on the edge) meet the joint box and its outputs from
-    ``real_from`` on (where g is real) are not all certainly negative, with affine enclosures
-    by the Jacobian ``jac`` and the point value ``point``. A piece whose Jacobian is still
-    unbounded after ``UNBOUNDED_SPLITS`` n splits is taken with its interval box."""
+    """Pieces of ``surface`` (`_surface`), the zero set of output n of its enclosure (det A, or
+    an edge's condition), where the first n outputs (g, or g on the edge) meet the joint box and
+    the outputs that say where g is real are not all certainly negative, with affine
+    enclosures by the Jacobian of g on it. A piece whose Jacobian is still unbounded after
+    ``UNBOUNDED_SPLITS`` n splits is taken with its interval box."""
+    enclose, jac, point, real_from = _surface(kinematics, surface, mean_value)
     robot = kinematics.robot
     n = robot.n
     unbounded_splits = UNBOUNDED_SPLITS * n
@@ -213,14 +248,15 @@ def _pieces(kinematics: Kinematics, enclose, jac, point, lo, hi, target, max_spl
     if not out_c:
         e = np.empty((0, n))
         return SingularPieces(z=e, G=np.empty((0, n, n)), r=e, lo=e, hi=e, source=np.empty(0, dtype=np.int64),
-                              evaluations=evaluations)
+                              surface=np.empty(0, dtype=np.int64), evaluations=evaluations)
     c = np.concatenate(out_c)
     h = np.concatenate(out_h)
     M = np.concatenate(out_M)
     r = np.concatenate(out_R)
     z, G, r, own = wrap_copies(kinematics, c, M * h[:, None, :], r)
     return SingularPieces(z=z, G=G, r=r, lo=np.concatenate(out_lo)[own], hi=np.concatenate(out_hi)[own],
-                          source=np.concatenate(out_src)[own], evaluations=evaluations)
+                          source=np.concatenate(out_src)[own], surface=np.full(len(z), surface, dtype=np.int64),
+                          evaluations=evaluations)
 
 
 def zonotope_tests(z: np.ndarray, G: np.ndarray, r: np.ndarray, cell: np.ndarray):
