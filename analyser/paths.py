@@ -83,6 +83,8 @@ def find_path(analysis, kinematics: Kinematics, q, start: int, goal: int, margin
     ``margin``; ``resolution`` dense samples per box width for the checks."""
     robot, ws = analysis.robot, analysis.workspace
     sols = solve_dkm(kinematics, q)
+    if len(sols) == 0:
+        raise InputError(f"the joint vector {tuple(float(v) for v in q)} has no real DKM solution: it lies outside Q")
     for name, k in (("--from", start), ("--to", goal)):
         if not 1 <= k <= len(sols):
             raise InputError(f"{name} {k}: the joint vector has {len(sols)} real solutions (1 to {len(sols)})")

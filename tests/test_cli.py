@@ -52,7 +52,15 @@ def test_dkm_with_a_geometry_parameter(capsys, rpr3_mirrored):
 
 @pytest.mark.parametrize("args, message", [
     (["dkm", "rpr3", "--q", "1", "2"], "--q has 2 values, robot 'rpr3' has 3 joints"),
-    (["dkm", "rpr3", "--q", "nan", "15", "12"], "NaN"),
+    (["dkm", "rpr3", "--q", "nan", "15", "12"], "--q nan 15 12: every value must be a finite number"),
+    (["dkm", "rpr3", "--param", "mirrored=maybe", "--q", "1", "2", "3"], "mirrored takes True or False"),
+    (["dkm", "rpr2", "--param", "d=nan", "--q", "8", "8"], "--param d=nan: d must be a finite number"),
+    (["dkm", "rpr2", "--param", "d=1e400", "--q", "8", "8"], "d must be a finite number"),
+    (["dkm", "rpr2", "--param", "d=abc", "--q", "8", "8"], "--param d=abc: d takes a number (default 10)"),
+    (["dkm", "rpr2", "--q", "8", "8", "--plot", "/no/such/dir/a.png"],
+     "--plot /no/such/dir/a.png: the folder /no/such/dir does not exist"),
+    (["path", "rpr2", "--q", "8", "8", "--from", "1", "--to", "2", "--margin", "-5"], "--margin -5.0"),
+    (["path", "rpr2", "--q", "8", "8", "--from-pose", "nan", "0", "--to", "2"], "--from-pose nan 0"),
     (["dkm", "rpr3", "--q-file", "/no/such/file"], "--q-file /no/such/file"),
     (["dkm", "rpr3", "--param", "mirrored", "--q", "1", "2", "3"], "--param takes NAME=VALUE"),
     (["dkm", "rpr3", "--param", "width=3", "--q", "1", "2", "3"], "does not accept"),
@@ -61,6 +69,45 @@ def test_dkm_bad_input(args, message, capsys):
     assert main(args) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
+
+
+def test_a_bool_parameter_reads_true_and_false_in_any_case(capsys, rpr3):
+    assert main(["dkm", "rpr3", "--param", "mirrored=false", "--q", "14.98", "15.38", "12.0"]) == 0
+    assert "6 real solutions" in capsys.readouterr().out     # not the mirrored robot's 2
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--out", "FILE"], "--out FILE: exists and is not a folder"),
+    (["--out", "FILE/sub"], "--out FILE/sub: cannot create the folder (Not a directory)"),
+    (["--w-section", "z=1"], "--w-section: 'z' is not one of ['x', 'y']"),
+    (["--q-section", "rho1=100"], "--q-section: rho1=100 lies outside rho1's range"),
+    (["--q-section", "rho1=nan"], "--q-section: rho1=nan is not a finite number"),
+])
+def test_analyse_refuses_bad_outputs_and_sections_before_the_analysis(tmp_path, monkeypatch, capsys, args, message):
+    import analyser.io.commands as commands
+
+    def never(*a, **k):
+        raise AssertionError("the analysis ran before the arguments were checked")
+    monkeypatch.setattr(commands, "_cached_analysis", never)
+    (tmp_path / "FILE").write_text("")
+    monkeypatch.chdir(tmp_path)
+    args = [a.replace("FILE", str(tmp_path / "FILE")) for a in args]
+    message = message.replace("FILE", str(tmp_path / "FILE"))
+    robot = "rpr3" if any(a.startswith("rho1") for a in args) else "rpr2"
+    assert main(["analyse", robot, "--preset", "fast", *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_a_file_that_cannot_be_written_is_an_error_not_a_traceback(tmp_path, monkeypatch, capsys, rpr2):
+    import analyser.io.commands as commands
+
+    def full(batch, path):
+        raise OSError(28, "No space left on device", path)
+    monkeypatch.setattr(commands, "save_npz", full)
+    target = str(tmp_path / "out.npz")
+    assert main(["dkm", "rpr2", "--q", "8", "8", "--npz", target]) == 2
+    assert f"analyser: error: {target}: No space left on device" in capsys.readouterr().err
 
 
 def test_q_file_errors_name_the_line(tmp_path, capsys):

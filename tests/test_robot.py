@@ -58,6 +58,8 @@ BAD_FILES = {
                                   "the limits of the periodic joint rho1 span 8, not its period 6.28"),
     "equation without joints": (_variant("x**2 + y**2 - r1**2", "x**2 + y**2 - 1"),
                                 "does not involve the joints"),
+    "unknown function": (_variant("x**2 + y**2 - r1**2", "x**2 + sp.Function('f')(y)**2 - r1**2"),
+                         "equations[0] = -rho1**2 + x**2 + f(y)**2: analyser cannot evaluate f"),
     "missing pose box": (_variant("pose_box={x: (-12, 22), y: (-12, 12)}", "pose_box={x: (-12, 22)}"),
                          "no bounds for the non-periodic axis y"),
 }

@@ -142,6 +142,13 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, ValueError):
             pass
         return 141
+    except OSError as exc:
+        if exc.filename is None:
+            raise
+        # a file that could not be read or written (a full disk, a folder gone): checked before the
+        # work where it can be (`analyser.io.commands`), else said here, without a traceback
+        print(f"analyser: error: {exc.filename}: {exc.strerror}", file=sys.stderr)
+        return 2
 
 
 def run() -> int:

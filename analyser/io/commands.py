@@ -3,11 +3,9 @@ exit code (`analyser.io.cli` parses and dispatches)."""
 
 from __future__ import annotations
 
-import ast
-import io
 import json
+import math
 import sys
-import warnings
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
@@ -26,59 +24,12 @@ from ..paths import find_path
 from ..result import FORMAT_VERSION, Analysis
 from ..study import sweep
 from ..study.table import design_row
+from .arguments import assignments, finite, geometry, read_q_file, writable_file, writable_folder
 from .dkmout import save_npz, write_csv, write_json
 from .export import write_graphs, write_vtu
+from .sections import check_sections
 
 __all__ = ["cmd_robots", "cmd_dkm", "cmd_analyse", "cmd_path", "cmd_cusps", "cmd_sweep", "cmd_report"]
-
-
-def _geometry(pairs: list[str]) -> dict:
-    out = {}
-    for item in pairs or []:
-        key, sep, value = item.partition("=")
-        if not sep or not key.isidentifier():
-            raise InputError(f"--param takes NAME=VALUE, got {item!r}")
-        try:
-            out[key] = ast.literal_eval(value)
-        except (ValueError, SyntaxError):
-            out[key] = value
-    return out
-
-
-def read_q_file(path: str, n: int) -> np.ndarray:
-    """Joint vectors from a text file: one per line, numbers separated by spaces or commas, # comments.
-
-    numpy's reader parses a well-formed file; any other is read line by line, so that the
-    error names the line."""
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise InputError(f"--q-file {path}: {exc.strerror}") from None
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            q = np.loadtxt(io.StringIO(text.replace(",", " ")), comments="#", ndmin=2)
-        if q.ndim == 2 and q.shape[1] == n and len(q) and np.isfinite(q).all():
-            return q
-    except ValueError:
-        pass
-    rows = []
-    for lineno, line in enumerate(text.splitlines(), 1):
-        line = line.split("#", 1)[0].replace(",", " ").strip()
-        if not line:
-            continue
-        try:
-            row = [float(v) for v in line.split()]
-        except ValueError:
-            raise InputError(f"{path}:{lineno}: not a list of numbers: {line!r}") from None
-        if len(row) != n:
-            raise InputError(f"{path}:{lineno}: {len(row)} values, the robot has {n} joints")
-        if not np.isfinite(row).all():
-            raise InputError(f"{path}:{lineno}: NaN or infinite value")
-        rows.append(row)
-    if not rows:
-        raise InputError(f"--q-file {path}: no joint vectors in the file")
-    return np.array(rows)
 
 
 def cmd_robots(args) -> int:
@@ -104,16 +55,19 @@ def cmd_robots(args) -> int:
 
 
 def cmd_dkm(args) -> int:
-    robot = load_robot(args.robot, **_geometry(args.param))
+    robot = load_robot(args.robot, **geometry(args))
     if args.q is not None:
         if len(args.q) != robot.n:
             raise InputError(f"--q has {len(args.q)} values, robot {robot.name!r} has {robot.n} joints "
                              f"({', '.join(s.name for s in robot.joints)})")
         q = np.array([args.q])
+        finite(args.q, "--q")
     else:
         q = read_q_file(args.q_file, robot.n)
     if args.plot and len(q) != 1:
         raise InputError("--plot draws the assembly modes of one joint vector: give --q, not --q-file")
+    args.plot = writable_file(args.plot, "--plot", ".png")
+    args.npz = writable_file(args.npz, "--npz", ".npz")
     kin = compile_robot(robot)
     seed = DEFAULT_START_SEED if args.dkm_seed is None else args.dkm_seed
     batch = solve_dkm(kin, q, seed=seed, certify=args.certify)
@@ -121,6 +75,7 @@ def cmd_dkm(args) -> int:
     if args.plot:
         from .drawing import draw_assembly_modes
         draw_assembly_modes(robot, batch[0], args.plot)
+        print(f"figure: {args.plot}", file=sys.stderr)
     if args.npz:
         save_npz(batch, args.npz)
     if args.csv:
@@ -165,19 +120,6 @@ def _print_dkm(robot, batch, start, modes=None) -> None:
                   + ("" if c is None else f"{'':>{22 - len(st)}}{'yes' if c else 'no'}")
                   + ("" if modes is None else
                      f"  {' '.join(str(m) for m in np.flatnonzero(modes[first + i - 1])) or 'none'}"))
-
-
-def _assignments(items: list[str] | None, what: str) -> dict[str, float]:
-    out = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        try:
-            out[key] = float(value)
-        except ValueError:
-            raise InputError(f"{what} takes SYMBOL=NUMBER, got {item!r}") from None
-        if not sep or not key:
-            raise InputError(f"{what} takes SYMBOL=NUMBER, got {item!r}")
-    return out
 
 
 _SAVER = ThreadPoolExecutor(1)   # writes analyses into the cache
@@ -227,9 +169,16 @@ def _solution_index(kin, q, index, pose, flag) -> int:
 
 def cmd_path(args) -> int:
 
-    robot = load_robot(args.robot, **_geometry(args.param))
+    robot = load_robot(args.robot, **geometry(args))
     if len(args.q) != robot.n:
         raise InputError(f"--q has {len(args.q)} values, robot {robot.name!r} has {robot.n} joints")
+    finite(args.q, "--q")
+    for flag, pose in (("--from-pose", args.from_pose), ("--to-pose", args.to_pose)):
+        if pose is not None:
+            finite(pose, flag)
+    if not (math.isfinite(args.margin) and args.margin >= 0):
+        raise InputError(f"--margin {args.margin}: the distance kept from the joint limits must be >= 0")
+    args.plot = writable_file(args.plot, "--plot", ".png")
     kin = compile_robot(robot)
     start, goal = (_solution_index(kin, args.q, idx, pose, flag)
                    for idx, pose, flag in ((args.from_, args.from_pose, "--from-pose"),
@@ -243,6 +192,7 @@ def cmd_path(args) -> int:
     if args.plot and path.found:
         from .plot import path_figure
         path_figure(result, path, args.plot)
+        print(f"figure: {args.plot}", file=sys.stderr)
         if robot.drawing is not None:  # and the manipulator along the path
             from .drawing import draw_frames
             frames = Path(args.plot).with_name(Path(args.plot).stem + "_frames.png")
@@ -265,9 +215,11 @@ def cmd_path(args) -> int:
 
 def cmd_cusps(args) -> int:
 
-    robot = load_robot(args.robot, **_geometry(args.param))
-    section = _assignments(args.section, "--section")  # none for a 2-DOF robot: the cusps of g(S) in Q
+    robot = load_robot(args.robot, **geometry(args))
+    section = assignments(args.section, "--section")  # none for a 2-DOF robot: the cusps of g(S) in Q
     check_section(robot, section, "--section")  # before the analysis, which takes a while
+    args.csv = writable_file(args.csv, "--csv")
+    args.plot = writable_file(args.plot, "--plot", ".png")
     result = _analysis(robot, args)
     kin = compile_robot(robot)
     cusps = cusp_points(result, kin, section)
@@ -293,9 +245,15 @@ def cmd_cusps(args) -> int:
 
 def cmd_analyse(args) -> int:
 
-    robot = load_robot(args.robot, **_geometry(args.param))
+    robot = load_robot(args.robot, **geometry(args))
     modes = range(len(robot.modes)) if args.mode is None else [_mode(robot, args.mode)]
-    out = Path(args.out or Path("out") / robot.name)
+    out = writable_folder(Path(args.out or Path("out") / robot.name), "--out")
+    args.w_section = assignments(args.w_section, "--w-section")
+    args.q_section = assignments(args.q_section, "--q-section")
+    check_sections(robot, args.w_section, args.q_section)   # before the analysis, which takes a while
+    if args.no_figures and (args.w_section or args.q_section):
+        print("analyser: --w-section and --q-section choose the figures' planes: no effect with --no-figures",
+              file=sys.stderr)
     several = len(modes) > 1
     results, problems = [], 0
     for m in modes:
@@ -349,8 +307,7 @@ def _write_analysis(result, out: Path, args, saving: Future) -> int:
     print(text)
     if not args.no_figures:
         from .plot import figures
-        paths = figures(result, out / "figures", _assignments(args.w_section, "--w-section"),
-                        _assignments(args.q_section, "--q-section"), fork=True)
+        paths = figures(result, out / "figures", args.w_section, args.q_section, fork=True)
         print(f"figures: {', '.join(str(p) for p in paths)}")
     graphs = write_graphs(result.domains, out)
     print(f"graphs: {', '.join(str(p) for p in graphs)}")
@@ -360,7 +317,7 @@ def _write_analysis(result, out: Path, args, saving: Future) -> int:
                   uniqueness_domain=result.domains.uniqueness_domain.astype("int32"))
         q_tree, q_domain = result.joint_space.coarse_tree   # coarse cells; -1 where the band's fine cells lie
         write_vtu(q_tree, out / "joint_space.vtu", domain=q_domain.astype("int32"))
-    atomic_write_json(out / "robot.json", {"robot_file": str(robot_file(args.robot)), "params": _geometry(args.param),
+    atomic_write_json(out / "robot.json", {"robot_file": str(robot_file(args.robot)), "params": geometry(args),
                                            "mode": robot.mode})
     try:
         saved = saving.result()

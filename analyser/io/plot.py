@@ -16,8 +16,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 
-from ..model.errors import InputError  # noqa: E402
 from .forked import fork_drawing  # noqa: E402
+from .sections import section_axes  # noqa: E402
 from ..numerics.kinematics import wrap_pose  # noqa: E402
 from ..sets.graph import lookup  # noqa: E402
 from ..sets.workspace import CLASS_NAMES, INSIDE_NEG, INSIDE_POS, LIMIT, SINGULAR  # noqa: E402
@@ -126,27 +126,6 @@ def _section_figure(img, extent, cmap, names, title, path, legend):
     plt.close(fig)
 
 
-def _axes_and_at(symbols, at: dict, bounds, default_axis: int) -> tuple[tuple[int, int], dict[int, float], str]:
-    names = [s.name for s in symbols]
-    fixed = {}
-    for key, value in (at or {}).items():
-        name = key.name if hasattr(key, "name") else str(key)
-        if name not in names:
-            raise InputError(f"section: {name!r} is not one of {names}")
-        fixed[names.index(name)] = float(value)
-    if not fixed:  # by default the middle of the default axis, then of its neighbours, until two are free
-        n = len(symbols)
-        order = list(range(n - 1, -1, -1)) if default_axis == n - 1 else list(range(n))
-        for k in order[:max(n - 2, 0)]:
-            lo, hi = bounds[k]
-            fixed[k] = (lo + hi) / 2
-    free = [k for k in range(len(symbols)) if k not in fixed]
-    if len(free) != 2:
-        raise InputError(f"section: fix {len(symbols) - 2} of {names}, leaving two free axes")
-    label = ", ".join(f"{names[k]} = {v:g}" for k, v in fixed.items())
-    return (free[0], free[1]), fixed, label
-
-
 def figures(analysis, folder: str | Path, w_section: dict | None = None, q_section: dict | None = None,
             fork: bool = False) -> list[Path]:
     """Write the figures of an analysis into ``folder``; returns their paths.
@@ -218,7 +197,7 @@ def _pose_and_joint_figures(analysis, folder: Path, w_section=None, q_section=No
     out.append(path)
 
     # sections
-    axes, at, text = _axes_and_at(robot.pose, w_section, robot.pose_bounds, robot.n - 1)
+    axes, at, text = section_axes(robot.pose, w_section, robot.pose_bounds, robot.periods, robot.n - 1, "w_section")
     values = np.where(lab >= 0, lab, np.where(ws.in_w, len(ASPECT_COLOURS), len(ASPECT_COLOURS) + 1))
     img, extent = section(ws.tree, values, axes, at)
     img = np.where(img < 0, len(ASPECT_COLOURS) + 1, img)
@@ -229,7 +208,7 @@ def _pose_and_joint_figures(analysis, folder: Path, w_section=None, q_section=No
                     path, [(f"WA{a.id + 1}", ASPECT_COLOURS[a.id % len(ASPECT_COLOURS)]) for a in asp.aspects])
     out.append(path)
 
-    axes, at, text = _axes_and_at(robot.joints, q_section, robot.joint_limits, 0)
+    axes, at, text = section_axes(robot.joints, q_section, robot.joint_limits, robot.joint_periods, 0, "q_section")
     img, extent = q_section_image(js, np.maximum(js.counts, 0), axes, at, band=-1)
     colours = ["#202020"] + [matplotlib.colors.to_hex(sol_cmap(k)) for k in range(max_count + 1)]
     path = folder / "joint_section.png"
@@ -299,7 +278,7 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
         out.append(path)
 
     # sections
-    axes, at, text = _axes_and_at(robot.pose, w_section, robot.pose_bounds, robot.n - 1)
+    axes, at, text = section_axes(robot.pose, w_section, robot.pose_bounds, robot.periods, robot.n - 1, "w_section")
     for name, labels in (("uniqueness_section", d.uniqueness_domain), ("regions_section", d.region)):
         img, extent = section(ws.tree, np.where(labels >= 0, labels % len(pal), len(pal)), axes, at)
         img = np.where(img < 0, len(pal) + 1, img)
@@ -309,7 +288,7 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
                         f"W section {text}: {name.split('_')[0]}; black: S and S_c" if text else name,
                         path, [])
         out.append(path)
-    axes, at, text = _axes_and_at(robot.joints, q_section, robot.joint_limits, 0)
+    axes, at, text = section_axes(robot.joints, q_section, robot.joint_limits, robot.joint_periods, 0, "q_section")
     # domains in colour, the band around g(S) black, components outside Q (no solution) white
     value = np.array([dom_ids.index(k) if k in dom_ids else len(dom_ids) + 1 for k in range(len(js.counts))])
     img, extent = q_section_image(js, value, axes, at, band=len(dom_ids))
@@ -360,7 +339,7 @@ def cusp_figure(analysis, curve_q: np.ndarray, cusps, file: str | Path) -> Path:
     """The section's joint-space domains, the image of the singular surface as points, and the cusps."""
     robot, js = analysis.robot, analysis.joint_space
     joint_names = [s.name for s in robot.joints]
-    axes, at, text = _axes_and_at(robot.joints, cusps.section, robot.joint_limits, 0)
+    axes, at, text = section_axes(robot.joints, cusps.section, robot.joint_limits, robot.joint_periods, 0)
     img, extent = q_section_image(js, js.counts, axes, at, band=-1)
     fig, ax = plt.subplots(figsize=(6.5, 6))
     ax.imshow(np.where(img < 0, np.nan, img), origin="lower", extent=extent, cmap="Pastel1", aspect="auto",

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from .. import robots
+from ..numerics.interval import check_supported
 from .degenerate import check_not_degenerate
 from .errors import AnalyserError, RobotError
 from .robot import Robot
@@ -104,14 +105,31 @@ def load_robot(name_or_path: str | Path, **geometry) -> Robot:
     except AnalyserError as exc:
         raise RobotError(f"{path}: {exc}") from None
     except Exception as exc:
-        raise RobotError(f"{path}: make() raised {type(exc).__name__}: {exc}") from None
+        call = ", ".join(f"{k}={v!r}" for k, v in geometry.items())
+        raise RobotError(f"{path}: make({call}) raised {type(exc).__name__}: {exc}") from None
     if not isinstance(robot, Robot):
         raise RobotError(f"{path}: make() returned {type(robot).__name__}, not an analyser Robot")
+    _check_functions(robot, path)
     try:
         check_not_degenerate(robot)
     except RobotError as exc:
         raise RobotError(f"{path}: {exc}") from None
     return robot
+
+
+def _check_functions(robot: Robot, path: Path) -> None:
+    """Refuse, at load, a function or value that the compiled and the interval code cannot
+    evaluate, naming the file, the equation or IKM entry, and the function."""
+    named = [(f"equations[{i}]", e) for i, e in enumerate(robot.equations)]
+    for j, branches in enumerate(robot.branches or ()):
+        several = len(branches) > 1
+        named += [(f"ikm[{j}][{k}]" if several else f"ikm[{j}]", e) for k, e in enumerate(branches)]
+    for name, e in named:
+        try:
+            check_supported([e])
+        except RobotError as exc:
+            why = str(exc).split(" (in ")[0].replace("interval evaluation does not support ", "")
+            raise RobotError(f"{path}: {name} = {e}: analyser cannot evaluate {why}") from None
 
 
 def robot_doc(name_or_path: str | Path) -> tuple[str, list[tuple[str, object]], str]:

@@ -1,0 +1,131 @@
+"""The command line's arguments, read and checked before any long computation: geometry
+parameters, joint vectors (given or in a file), section planes, and the files and folders
+written, each error naming the argument."""
+
+from __future__ import annotations
+
+import ast
+import io
+import math
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..model.errors import InputError
+from ..model.loader import geometry_parameters
+
+__all__ = ["geometry", "finite", "writable_folder", "writable_file", "read_q_file", "assignments"]
+
+_WORDS = {"true": True, "false": False, "nan": math.nan, "inf": math.inf, "+inf": math.inf, "-inf": -math.inf}
+
+
+def geometry(args) -> dict:
+    """The --param NAME=VALUE geometry arguments: Python literals, true/false in any case; a value
+    is refused where it is not finite, or not a number (or a bool) where make()'s default is one."""
+    defaults = geometry_parameters(args.robot) if args.param else {}
+    out = {}
+    for item in args.param or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.isidentifier():
+            raise InputError(f"--param takes NAME=VALUE, got {item!r}")
+        try:
+            v = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            v = _WORDS.get(value.strip().lower(), value)
+        default = defaults.get(key)
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and not math.isfinite(v):
+            raise InputError(f"--param {item}: {key} must be a finite number")
+        if isinstance(default, bool) and not isinstance(v, bool):
+            raise InputError(f"--param {item}: {key} takes True or False (default {default})")
+        if isinstance(default, (int, float)) and not isinstance(default, bool) and \
+                (isinstance(v, bool) or not isinstance(v, (int, float))):
+            raise InputError(f"--param {item}: {key} takes a number (default {default:g})")
+        out[key] = v
+    return out
+
+
+def finite(values, flag: str) -> None:
+    if not np.isfinite(np.asarray(values, dtype=float)).all():
+        raise InputError(f"{flag} {' '.join(f'{v:g}' for v in values)}: every value must be a finite number")
+
+
+def writable_folder(path: Path, flag: str) -> Path:
+    """``path`` as an output folder, created if need be, checked before any long computation."""
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{flag} {path}: exists and is not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{flag} {path}: cannot create the folder ({exc.strerror})") from None
+    if not os.access(path, os.W_OK):
+        raise InputError(f"{flag} {path}: the folder is not writable")
+    return path
+
+
+def writable_file(path: str | None, flag: str, suffix: str | None = None) -> str | None:
+    """``path`` as an output file (with ``suffix`` added where it has none), its folder existing
+    and writable, checked before any long computation; None stays None."""
+    if path is None:
+        return None
+    p = Path(path)
+    if suffix and not p.suffix:
+        p = p.with_name(p.name + suffix)
+    if p.is_dir():
+        raise InputError(f"{flag} {path}: is a folder, give a file name")
+    folder = p.parent if str(p.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(f"{flag} {path}: the folder {folder} does not exist")
+    if not os.access(folder, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise InputError(f"{flag} {path}: cannot write there")
+    return str(p)
+
+
+def read_q_file(path: str, n: int) -> np.ndarray:
+    """Joint vectors from a text file: one per line, numbers separated by spaces or commas, # comments.
+
+    numpy's reader parses a well-formed file; any other is read line by line, so that the
+    error names the line."""
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise InputError(f"--q-file {path}: {exc.strerror}") from None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            q = np.loadtxt(io.StringIO(text.replace(",", " ")), comments="#", ndmin=2)
+        if q.ndim == 2 and q.shape[1] == n and len(q) and np.isfinite(q).all():
+            return q
+    except ValueError:
+        pass
+    rows = []
+    for lineno, line in enumerate(text.splitlines(), 1):
+        line = line.split("#", 1)[0].replace(",", " ").strip()
+        if not line:
+            continue
+        try:
+            row = [float(v) for v in line.split()]
+        except ValueError:
+            raise InputError(f"{path}:{lineno}: not a list of numbers: {line!r}") from None
+        if len(row) != n:
+            raise InputError(f"{path}:{lineno}: {len(row)} values, the robot has {n} joints")
+        if not np.isfinite(row).all():
+            raise InputError(f"{path}:{lineno}: NaN or infinite value")
+        rows.append(row)
+    if not rows:
+        raise InputError(f"--q-file {path}: no joint vectors in the file")
+    return np.array(rows)
+
+
+def assignments(items: list[str] | None, what: str) -> dict[str, float]:
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        try:
+            out[key] = float(value)
+        except ValueError:
+            raise InputError(f"{what} takes SYMBOL=NUMBER, got {item!r}") from None
+        if not sep or not key:
+            raise InputError(f"{what} takes SYMBOL=NUMBER, got {item!r}")
+    return out
