@@ -148,7 +148,9 @@ class SignEnclosure:
         self.mean_value = [row[o:o + k] if n <= MEAN_VALUE_MAX_N and all(entries.centred[o:o + k]) else None
                            for o in (n, n + k)]
 
-    def __call__(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, lo: np.ndarray, hi: np.ndarray, det_b: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """The enclosures over the boxes [lo, hi]; without ``det_b``, det B is left undecided
+        (-inf, inf), its tests skipped (the pieces of S ask for det A alone)."""
         n, m = self.n, self.m
         k = n * n
         lo = np.ascontiguousarray(lo, dtype=float)
@@ -161,6 +163,9 @@ class SignEnclosure:
             L, H = self.entries(lo, hi)
         signs = []
         for o, rows in zip((n, n + k), self.mean_value):
+            if o == n + k and not det_b:
+                signs.append(np.zeros(len(L), dtype=np.int8))
+                continue
             s = regular_sign(L[:, o:o + k].reshape(-1, n, n), H[:, o:o + k].reshape(-1, n, n))
             if derivatives and rows is not None:
                 todo = np.flatnonzero((s == 0) & real)

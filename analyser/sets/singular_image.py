@@ -28,11 +28,13 @@ at zero) is enclosed by its plain interval box once it reaches ``max_splits``: s
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..numerics.kinematics import Kinematics
+from ..numerics.regularity import SignEnclosure
 from .raster_c import mark_zonotopes, separating_axes
 
 __all__ = ["SingularPieces", "singular_pieces", "cut_again", "mark_singular_image", "zonotope_tests",
@@ -164,7 +166,10 @@ def _surface(kinematics: Kinematics, surface: int, mean_value: bool):
     output that says where g is real."""
     n = kinematics.robot.n
     if surface == 0:
-        return kinematics.enclosure(centred=mean_value), kinematics.g_jacobian_enclosure(), kinematics.g, n + 2
+        enclose = kinematics.enclosure(centred=mean_value)
+        if isinstance(enclose, SignEnclosure):   # det A's sign alone: det B's tests skipped
+            enclose = functools.partial(enclose, det_b=False)
+        return enclose, kinematics.g_jacobian_enclosure(), kinematics.g, n + 2
     edge = kinematics.edges[surface - 1]
     return edge.enclosure, edge.jacobian, _point_value(edge.enclosure, n), n + 1
 
