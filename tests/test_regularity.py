@@ -123,3 +123,23 @@ def test_the_analysis_finds_the_same_inventory_with_the_regularity_test(monkeypa
     assert inventory(other) == inventory(plain)
     assert abs(other.workspace.volume() - plain.workspace.volume()) < 0.01 * plain.workspace.volume()
     assert other.problems() == [] and other.checks["count_mismatch"] == 0
+
+
+def test_det_a_alone_is_the_same_sign_and_leaves_det_b_undecided():
+    """What the pieces of S ask for: SignEnclosure(..., det_b=False) gives every other output as
+    the full call does, det B as (-inf, inf)."""
+    from analyser import compile_robot
+
+    kin = compile_robot(load_robot("fivebar"))
+    enc = kin.enclosure(centred=True)
+    assert kin.sign_test == "regularity"
+    rng = np.random.default_rng(3)
+    lo = rng.uniform(-9, 9, (2000, 2))
+    hi = lo + rng.uniform(0.01, 0.5, (2000, 2))
+    L, H = enc(lo, hi)
+    La, Ha = enc(lo, hi, det_b=False)
+    n = 2
+    keep = [k for k in range(L.shape[1]) if k != n + 1]
+    assert np.array_equal(L[:, keep], La[:, keep]) and np.array_equal(H[:, keep], Ha[:, keep])
+    assert np.all(La[:, n + 1] == -np.inf) and np.all(Ha[:, n + 1] == np.inf)
+    assert np.any(np.isfinite(L[:, n + 1]) | np.isfinite(H[:, n + 1]))   # the full call does decide det B
