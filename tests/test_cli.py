@@ -53,6 +53,7 @@ def test_dkm_with_a_geometry_parameter(capsys, rpr3_mirrored):
 @pytest.mark.parametrize("args, message", [
     (["dkm", "rpr3", "--q", "1", "2"], "--q has 2 values, robot 'rpr3' has 3 joints"),
     (["dkm", "rpr3", "--q", "nan", "15", "12"], "--q nan 15 12: every value must be a finite number"),
+    (["dkm", "rpr3", "--q", "-inf", "15", "12"], "--q -inf 15 12: every value must be a finite number"),
     (["dkm", "rpr3", "--param", "mirrored=maybe", "--q", "1", "2", "3"], "mirrored takes True or False"),
     (["dkm", "rpr2", "--param", "d=nan", "--q", "8", "8"], "--param d=nan: d must be a finite number"),
     (["dkm", "rpr2", "--param", "d=1e400", "--q", "8", "8"], "d must be a finite number"),

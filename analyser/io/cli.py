@@ -124,6 +124,10 @@ def _analysis_flags(parser, geometry: bool = True) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    # "-inf" would read as an option to argparse: a leading space keeps it a value (float reads
+    # it), so that "--q -inf 8" is told that its values must be finite
+    argv = [" " + a if a.lower() in ("-inf", "-infinity", "-nan") else a for a in argv]
     args = _parser().parse_args(argv)
     try:
         code = args.run(args)
