@@ -58,9 +58,10 @@ def test_dkm_with_a_geometry_parameter(capsys, rpr3_mirrored):
     (["dkm", "rpr2", "--param", "d=nan", "--q", "8", "8"], "--param d=nan: d must be a finite number"),
     (["dkm", "rpr2", "--param", "d=1e400", "--q", "8", "8"], "d must be a finite number"),
     (["dkm", "rpr2", "--param", "d=abc", "--q", "8", "8"], "--param d=abc: d takes a number (default 10)"),
+    (["dkm", "rpr2", "--q", "8", "8", "--plot", "."], "--plot .: is a folder, give a file name"),
     (["dkm", "rpr2", "--q", "8", "8", "--plot", "/no/such/dir/a.png"],
      "--plot /no/such/dir/a.png: the folder /no/such/dir does not exist"),
-    (["path", "rpr2", "--q", "8", "8", "--from", "1", "--to", "2", "--margin", "-5"], "--margin -5.0"),
+    (["path", "rpr2", "--q", "8", "8", "--from", "1", "--to", "2", "--margin", "-5"], "--margin -5:"),
     (["path", "rpr2", "--q", "8", "8", "--from-pose", "nan", "0", "--to", "2"], "--from-pose nan 0"),
     (["dkm", "rpr3", "--q-file", "/no/such/file"], "--q-file /no/such/file"),
     (["dkm", "rpr3", "--param", "mirrored", "--q", "1", "2", "3"], "--param takes NAME=VALUE"),
@@ -75,6 +76,13 @@ def test_dkm_bad_input(args, message, capsys):
 def test_a_bool_parameter_reads_true_and_false_in_any_case(capsys, rpr3):
     assert main(["dkm", "rpr3", "--param", "mirrored=false", "--q", "14.98", "15.38", "12.0"]) == 0
     assert "6 real solutions" in capsys.readouterr().out     # not the mirrored robot's 2
+    assert main(["dkm", "rpr3", "--param", "mirrored=1", "--q", "14.98", "15.38", "12.0"]) == 0
+    assert "2 real solutions" in capsys.readouterr().out
+
+
+def test_negative_numbers_are_values(capsys, rpr2):
+    assert main(["dkm", "rpr2", "--q", "-1e1", "8"]) == 0     # argparse alone reads -1e1 as an option
+    assert "q = (-10, 8)" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("args, message", [
@@ -100,15 +108,29 @@ def test_analyse_refuses_bad_outputs_and_sections_before_the_analysis(tmp_path, 
     assert message in err and "Traceback" not in err
 
 
-def test_a_file_that_cannot_be_written_is_an_error_not_a_traceback(tmp_path, monkeypatch, capsys, rpr2):
+@pytest.mark.parametrize("named", [True, False])
+def test_a_file_that_cannot_be_written_is_an_error_not_a_traceback(tmp_path, monkeypatch, capsys, rpr2, named):
     import analyser.io.commands as commands
 
-    def full(batch, path):
-        raise OSError(28, "No space left on device", path)
+    def full(batch, path):   # a full disk: a write names no file, an open does
+        raise OSError(28, "No space left on device", *([path] if named else []))
     monkeypatch.setattr(commands, "save_npz", full)
     target = str(tmp_path / "out.npz")
     assert main(["dkm", "rpr2", "--q", "8", "8", "--npz", target]) == 2
-    assert f"analyser: error: {target}: No space left on device" in capsys.readouterr().err
+    where = f"{target}: " if named else ""
+    assert f"analyser: error: {where}No space left on device" in capsys.readouterr().err
+
+
+def test_path_indices_are_checked_before_the_analysis(monkeypatch, capsys, rpr2):
+    import analyser.io.commands as commands
+
+    def never(*a, **k):
+        raise AssertionError("the analysis ran before the arguments were checked")
+    monkeypatch.setattr(commands, "_cached_analysis", never)
+    assert main(["path", "rpr2", "--q", "8", "8", "--from", "1", "--to", "9"]) == 2
+    assert "--to 9: the joint vector has 2 real solutions (1 to 2)" in capsys.readouterr().err
+    assert main(["path", "rpr2", "--q", "1", "1", "--from", "1", "--to", "2"]) == 2
+    assert "--q 1 1: the joint vector has no real DKM solution" in capsys.readouterr().err
 
 
 def test_q_file_errors_name_the_line(tmp_path, capsys):

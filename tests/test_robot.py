@@ -59,7 +59,7 @@ BAD_FILES = {
     "equation without joints": (_variant("x**2 + y**2 - r1**2", "x**2 + y**2 - 1"),
                                 "does not involve the joints"),
     "unknown function": (_variant("x**2 + y**2 - r1**2", "x**2 + sp.Function('f')(y)**2 - r1**2"),
-                         "equations[0] = -rho1**2 + x**2 + f(y)**2: analyser cannot evaluate f"),
+                         "equations[0] = -rho1**2 + x**2 + f(y)**2: analyser cannot compile f in f(y)"),
     "missing pose box": (_variant("pose_box={x: (-12, 22), y: (-12, 12)}", "pose_box={x: (-12, 22)}"),
                          "no bounds for the non-periodic axis y"),
 }

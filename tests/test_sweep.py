@@ -24,6 +24,7 @@ def test_parse_param_ranges_and_lists():
     assert parse_param("b1b2=15:20:11") == ("b1b2", [15.0, 15.5, 16.0, 16.5, 17.0, 17.5, 18.0, 18.5, 19.0, 19.5, 20.0])
     assert parse_param("rho_max=30,32") == ("rho_max", [30, 32])
     assert parse_param("mirrored=True,False") == ("mirrored", [True, False])
+    assert parse_param("mirrored=true,FALSE") == ("mirrored", [True, False])   # as dkm --param reads them
     assert parse_param("b1b2=17:17:1") == ("b1b2", [17.0])
 
 

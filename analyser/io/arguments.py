@@ -16,9 +16,22 @@ import numpy as np
 from ..model.errors import InputError
 from ..model.loader import geometry_parameters
 
-__all__ = ["geometry", "finite", "writable_folder", "writable_file", "read_q_file", "assignments"]
+__all__ = ["geometry", "parameter_value", "finite", "writable_folder", "writable_file", "read_q_file", "assignments"]
 
 _WORDS = {"true": True, "false": False, "nan": math.nan, "inf": math.inf, "+inf": math.inf, "-inf": -math.inf}
+
+
+def parameter_value(text: str, default=None):
+    """A geometry argument's value from the command line: a Python literal, else true/false,
+    nan, inf in any case (unless make()'s ``default`` is a string), else the text itself; 0 and 1
+    where the default is a bool are False and True."""
+    try:
+        v = ast.literal_eval(text.strip())
+    except (ValueError, SyntaxError):
+        v = text if isinstance(default, str) else _WORDS.get(text.strip().lower(), text)
+    if isinstance(default, bool) and not isinstance(v, bool) and v in (0, 1):
+        v = bool(v)
+    return v
 
 
 def geometry(args) -> dict:
@@ -30,11 +43,8 @@ def geometry(args) -> dict:
         key, sep, value = item.partition("=")
         if not sep or not key.isidentifier():
             raise InputError(f"--param takes NAME=VALUE, got {item!r}")
-        try:
-            v = ast.literal_eval(value)
-        except (ValueError, SyntaxError):
-            v = _WORDS.get(value.strip().lower(), value)
         default = defaults.get(key)
+        v = parameter_value(value, default)
         if isinstance(v, (int, float)) and not isinstance(v, bool) and not math.isfinite(v):
             raise InputError(f"--param {item}: {key} must be a finite number")
         if isinstance(default, bool) and not isinstance(v, bool):
@@ -47,6 +57,7 @@ def geometry(args) -> dict:
 
 
 def finite(values, flag: str) -> None:
+    """Refuse NaN and infinite values of the argument ``flag``."""
     if not np.isfinite(np.asarray(values, dtype=float)).all():
         raise InputError(f"{flag} {' '.join(f'{v:g}' for v in values)}: every value must be a finite number")
 
@@ -70,10 +81,12 @@ def writable_file(path: str | None, flag: str, suffix: str | None = None) -> str
     if path is None:
         return None
     p = Path(path)
+    if p.is_dir() or not p.name or p.name in (".", ".."):
+        raise InputError(f"{flag} {path}: is a folder, give a file name")
     if suffix and not p.suffix:
         p = p.with_name(p.name + suffix)
     if p.is_dir():
-        raise InputError(f"{flag} {path}: is a folder, give a file name")
+        raise InputError(f"{flag} {path}: {p} is a folder, give a file name")
     folder = p.parent if str(p.parent) else Path(".")
     if not folder.is_dir():
         raise InputError(f"{flag} {path}: the folder {folder} does not exist")
@@ -119,6 +132,7 @@ def read_q_file(path: str, n: int) -> np.ndarray:
 
 
 def assignments(items: list[str] | None, what: str) -> dict[str, float]:
+    """SYMBOL=NUMBER arguments (the section planes) as {symbol name: value}; ``what`` names the flag."""
     out = {}
     for item in items or []:
         key, sep, value = item.partition("=")

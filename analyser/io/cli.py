@@ -125,9 +125,9 @@ def _analysis_flags(parser, geometry: bool = True) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    # "-inf" would read as an option to argparse: a leading space keeps it a value (float reads
-    # it), so that "--q -inf 8" is told that its values must be finite
-    argv = [" " + a if a.lower() in ("-inf", "-infinity", "-nan") else a for a in argv]
+    # "-inf" or "-1e5" would read as an option to argparse: a leading space keeps a negative
+    # number a value (float reads it); no option of analyser's looks like a number
+    argv = [" " + a if a.startswith("-") and _is_number(a) else a for a in argv]
     args = _parser().parse_args(argv)
     try:
         code = args.run(args)
@@ -147,12 +147,19 @@ def main(argv: list[str] | None = None) -> int:
             pass
         return 141
     except OSError as exc:
-        if exc.filename is None:
-            raise
-        # a file that could not be read or written (a full disk, a folder gone): checked before the
-        # work where it can be (`analyser.io.commands`), else said here, without a traceback
-        print(f"analyser: error: {exc.filename}: {exc.strerror}", file=sys.stderr)
+        # a file that could not be read or written (a full disk, a folder gone): the paths are
+        # checked before the work where they can be (`analyser.io.arguments`), the rest said here
+        where = f"{exc.filename}: " if exc.filename is not None else ""
+        print(f"analyser: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def run() -> int:

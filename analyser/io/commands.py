@@ -177,12 +177,20 @@ def cmd_path(args) -> int:
         if pose is not None:
             finite(pose, flag)
     if not (math.isfinite(args.margin) and args.margin >= 0):
-        raise InputError(f"--margin {args.margin}: the distance kept from the joint limits must be >= 0")
+        raise InputError(f"--margin {args.margin:g}: the distance kept from the joint limits must be a finite "
+                         f"number >= 0")
     args.plot = writable_file(args.plot, "--plot", ".png")
     kin = compile_robot(robot)
     start, goal = (_solution_index(kin, args.q, idx, pose, flag)
                    for idx, pose, flag in ((args.from_, args.from_pose, "--from-pose"),
                                            (args.to, args.to_pose, "--to-pose")))
+    solutions = len(solve_dkm(kin, args.q))   # before the analysis, which takes a while
+    if solutions == 0:
+        raise InputError(f"--q {' '.join(f'{v:g}' for v in args.q)}: the joint vector has no real DKM solution "
+                         f"(it lies outside Q)")
+    for flag, k in (("--from", start), ("--to", goal)):
+        if not 1 <= k <= solutions:
+            raise InputError(f"{flag} {k}: the joint vector has {solutions} real solutions (1 to {solutions})")
     result = _analysis(robot, args)
     path = find_path(result, kin, args.q, start, goal, margin=args.margin)
     args.from_, args.to = start, goal
@@ -247,10 +255,10 @@ def cmd_analyse(args) -> int:
 
     robot = load_robot(args.robot, **geometry(args))
     modes = range(len(robot.modes)) if args.mode is None else [_mode(robot, args.mode)]
-    out = writable_folder(Path(args.out or Path("out") / robot.name), "--out")
     args.w_section = assignments(args.w_section, "--w-section")
     args.q_section = assignments(args.q_section, "--q-section")
     check_sections(robot, args.w_section, args.q_section)   # before the analysis, which takes a while
+    out = writable_folder(Path(args.out or Path("out") / robot.name), "--out")
     if args.no_figures and (args.w_section or args.q_section):
         print("analyser: --w-section and --q-section choose the figures' planes: no effect with --no-figures",
               file=sys.stderr)

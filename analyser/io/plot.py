@@ -17,7 +17,7 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 
 from .forked import fork_drawing  # noqa: E402
-from .sections import section_axes  # noqa: E402
+from .sections import check_sections, section_axes  # noqa: E402
 from ..numerics.kinematics import wrap_pose  # noqa: E402
 from ..sets.graph import lookup  # noqa: E402
 from ..sets.workspace import CLASS_NAMES, INSIDE_NEG, INSIDE_POS, LIMIT, SINGULAR  # noqa: E402
@@ -136,6 +136,7 @@ def figures(analysis, folder: str | Path, w_section: dict | None = None, q_secti
     regions' and domains' figures (`domain_figures`) beside this one: the command line's
     figures in about half the time on two cores; they are drawn here if that process fails.
     """
+    check_sections(analysis.robot, w_section, q_section, ("w_section", "q_section"))   # before any drawing
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     beside = fork_drawing(lambda: domain_figures(analysis, folder, w_section, q_section)) if fork else None

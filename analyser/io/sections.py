@@ -25,7 +25,7 @@ def section_axes(symbols, at: dict | None, bounds, periods, default_axis: int, w
         lo, hi = bounds[k]
         if not math.isfinite(v):
             raise InputError(f"{what}: {name}={v} is not a finite number")
-        if periods[k] is not None:
+        if periods[k] is not None and not lo <= v <= hi:
             v = lo + (v - lo) % periods[k]
         elif not lo <= v <= hi:
             raise InputError(f"{what}: {name}={v:g} lies outside {name}'s range {lo:g} .. {hi:g}: "
@@ -44,7 +44,9 @@ def section_axes(symbols, at: dict | None, bounds, periods, default_axis: int, w
     return (free[0], free[1]), fixed, label
 
 
-def check_sections(robot, w_section: dict | None, q_section: dict | None) -> None:
-    """Check the figures' section planes of W and Q before the analysis (which takes a while)."""
-    section_axes(robot.pose, w_section, robot.pose_bounds, robot.periods, robot.n - 1, "--w-section")
-    section_axes(robot.joints, q_section, robot.joint_limits, robot.joint_periods, 0, "--q-section")
+def check_sections(robot, w_section: dict | None, q_section: dict | None,
+                   names: tuple[str, str] = ("--w-section", "--q-section")) -> None:
+    """Check the figures' section planes of W and Q before the work (the analysis, the drawing);
+    ``names`` name them in the messages."""
+    section_axes(robot.pose, w_section, robot.pose_bounds, robot.periods, robot.n - 1, names[0])
+    section_axes(robot.joints, q_section, robot.joint_limits, robot.joint_periods, 0, names[1])

@@ -12,8 +12,10 @@ import inspect
 import sys
 from pathlib import Path
 
+import casadi as ca
+
 from .. import robots
-from ..numerics.interval import check_supported
+from ..numerics.translate import to_casadi
 from .degenerate import check_not_degenerate
 from .errors import AnalyserError, RobotError
 from .robot import Robot
@@ -118,18 +120,19 @@ def load_robot(name_or_path: str | Path, **geometry) -> Robot:
 
 
 def _check_functions(robot: Robot, path: Path) -> None:
-    """Refuse, at load, a function or value that the compiled and the interval code cannot
-    evaluate, naming the file, the equation or IKM entry, and the function."""
+    """Refuse, at load, a function or value that the compiled code cannot evaluate, naming the
+    file, the equation or IKM entry, and the function (what the interval code alone lacks is
+    said where an analysis builds it, with the expression as written)."""
+    env = {s: ca.SX.sym(s.name) for s in (*robot.pose, *robot.joints)}
     named = [(f"equations[{i}]", e) for i, e in enumerate(robot.equations)]
     for j, branches in enumerate(robot.branches or ()):
         several = len(branches) > 1
         named += [(f"ikm[{j}][{k}]" if several else f"ikm[{j}]", e) for k, e in enumerate(branches)]
     for name, e in named:
         try:
-            check_supported([e])
+            to_casadi(e, env)
         except RobotError as exc:
-            why = str(exc).split(" (in ")[0].replace("interval evaluation does not support ", "")
-            raise RobotError(f"{path}: {name} = {e}: analyser cannot evaluate {why}") from None
+            raise RobotError(f"{path}: {name} = {e}: {exc}") from None
 
 
 def robot_doc(name_or_path: str | Path) -> tuple[str, list[tuple[str, object]], str]:

@@ -11,9 +11,10 @@ two domains. Such a split is decided here by a certified path, not by the resolu
    neighbourhood (3^n coarse cells) of a mixed block; from a band cell of such a block, along
    an axis, the nearest clean fine cells on either side (within ``reach`` fine cells) lie in
    the two domains. The axis segment between their centres crosses band cells only.
-2. **Certification.** The segment holds no singular value if no piece of S has an enclosure
-   that meets it (an exact separating-axis test, the segment as a degenerate box). The pieces
-   whose enclosure meets it are cut again with a remainder four times smaller, round after
+2. **Certification.** The segment holds no singular value if no piece of S (nor of an edge of
+   g's domain, whose image bounds Q) has an enclosure that meets it (an exact separating-axis
+   test, the segment as a degenerate box). The pieces whose enclosure meets it are cut again,
+   each as a piece of its own surface, with a remainder four times smaller, round after
    round, until none does (certified: the two domains are one component of Q - g(S)) or
    ``rounds`` pass (not certified: the segment may cross g(S), and the domains stay apart).
    A pair's segments stop at the round where the first of them is certified.
@@ -232,8 +233,8 @@ def _initial_pairs(pieces: SingularPieces, p: np.ndarray, half: np.ndarray, lo: 
 def certify_segments(kin: Kinematics, pieces: SingularPieces, start: np.ndarray, end: np.ndarray,
                      target: np.ndarray, lo: np.ndarray, span: np.ndarray, rounds: int = 8,
                      max_per_segment: int = 4000, group: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Which segments [start, end] (m, n) certainly hold no point of g(S) (see the module
-    docstring): (m,) bool, and (m,) the round at which the last enclosure left it (-1: not
+    """Which segments [start, end] (m, n) certainly hold no point of g(S) nor of the image of an
+    edge of g's domain (see the module docstring): (m,) bool, and (m,) the round at which the last enclosure left it (-1: not
     certified, to the last round, or stopped where another segment of its group was).
 
     ``group`` (m,) ints: once a segment of a group is certified, the others of its group stop

@@ -29,7 +29,7 @@ at zero) is enclosed by its plain interval box once it reaches ``max_splits``: s
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -43,7 +43,8 @@ __all__ = ["SingularPieces", "singular_pieces", "cut_again", "mark_singular_imag
 
 @dataclass(frozen=True, eq=False)
 class SingularPieces:
-    """Affine enclosures of g over pieces of S: g(piece) ⊂ {z + G v : |v| <= 1} ⊕ [-r, r].
+    """Affine enclosures of g over pieces of S and of the edges of g's domain:
+    g(piece) ⊂ {z + G v : |v| <= 1} ⊕ [-r, r].
 
     z : (P, n) centres g(c); G : (P, n, n) generators (column j: M e_j h_j); r : (P, n).
     lo, hi : (P, n) the pose box of each piece; source : (P,) the input box it was cut from.
@@ -144,7 +145,7 @@ def cut_again(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray, surface: n
     for s in np.unique(surface):
         rows = np.flatnonzero(surface == s)
         part = _pieces(kinematics, int(s), lo[rows], hi[rows], target, max_splits, mean_value)
-        parts.append(SingularPieces(**{**part.__dict__, "source": rows[part.source]}))
+        parts.append(replace(part, source=rows[part.source]))
     return _concatenate(parts, kinematics.robot.n)
 
 

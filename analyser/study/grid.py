@@ -42,11 +42,13 @@ def _number(text: str, spec: str) -> float:
 
 
 def _scalar(text: str):
+    """A listed value: a Python literal, true/false in any case, else the text (as --param of
+    the other commands reads it, `analyser.io.arguments.parameter_value`)."""
     text = text.strip()
     try:
         value = ast.literal_eval(text)
     except (ValueError, SyntaxError):
-        return text
+        return {"true": True, "false": False}.get(text.lower(), text)
     return value if isinstance(value, (int, float, bool, str)) else text
 
 
