@@ -272,3 +272,24 @@ def test_numpy_huge_page_advice_off_unless_the_user_set_it():
         run_env = env if value is None else {**env, "NUMPY_MADVISE_HUGEPAGE": value}
         out = subprocess.run([sys.executable, "-c", probe], env=run_env, capture_output=True, text=True, check=True)
         assert out.stdout.strip() == expected
+
+
+def test_section_planes_are_checked_and_periodic_values_wrapped():
+    """A periodic axis's value is taken into its window (kept where it lies in it); any other
+    must lie within its bounds; two axes stay free."""
+    import math
+
+    from analyser import load_robot
+    from analyser.io.sections import section_axes
+    from analyser.model.errors import InputError
+
+    robot = load_robot("rrr3")            # phi periodic in the pose, theta1..3 periodic joints
+    bounds, periods = robot.pose_bounds, robot.periods
+    _, fixed, _ = section_axes(robot.pose, {"phi": 3 * math.pi}, bounds, periods, 2)
+    assert math.isclose(fixed[2], -math.pi) or math.isclose(fixed[2], math.pi)
+    _, fixed, _ = section_axes(robot.pose, {"phi": math.pi}, bounds, periods, 2)
+    assert fixed[2] == math.pi                                    # within the window: kept
+    with pytest.raises(InputError, match="x=99 lies outside x's range"):
+        section_axes(robot.pose, {"x": 99.0}, bounds, periods, 2)
+    with pytest.raises(InputError, match="fix 1 of"):
+        section_axes(robot.pose, {"x": 0.0, "y": 0.0}, bounds, periods, 2)
