@@ -270,12 +270,13 @@ def cmd_analyse(args) -> int:
             print(f"=== working {r.mode_name} ===")
         result, saving = _cached_analysis(r, args)
         problems += _write_analysis(result, out / f"mode_{m}" if several else out, args, saving)
-        results.append(result)
+        results.append((r, result.summary()))   # the summary alone: a mode's trees go before the next's
+        del result, saving
     if several:
         table = modes_table(results)
         atomic_write_text(out / "modes.txt", table + "\n")
-        atomic_write_json(out / "modes.json", [{"mode": res.robot.mode, "branches": list(res.robot.modes[res.robot.mode]),
-                                                **design_row(res.summary())} for res in results])
+        atomic_write_json(out / "modes.json", [{"mode": r.mode, "branches": list(r.modes[r.mode]),
+                                                **design_row(summary)} for r, summary in results])
         print(table)
         print(f"the modes side by side: {out}/modes.txt, modes.json; each mode's outputs in {out}/mode_K/")
     if problems:   # the analysis contradicts itself: say so loudly, and exit with a code of its own
@@ -292,14 +293,15 @@ def _mode(robot, mode: int) -> int:
 
 
 def modes_table(results) -> str:
-    """The working modes side by side: W, aspects, domains by DKM count, regions, uniqueness domains."""
+    """The working modes side by side: W, aspects, domains by DKM count, regions, uniqueness domains;
+    ``results`` holds (the robot in its mode, its analysis's summary) per mode."""
     head = f"{'mode':<24}{'vol W':>10}{'aspects':>9}  {'domains by DKM count':<28}{'regions':>8}{'UDs':>5}{'problems':>10}"
     lines = [head]
-    for res in results:
-        row = design_row(res.summary())
+    for robot, summary in results:
+        row = design_row(summary)
         counts = ", ".join(f"{k}: {v}" for k, v in sorted((int(c[8:-1]), v) for c, v in row.items()
                                                               if c.startswith("domains["))) or "-"
-        lines.append(f"{res.robot.mode_name:<24}{row['W_volume']:>10.4g}{row['aspects']:>9}  {counts:<28}"
+        lines.append(f"{robot.mode_name:<24}{row['W_volume']:>10.4g}{row['aspects']:>9}  {counts:<28}"
                      f"{row['basic_regions']:>8}{row['uniqueness_domains']:>5}{row['problems']:>10}")
     return "\n".join(lines)
 
