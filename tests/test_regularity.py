@@ -143,3 +143,19 @@ def test_det_a_alone_is_the_same_sign_and_leaves_det_b_undecided():
     assert np.array_equal(L[:, keep], La[:, keep]) and np.array_equal(H[:, keep], Ha[:, keep])
     assert np.all(La[:, n + 1] == -np.inf) and np.all(Ha[:, n + 1] == np.inf)
     assert np.any(np.isfinite(L[:, n + 1]) | np.isfinite(H[:, n + 1]))   # the full call does decide det B
+
+
+def test_the_sign_enclosure_in_chunks_is_the_same(monkeypatch):
+    """Boxes taken CHUNK at a time (memory) give the same enclosures as in one call."""
+    from analyser import compile_robot
+    from analyser.numerics import regularity
+
+    kin = compile_robot(load_robot("fivebar"))
+    enc = kin.enclosure(centred=True)
+    rng = np.random.default_rng(5)
+    lo = rng.uniform(-9, 9, (1000, 2))
+    hi = lo + rng.uniform(0.01, 0.5, (1000, 2))
+    L, H = enc(lo, hi)
+    monkeypatch.setattr(regularity, "CHUNK", 96)
+    L2, H2 = enc(lo, hi)
+    assert np.array_equal(L, L2) and np.array_equal(H, H2)

@@ -43,6 +43,7 @@ __all__ = ["regular_sign", "mean_value_sign", "interval_cofactors", "SignEnclosu
 
 MARGIN = 1e-6   # the norm must stay this far below 1: rounding in C, Mc and the products
 MEAN_VALUE_MAX_N = 4   # the cofactors by Laplace expansion: (n - 1)! products each
+CHUNK = 1 << 17        # boxes per evaluation of a SignEnclosure (memory: about 2 kB a box)
 
 
 def regular_sign(L: np.ndarray, H: np.ndarray) -> np.ndarray:
@@ -150,7 +151,15 @@ class SignEnclosure:
 
     def __call__(self, lo: np.ndarray, hi: np.ndarray, det_b: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """The enclosures over the boxes [lo, hi]; without ``det_b``, det B is left undecided
-        (-inf, inf), its tests skipped (the pieces of S ask for det A alone)."""
+        (-inf, inf), its tests skipped (the pieces of S ask for det A alone). Taken ``CHUNK``
+        boxes at a time: the entries' gradients and the tests' temporaries take about 2 kB a
+        box, and a round of the pieces of S holds millions."""
+        if len(lo) <= CHUNK:
+            return self._enclose(lo, hi, det_b)
+        parts = [self._enclose(lo[k:k + CHUNK], hi[k:k + CHUNK], det_b) for k in range(0, len(lo), CHUNK)]
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+    def _enclose(self, lo: np.ndarray, hi: np.ndarray, det_b: bool) -> tuple[np.ndarray, np.ndarray]:
         n, m = self.n, self.m
         k = n * n
         lo = np.ascontiguousarray(lo, dtype=float)
