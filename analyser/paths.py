@@ -22,7 +22,7 @@ from .numerics.kinematics import Kinematics, wrap_pose
 from .sets.graph import lookup
 from .sets.workspace import INSIDE_NEG, INSIDE_POS
 
-__all__ = ["TrajectoryResult", "find_path"]
+__all__ = ["TrajectoryResult", "find_path", "check_solution_indices"]
 
 
 @dataclass(frozen=True)
@@ -76,6 +76,17 @@ def _ok(kin: Kinematics, X: np.ndarray, sign: int, margin: float) -> np.ndarray:
     return (np.sign(d) == sign) & np.all((q >= lo + margin) & (q <= hi - margin), axis=1)
 
 
+def check_solution_indices(q, count: int, start: int | None = None, goal: int | None = None) -> None:
+    """Refuse a joint vector ``q`` with no real DKM solution, and 1-based solution indices
+    ``start`` (--from) and ``goal`` (--to), where given, beyond its ``count`` solutions."""
+    if count == 0:
+        raise InputError(f"--q {' '.join(f'{float(v):g}' for v in q)}: the joint vector has no real DKM solution "
+                         f"(it lies outside Q)")
+    for name, k in (("--from", start), ("--to", goal)):
+        if k is not None and not 1 <= k <= count:
+            raise InputError(f"{name} {k}: the joint vector has {count} real solutions (1 to {count})")
+
+
 def find_path(analysis, kinematics: Kinematics, q, start: int, goal: int, margin: float = 0.0,
               resolution: int = 2000) -> TrajectoryResult:
     """A trajectory from DKM solution ``start`` to ``goal`` of joint vector ``q`` (1-based indices,
@@ -83,11 +94,7 @@ def find_path(analysis, kinematics: Kinematics, q, start: int, goal: int, margin
     ``margin``; ``resolution`` dense samples per box width for the checks."""
     robot, ws = analysis.robot, analysis.workspace
     sols = solve_dkm(kinematics, q)
-    if len(sols) == 0:
-        raise InputError(f"the joint vector {tuple(float(v) for v in q)} has no real DKM solution: it lies outside Q")
-    for name, k in (("--from", start), ("--to", goal)):
-        if not 1 <= k <= len(sols):
-            raise InputError(f"{name} {k}: the joint vector has {len(sols)} real solutions (1 to {len(sols)})")
+    check_solution_indices(q, len(sols), start, goal)
     Xs, Xg = sols.poses[start - 1], sols.poses[goal - 1]
     leaf_s, leaf_g = ws.tree.locate(np.stack([Xs, Xg]))
     asp = analysis.aspects.label

@@ -20,7 +20,7 @@ from ..numerics.dkm import solve_dkm
 from ..numerics.homotopy import DEFAULT_START_SEED
 from ..numerics.kinematics import compile_robot, wrap_pose
 from ..options import with_options
-from ..paths import find_path
+from ..paths import check_solution_indices, find_path
 from ..result import FORMAT_VERSION, Analysis
 from ..study import sweep
 from ..study.table import design_row
@@ -151,7 +151,7 @@ def _cached_analysis(robot, args) -> tuple[Analysis, Future]:
     return result, _SAVER.submit(lambda: result.save(cached) or cached)
 
 
-def _solution_index(kin, q, index, pose, flag) -> int:
+def _solution_index(kin, sols, index, pose, flag) -> int:
     """The 1-based DKM solution index given directly, or the solution nearest to a given pose."""
     if pose is None:
         if index is None:
@@ -160,9 +160,6 @@ def _solution_index(kin, q, index, pose, flag) -> int:
     robot = kin.robot
     if len(pose) != robot.n:
         raise InputError(f"{flag} has {len(pose)} values, the pose has {robot.n} ({', '.join(s.name for s in robot.pose)})")
-    sols = solve_dkm(kin, q)
-    if len(sols) == 0:
-        raise InputError("the joint vector has no real DKM solution (it lies outside Q)")
     d = wrap_pose(robot, sols.poses - np.asarray(pose))
     return int(np.argmin(np.abs(d).max(axis=1))) + 1
 
@@ -181,16 +178,12 @@ def cmd_path(args) -> int:
                          f"number >= 0")
     args.plot = writable_file(args.plot, "--plot", ".png")
     kin = compile_robot(robot)
-    start, goal = (_solution_index(kin, args.q, idx, pose, flag)
+    sols = solve_dkm(kin, args.q)
+    check_solution_indices(args.q, len(sols))   # outside Q: said before the analysis, which takes a while
+    start, goal = (_solution_index(kin, sols, idx, pose, flag)
                    for idx, pose, flag in ((args.from_, args.from_pose, "--from-pose"),
                                            (args.to, args.to_pose, "--to-pose")))
-    solutions = len(solve_dkm(kin, args.q))   # before the analysis, which takes a while
-    if solutions == 0:
-        raise InputError(f"--q {' '.join(f'{v:g}' for v in args.q)}: the joint vector has no real DKM solution "
-                         f"(it lies outside Q)")
-    for flag, k in (("--from", start), ("--to", goal)):
-        if not 1 <= k <= solutions:
-            raise InputError(f"{flag} {k}: the joint vector has {solutions} real solutions (1 to {solutions})")
+    check_solution_indices(args.q, len(sols), start, goal)
     result = _analysis(robot, args)
     path = find_path(result, kin, args.q, start, goal, margin=args.margin)
     args.from_, args.to = start, goal
