@@ -17,7 +17,7 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 
 from .forked import fork_drawing  # noqa: E402
-from .sections import check_sections, section_axes  # noqa: E402
+from .sections import check_sections, joint_section, pose_section  # noqa: E402
 from ..numerics.kinematics import wrap_pose  # noqa: E402
 from ..sets.graph import lookup  # noqa: E402
 from ..sets.workspace import CLASS_NAMES, INSIDE_NEG, INSIDE_POS, LIMIT, SINGULAR  # noqa: E402
@@ -198,7 +198,7 @@ def _pose_and_joint_figures(analysis, folder: Path, w_section=None, q_section=No
     out.append(path)
 
     # sections
-    axes, at, text = section_axes(robot.pose, w_section, robot.pose_bounds, robot.periods, robot.n - 1, "w_section")
+    axes, at, text = pose_section(robot, w_section)
     values = np.where(lab >= 0, lab, np.where(ws.in_w, len(ASPECT_COLOURS), len(ASPECT_COLOURS) + 1))
     img, extent = section(ws.tree, values, axes, at)
     img = np.where(img < 0, len(ASPECT_COLOURS) + 1, img)
@@ -209,7 +209,7 @@ def _pose_and_joint_figures(analysis, folder: Path, w_section=None, q_section=No
                     path, [(f"WA{a.id + 1}", ASPECT_COLOURS[a.id % len(ASPECT_COLOURS)]) for a in asp.aspects])
     out.append(path)
 
-    axes, at, text = section_axes(robot.joints, q_section, robot.joint_limits, robot.joint_periods, 0, "q_section")
+    axes, at, text = joint_section(robot, q_section)
     img, extent = q_section_image(js, np.maximum(js.counts, 0), axes, at, band=-1)
     colours = ["#202020"] + [matplotlib.colors.to_hex(sol_cmap(k)) for k in range(max_count + 1)]
     path = folder / "joint_section.png"
@@ -279,7 +279,7 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
         out.append(path)
 
     # sections
-    axes, at, text = section_axes(robot.pose, w_section, robot.pose_bounds, robot.periods, robot.n - 1, "w_section")
+    axes, at, text = pose_section(robot, w_section)
     for name, labels in (("uniqueness_section", d.uniqueness_domain), ("regions_section", d.region)):
         img, extent = section(ws.tree, np.where(labels >= 0, labels % len(pal), len(pal)), axes, at)
         img = np.where(img < 0, len(pal) + 1, img)
@@ -289,7 +289,7 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
                         f"W section {text}: {name.split('_')[0]}; black: S and S_c" if text else name,
                         path, [])
         out.append(path)
-    axes, at, text = section_axes(robot.joints, q_section, robot.joint_limits, robot.joint_periods, 0, "q_section")
+    axes, at, text = joint_section(robot, q_section)
     # domains in colour, the band around g(S) black, components outside Q (no solution) white
     value = np.array([dom_ids.index(k) if k in dom_ids else len(dom_ids) + 1 for k in range(len(js.counts))])
     img, extent = q_section_image(js, value, axes, at, band=len(dom_ids))
@@ -340,7 +340,7 @@ def cusp_figure(analysis, curve_q: np.ndarray, cusps, file: str | Path) -> Path:
     """The section's joint-space domains, the image of the singular surface as points, and the cusps."""
     robot, js = analysis.robot, analysis.joint_space
     joint_names = [s.name for s in robot.joints]
-    axes, at, text = section_axes(robot.joints, cusps.section, robot.joint_limits, robot.joint_periods, 0)
+    axes, at, text = joint_section(robot, cusps.section, "section")
     img, extent = q_section_image(js, js.counts, axes, at, band=-1)
     fig, ax = plt.subplots(figsize=(6.5, 6))
     ax.imshow(np.where(img < 0, np.nan, img), origin="lower", extent=extent, cmap="Pastel1", aspect="auto",

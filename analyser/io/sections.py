@@ -6,7 +6,7 @@ import math
 
 from ..model.errors import InputError
 
-__all__ = ["section_axes", "check_sections"]
+__all__ = ["section_axes", "pose_section", "joint_section", "check_sections"]
 
 
 def section_axes(symbols, at: dict | None, bounds, periods, default_axis: int, what: str = "section"):
@@ -44,9 +44,19 @@ def section_axes(symbols, at: dict | None, bounds, periods, default_axis: int, w
     return (free[0], free[1]), fixed, label
 
 
+def pose_section(robot, at: dict | None, what: str = "w_section"):
+    """`section_axes` of the pose box, by default at the middle of the last pose axis."""
+    return section_axes(robot.pose, at, robot.pose_bounds, robot.periods, robot.n - 1, what)
+
+
+def joint_section(robot, at: dict | None, what: str = "q_section"):
+    """`section_axes` of the joint box, by default at the middle of the first joint."""
+    return section_axes(robot.joints, at, robot.joint_limits, robot.joint_periods, 0, what)
+
+
 def check_sections(robot, w_section: dict | None, q_section: dict | None,
                    names: tuple[str, str] = ("--w-section", "--q-section")) -> None:
     """Check the figures' section planes of W and Q before the work (the analysis, the drawing);
     ``names`` name them in the messages."""
-    section_axes(robot.pose, w_section, robot.pose_bounds, robot.periods, robot.n - 1, names[0])
-    section_axes(robot.joints, q_section, robot.joint_limits, robot.joint_periods, 0, names[1])
+    pose_section(robot, w_section, names[0])
+    joint_section(robot, q_section, names[1])
