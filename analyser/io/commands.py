@@ -262,8 +262,9 @@ def cmd_analyse(args) -> int:
         if several:
             print(f"=== working {r.mode_name} ===")
         result, saving = _cached_analysis(r, args)
-        problems += _write_analysis(result, out / f"mode_{m}" if several else out, args, saving)
-        results.append((r, result.summary()))   # the summary alone: a mode's trees go before the next's
+        summary = _write_analysis(result, out / f"mode_{m}" if several else out, args, saving)
+        problems += len(summary["problems"])
+        results.append((r, summary))   # the summary alone: a mode's trees go before the next's
         del result, saving
     if several:
         table = modes_table(results)
@@ -299,12 +300,13 @@ def modes_table(results) -> str:
     return "\n".join(lines)
 
 
-def _write_analysis(result, out: Path, args, saving: Future) -> int:
-    """Write one analysis's outputs into ``out``, print its summary; the number of its problems.
+def _write_analysis(result, out: Path, args, saving: Future) -> dict:
+    """Write one analysis's outputs into ``out``, print its summary; returns the summary (summary.json).
     The analysis itself is copied from the cache folder that ``saving`` gives, once written."""
     robot = result.robot
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(out / "summary.json", result.summary())
+    summary = result.summary()
+    atomic_write_json(out / "summary.json", summary)
     text = result.summary_text()
     atomic_write_text(out / "summary.txt", text + "\n")
     print(text)
@@ -336,7 +338,7 @@ def _write_analysis(result, out: Path, args, saving: Future) -> int:
     print(f"written to {out}/ (summary.json, summary.txt, analysis.npz, analysis.json, robot.json, graphs"
           f"{', figures/' if not args.no_figures else ''}{', *.vtu' if args.vtu else ''}"
           f"{', report.html' if args.report else ''})")
-    return len(result.problems())
+    return summary
 
 
 def cmd_sweep(args) -> int:
