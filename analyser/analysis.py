@@ -71,10 +71,11 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | None 
         lo_q, hi_q = np.array(robot.joint_limits, dtype=float).T
         fine = o.q_depth(n)
         lo, hi = ws.tree.bounds(ws.may_meet_singular)
-        remainder = o.band_remainder * (hi_q - lo_q) / (1 << fine)
+        cell = (hi_q - lo_q) / (1 << fine)
+        remainder = o.band_remainder * cell
         pieces = singular_pieces(kin, lo, hi, remainder, mean_value=o.mean_value,
                                  edge_boxes=ws.tree.bounds(ws.boundary) if kin.edges else None,
-                                 progress=log.pieces("joint space"))
+                                 progress=log.pieces("joint space"), overhang=cell)
         band = mark_singular_image(pieces, lo_q, hi_q, fine)
         n_pieces = len(pieces)
         js = build_domains(band, lo_q, hi_q, fine, [p is not None for p in robot.joint_periods])

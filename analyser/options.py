@@ -27,7 +27,8 @@ class Options:
     joint_depth : the fine joint grid's depth, where the band covering g(S) lies (None: depth + 3,
         at most 33 // n).
     band_remainder : the second-order remainder of the affine image of a singular piece, in fine
-        joint cells: the band's thickness beyond the cells g(S) crosses.
+        joint cells: the band's thickness beyond the cells g(S) crosses (across the piece's
+        plate; along it, at most one fine cell).
     characteristic_depth : the depth to which leaves straddling S_c are refined (None: depth).
     min_depth : levels subdivided before any classification.
     mean_value : add the centred interval form where the natural one does not decide.

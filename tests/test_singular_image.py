@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from analyser.sets.raster_c import mark_numpy, separating_axes, start_cells
-from analyser.sets.singular_image import affine_enclosure, mark_singular_image, singular_pieces, zonotope_tests
+from analyser.sets.tree import morton
+from analyser.sets.singular_image import (affine_enclosure, mark_singular_image, singular_pieces, thin_across,
+                                         zonotope_tests)
 
 
 def points_on_s(kin, count, seed):
@@ -71,3 +73,48 @@ def test_compiled_and_numpy_marking_agree(rpr3_fast, rpr3):
     ref = mark_numpy(pieces.z[inside], axes[inside], zrad[inside], a[inside], b[inside], jlo, jhi - jlo, fine, 3)
     assert len(band) > 100
     np.testing.assert_array_equal(band, ref)
+
+
+def test_a_plate_with_its_remainder_along_it_is_thin_across():
+    """A piece's enclosure is thin when it lies close to a plane, whatever its remainder along the
+    plane: a plate spanned by the x and z axes with a remainder of 5 along z is thin (the test
+    joint by joint, r <= target, would cut it on), one with that remainder along y is not."""
+    target = np.array([0.1, 0.1, 0.1])
+    M = np.array([[[1.0, 0.0, 0.0], [0.0, 0.001, 0.0], [0.0, 0.0, 1.0]]])
+    h = np.array([[2.0, 1.0, 2.0]])
+    along = np.array([[0.001, 0.001, 0.5]])
+    across = np.array([[0.001, 0.5, 0.001]])
+    assert thin_across(M, h, along, target)[0]
+    assert not thin_across(M, h, across, target)[0]
+    tilted = np.array([[[1.0, 0.0, 0.0], [0.0, 0.001, 0.3], [0.0, 0.0, 1.0]]])   # leaves the plane by 0.6
+    assert not thin_across(tilted, h, along, target)[0]
+    for n in (2, 4):     # the other sizes: the normal of the generators, by cross product or SVD
+        M = np.eye(n)[None].copy()
+        M[0, 1, 1] = 1e-4
+        r = np.full((1, n), 1e-3)
+        r[0, 0] = 0.5
+        assert thin_across(M, np.ones((1, n)), r, np.full(n, 0.1))[0]
+        r[0, 0], r[0, 1] = 1e-3, 0.5
+        assert not thin_across(M, np.ones((1, n)), r, np.full(n, 0.1))[0]
+
+
+def test_pieces_thin_across_still_cover_g_of_s(rpr3_fast, rpr3):
+    """With an overhang (the analysis's: one fine cell), fewer pieces, and the images of points
+    on S in the leaves they are cut from still lie in the cells they mark."""
+    ws = rpr3_fast.workspace
+    leaves = ws.may_meet_singular[:3000]
+    lo, hi = ws.tree.bounds(leaves)
+    jlo, jhi = np.array(rpr3.robot.joint_limits).T
+    fine = 8
+    cell = (jhi - jlo) / (1 << fine)
+    strict = singular_pieces(rpr3, lo, hi, 0.15 * cell)
+    pieces = singular_pieces(rpr3, lo, hi, 0.15 * cell, overhang=cell)
+    assert len(pieces) < len(strict)
+    band = mark_singular_image(pieces, jlo, jhi, fine)
+    X, q = points_on_s(rpr3, 60_000, seed=5)
+    inside = np.zeros(len(X), dtype=bool)
+    for a, b in zip(lo, hi):
+        inside |= np.all((X >= a) & (X <= b), axis=1)
+    assert inside.sum() > 200
+    cells = np.floor((q[inside] - jlo) / cell).astype(np.int64)
+    assert np.isin(morton(cells, fine), band).all()

@@ -14,6 +14,14 @@ domains, thin ones included. It is built in two steps:
    to first order and r is second order: the image of a piece is a thin plate, not the
    box hull of a fat parallelepiped. Pieces on which det A is certified nonzero (S does not
    cross them) or whose image certainly misses the joint box are dropped.
+
+   "Thin" is what the band needs: the enclosure's half-width across its plate (along the
+   plate's normal) within the remainder, ``r <= target`` joint by joint, or, where an
+   ``overhang`` is given, the half-width across the plate within the target and r within the
+   overhang along it. Near the edge of g's domain (a leg almost stretched) one joint's
+   remainder grows like h^2 / m^3 at reach margin m while the plate lies along that joint:
+   the first test alone cut S there into needles a tenth of a joint cell wide (the 3-PRR's
+   leaves near its legs' edges: hundreds of pieces each).
 2. **Marking.** Every fine cell of the joint grid that meets a piece's enclosure is marked,
    by an exact separating-axis test descending from coarser cells
    (`analyser.sets.raster_c`). Whatever the sampling, every point of g(S) lies in a
@@ -38,7 +46,7 @@ from ..numerics.regularity import SignEnclosure
 from .raster_c import mark_zonotopes, separating_axes
 
 __all__ = ["SingularPieces", "singular_pieces", "cut_again", "mark_singular_image", "zonotope_tests",
-           "affine_enclosure", "wrap_copies"]
+           "affine_enclosure", "wrap_copies", "thin_across"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,18 +128,20 @@ def affine_enclosure(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray):
 
 
 def singular_pieces(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray, target: np.ndarray,
-                    max_splits: int = 40, mean_value: bool = True, edge_boxes=None, progress=None) -> SingularPieces:
+                    max_splits: int = 40, mean_value: bool = True, edge_boxes=None, progress=None,
+                    overhang: np.ndarray | None = None) -> SingularPieces:
     """Cut the pose boxes [lo, hi] (M, n) into pieces of S whose affine enclosure of g has a
-    remainder at most ``target`` (n,) per joint (see the module docstring), and likewise the
+    remainder at most ``target`` (n,) per joint, or is as thin across its plate with a
+    remainder at most ``overhang`` (n,) along it (see the module docstring), and likewise the
     boxes ``edge_boxes`` (lo, hi) that an edge of g's domain may cross into pieces of that edge
     (g on the edge), so that the band covers the image of every surface that bounds a
     joint-space domain inside the joint box. ``progress(what, split, pending, pieces)`` hears
     of each round of splits."""
     say = (lambda what: None) if progress is None else (lambda what: lambda *a: progress(what, *a))
-    parts = [_pieces(kinematics, 0, lo, hi, target, max_splits, mean_value, say("S"))]
+    parts = [_pieces(kinematics, 0, lo, hi, target, max_splits, mean_value, say("S"), overhang)]
     for k in range(len(kinematics.edges) if edge_boxes is not None else 0):
         parts.append(_pieces(kinematics, k + 1, *edge_boxes, target, max_splits, mean_value,
-                             say(f"edge {k + 1} of g's domain")))
+                             say(f"edge {k + 1} of g's domain"), overhang))
     return _concatenate(parts)
 
 
@@ -184,13 +194,47 @@ def _point_value(enclosure, n: int):
     return value
 
 
+def thin_across(M: np.ndarray, h: np.ndarray, r: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Whether each enclosure g(c) + M (P - c) ⊕ [-r, r] (M (P, n, n), half-widths h and
+    remainders r (P, n)) lies within ``target`` (n,) of a plane through g(c): in coordinates
+    scaled by the target, its half-width sum_j |ν . M h_j| + sum_i |ν_i| r_i along a unit
+    normal ν is at most 1, for ν among the normals of its generators taken n - 1 at a time
+    (for n = 3 their cross products; for other n the last left singular vector of M h, the
+    normal of the plate). (P,) bool."""
+    P, n = h.shape
+    if P == 0:
+        return np.zeros(0, dtype=bool)
+    G = M * h[:, None, :] / target[:, None]
+    r = r / target
+    if n == 3:   # the cross products of the generators two at a time, spelled out (np.cross is slow)
+        a = G.transpose(0, 2, 1).copy()          # a[:, j] is generator j
+        normals = [np.stack([a[:, p, 1] * a[:, q, 2] - a[:, p, 2] * a[:, q, 1],
+                             a[:, p, 2] * a[:, q, 0] - a[:, p, 0] * a[:, q, 2],
+                             a[:, p, 0] * a[:, q, 1] - a[:, p, 1] * a[:, q, 0]], axis=1)
+                   for p, q in ((0, 1), (1, 2), (0, 2))]
+    elif n == 2:
+        normals = [np.stack([-G[:, 1, j], G[:, 0, j]], axis=1) for j in range(2)]
+    else:
+        normals = [np.linalg.svd(G)[0][:, :, -1]]
+    best = np.full(P, np.inf)
+    rr = np.abs(r)
+    for v in normals:
+        norm = np.sqrt((v * v).sum(axis=1))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            v = v / norm[:, None]
+            across = np.abs(np.matmul(v[:, None, :], G)[:, 0]).sum(axis=1) + (np.abs(v) * rr).sum(axis=1)
+        best = np.where(norm > 0, np.fmin(best, across), best)
+    return best <= 1.0
+
+
 def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, mean_value,
-            progress=None) -> SingularPieces:
+            progress=None, overhang=None) -> SingularPieces:
     """Pieces of ``surface`` (`_surface`), the zero set of output n of its enclosure (det A, or
     an edge's condition), where the first n outputs (g, or g on the edge) meet the joint box and
     the outputs that say where g is real are not all certainly negative, with affine
-    enclosures by the Jacobian of g on it. A piece whose Jacobian is still unbounded after
-    ``UNBOUNDED_SPLITS`` n splits is taken with its interval box."""
+    enclosures by the Jacobian of g on it, thin as `singular_pieces` says. A piece whose
+    Jacobian is still unbounded after ``UNBOUNDED_SPLITS`` n splits is taken with its interval
+    box."""
     enclose, jac, point, real_from = _surface(kinematics, surface, mean_value)
     robot = kinematics.robot
     n = robot.n
@@ -218,6 +262,9 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
         r = contrib.sum(axis=2)
         finite = np.isfinite(r).all(axis=1) & np.isfinite(M).all(axis=(1, 2))
         done = finite & np.all(r <= target, axis=1)
+        if overhang is not None:
+            along = np.flatnonzero(finite & ~done & np.all(r <= overhang, axis=1))
+            done[along[thin_across(M[along], h[along], r[along], target)]] = True
         # by its plain interval box (a zonotope with axis generators): the rest at max_splits, and
         # early a piece whose Jacobian stays unbounded (g not Lipschitz: the edge of its domain)
         box = ~done if it == max_splits else (~finite if it >= unbounded_splits else np.zeros(len(lo), bool))
