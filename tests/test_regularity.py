@@ -159,3 +159,72 @@ def test_the_sign_enclosure_in_chunks_is_the_same(monkeypatch):
     monkeypatch.setattr(regularity, "CHUNK", 96)
     L2, H2 = enc(lo, hi)
     assert np.array_equal(L, L2) and np.array_equal(H, H2)
+
+
+def test_the_lifted_test_is_sound_and_decides_det_a_at_the_edge_of_gs_domain():
+    """Where a leg is stretched (a radicand of g straddles 0 on the box), g's gradient is
+    unbounded and the mean-value test cannot run; det A(X, q) on the box x [g(box)] decides
+    there (the five-bar: boxes across its legs' edges), and every sign it gives holds at sampled
+    poses where g is real."""
+    from analyser import compile_robot
+
+    robot = load_robot("fivebar")
+    kin = compile_robot(robot)
+    enc = kin.singular_enclosure()
+    assert enc.lifted is not None and kin.enclosure(centred=True).lifted is None
+    n = robot.n
+    rng = np.random.default_rng(7)
+    (x0, x1), (y0, y1) = (robot.pose_box[s] for s in robot.pose)
+    lo = rng.uniform([x0, y0], [x1, y1], (20000, 2))
+    hi = lo + rng.uniform(0.02, 0.2, (20000, 2))
+    L, H = enc(lo, hi, det_b=False)
+    conditions = slice(n + 2, None)
+    edge = np.flatnonzero((L[:, conditions] < 0).any(axis=1) & (H[:, conditions] >= 0).all(axis=1))
+    assert edge.size > 100
+    lo, hi, L, H = lo[edge], hi[edge], L[edge], H[edge]
+    sign = np.where(L[:, n] > 0, 1, np.where(H[:, n] < 0, -1, 0))
+    lifted, enc.lifted = enc.lifted, None
+    try:
+        L0, H0 = enc(lo, hi, det_b=False)
+    finally:
+        enc.lifted = lifted
+    before = np.where(L0[:, n] > 0, 1, np.where(H0[:, n] < 0, -1, 0))
+    assert np.all((before == 0) | (before == sign))
+    assert np.sum((sign != 0) & (before == 0)) > 0.05 * edge.size
+    decided = np.flatnonzero(sign != 0)
+    X = lo[decided, None, :] + rng.random((decided.size, 40, n)) * (hi - lo)[decided, None, :]
+    X = X.reshape(-1, n)
+    owner = np.repeat(decided, 40)
+    q = kin.g(X)
+    real = np.isfinite(q).all(axis=1)
+    assert real.mean() > 0.3
+    det = kin.det_A(q[real], X[real])
+    assert np.all(np.sign(det) == sign[owner[real]])
+
+
+def test_the_compiled_mean_value_test_gives_the_numpy_signs():
+    from analyser.numerics import regularity_c
+
+    rng = np.random.default_rng(11)
+    for n, k in [(1, 1), (2, 2), (3, 3), (3, 6), (4, 4)]:
+        N = 3000
+
+        def interval(shape, width):
+            a = rng.normal(size=shape)
+            return a, a + rng.random(shape) * width
+
+        centre, entries, gradients = interval((N, n, n), 0.01), interval((N, n, n), 0.3), interval((N, n, n, k), 0.5)
+        entries[0][::97] = -np.inf
+        gradients[1][::89] = np.nan
+        lo = rng.normal(size=(N, k))
+        hi = lo + rng.random((N, k)) * 0.2
+        compiled = regularity_c.mean_value_sign_c(centre, entries, gradients, lo, hi)
+        if compiled is None:
+            pytest.skip("no C compiler")
+        saved, regularity_c._LIB[0] = regularity_c._LIB[0], None
+        try:
+            plain = mean_value_sign(centre, entries, gradients, lo, hi)
+        finally:
+            regularity_c._LIB[0] = saved
+        assert np.array_equal(compiled, plain)
+        assert 0.1 * N < np.sum(plain != 0) < N

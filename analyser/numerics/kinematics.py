@@ -423,6 +423,12 @@ class Kinematics:
             self.__dict__[name] = pose_boxes.enclosure(self, centred)
         return self.__dict__[name]
 
+    def singular_enclosure(self) -> IntervalFunction:
+        """`enclosure(centred=True)` as the pieces of S use it (`analyser.numerics.pose_boxes.singular_enclosure`)."""
+        if "_singular_enclosure" not in self.__dict__:
+            self.__dict__["_singular_enclosure"] = pose_boxes.singular_enclosure(self)
+        return self.__dict__["_singular_enclosure"]
+
     def g_jacobian_enclosure(self) -> IntervalFunction:
         """Sound enclosures over pose boxes of dg/dX (n^2 outputs, row-major), natural interval form."""
         if "_g_jacobian" not in self.__dict__:

@@ -6,7 +6,9 @@ this module builds, once per robot, the interval functions over boxes of the pos
 - `enclosure(kin, centred)`: (g_1..g_n, det A, det B, conditions) on q = g(X). The signs of
   det A and det B come from the symbolic determinant where the entries of A and B are small
   (`sign_test`), else from the regularity of the interval matrices
-  (`analyser.numerics.regularity`). The conditions (`conditions`) are >= 0 exactly where g
+  (`analyser.numerics.regularity`).
+- `singular_enclosure(kin)`: the same, for the pieces of S, with det A's sign also from A as a
+  function of (X, q) where g has edges (its mean-value form is bounded where g's is not). The conditions (`conditions`) are >= 0 exactly where g
   is real: a box where one is certainly negative lies outside W.
 - `g_jacobian_enclosure(kin)`: dg/dX, for the affine enclosures of images of boxes.
 - `domain_edges(kin)`: each edge {c = 0} of g's domain that is a square root's radicand, with
@@ -21,8 +23,8 @@ from .enclosure import IntervalFunction
 from .expression_facts import domain_conditions
 from .regularity import SignEnclosure
 
-__all__ = ["DETERMINANT_OPS", "conditions", "domain_edges", "enclosure", "sign_test", "g_jacobian_enclosure",
-           "DomainEdge"]
+__all__ = ["DETERMINANT_OPS", "conditions", "domain_edges", "enclosure", "singular_enclosure", "sign_test",
+           "g_jacobian_enclosure", "DomainEdge"]
 
 DETERMINANT_OPS = 120   # operations in the entries of A and B up to which the symbolic determinant is formed
 
@@ -72,6 +74,21 @@ def enclosure(kin, centred: bool):
     exprs = [*g, *sym.A, *sym.B, *kin.conditions]
     entries = IntervalFunction(exprs, kin.robot.pose, mean_value=centred, key=f"{kin.key}-entries-{int(centred)}")
     return SignEnclosure(entries, kin.robot.n, len(kin.conditions))
+
+
+def singular_enclosure(kin):
+    """What the pieces of S are cut with: `enclosure(kin, True)`, and where its signs come from
+    the interval matrices and g has edges, det A's sign also from A as a function of (X, q)
+    where the others leave it undecided (`SignEnclosure`'s ``lifted``)."""
+    enclose = kin.enclosure(centred=True)
+    if not isinstance(enclose, SignEnclosure) or not kin.conditions:
+        return enclose
+    robot = kin.robot
+    A = sp.Matrix(robot.equations).jacobian(robot.pose)     # of (X, q): q not replaced by g(X)
+    lifted = IntervalFunction(list(A), (*robot.pose, *robot.joints), mean_value=True, key=f"{kin.key}-lifted-A")
+    if not all(lifted.centred):
+        return enclose
+    return SignEnclosure(enclose.entries, robot.n, len(kin.conditions), lifted)
 
 
 def g_jacobian_enclosure(kin) -> IntervalFunction:

@@ -28,6 +28,16 @@ enclosures are finite), and it shrinks quadratically with the box, where the reg
 shrinks linearly: on the 3-RPS's pose boxes at depth 5 it decides 86 % where the other
 decides 0.2 % (sampling: 92 % have one sign).
 
+At an edge of g's domain (a leg stretched: a square root's radicand at 0) g's gradient is
+unbounded, and so are those of A's entries on q = g(X): only the regularity test is left
+there, and it decides little (on the 3-PRR's pieces along W's boundary, det A was left
+undecided on 80 % of the pieces where it keeps one sign, sampled). A as a function of (X, q)
+is smooth there, and for X in a box P with g real, (X, g(X)) lies in the box P x [g(P)]
+(the enclosure of g over P's real part), where the mean-value test applies to det A(X, q)
+with the 2n-dimensional box's centre; its sign there holds on P. That lifted test loses the
+correlation of q with X to first order (tighter elsewhere is the test above), so it is run
+only where the others leave det A undecided (`SignEnclosure`'s ``lifted``).
+
 The symbolic determinant of a robot with nested square roots or inverse trigonometric IKMs
 (a 3-RRR: 150,000 operations) is never formed; the entries of A and B are, n^2 small
 expressions each.
@@ -38,6 +48,7 @@ from __future__ import annotations
 import numpy as np
 
 from .interval import _add, _down, _mul, _up
+from .regularity_c import mean_value_sign_c
 
 __all__ = ["regular_sign", "mean_value_sign", "interval_cofactors", "SignEnclosure"]
 
@@ -114,7 +125,12 @@ def mean_value_sign(centre: tuple, entries: tuple, gradients: tuple, lo: np.ndar
     centre : (lo, hi) (N, n, n), the entries at the boxes' centres (lo + hi) / 2;
     entries : (lo, hi) (N, n, n), their enclosures over the boxes;
     gradients : (lo, hi) (N, n, n, k), d M_ij / d X_l over the boxes.
+
+    Compiled (`analyser.numerics.regularity_c`, the same signs) where a compiler is found.
     """
+    compiled = mean_value_sign_c(centre, entries, gradients, lo, hi)
+    if compiled is not None:
+        return compiled
     c = (lo + hi) / 2
     offset = (_down(lo - c), _up(hi - c))          # X - c, as the centred form takes it
     with np.errstate(invalid="ignore", over="ignore"):
@@ -140,8 +156,8 @@ class SignEnclosure:
     certified sign s gives the bounds (s * tiny, s * inf), an undecided one (-inf, inf). Only the
     signs are meaningful, which is all that the workspace and the pieces of S use."""
 
-    def __init__(self, entries, n: int, n_conditions: int):
-        self.entries, self.n, self.m = entries, n, n_conditions
+    def __init__(self, entries, n: int, n_conditions: int, lifted=None):
+        self.entries, self.n, self.m, self.lifted = entries, n, n_conditions, lifted
         self.backend = entries.backend
         k = n * n
         row = np.cumsum(entries.centred) - 1          # output index -> row among the centred outputs
@@ -183,6 +199,9 @@ class SignEnclosure:
                                           (L[todo, o:o + k].reshape(shape), H[todo, o:o + k].reshape(shape)),
                                           (gL[todo][:, rows].reshape(*shape, n), gH[todo][:, rows].reshape(*shape, n)),
                                           lo[todo], hi[todo])
+            if o == n and self.lifted is not None:
+                todo = np.flatnonzero((s == 0) & ~real) if derivatives else np.flatnonzero(s == 0)
+                s[todo] = self._lifted_sign(lo[todo], hi[todo], L[todo, :n], H[todo, :n])
             signs.append(s)
         tiny = np.finfo(float).tiny
         out_lo = np.empty((len(L), n + 2 + m))
@@ -193,3 +212,20 @@ class SignEnclosure:
             out_hi[:, col] = np.where(s < 0, -tiny, np.inf)
         out_lo[:, n + 2:], out_hi[:, n + 2:] = L[:, n + 2 * k:], H[:, n + 2 * k:]
         return out_lo, out_hi
+
+    def _lifted_sign(self, lo, hi, q_lo, q_hi) -> np.ndarray:
+        """The sign of det A(X, q) over the boxes [lo, hi] x [q_lo, q_hi] by the mean-value test
+        with A's entries as functions of (X, q) (module docstring); 0 where it does not decide
+        or g's enclosure is not finite."""
+        n = self.n
+        out = np.zeros(len(lo), dtype=np.int8)
+        blo, bhi = np.concatenate([lo, q_lo], axis=1), np.concatenate([hi, q_hi], axis=1)
+        rows = np.flatnonzero(np.isfinite(blo).all(axis=1) & np.isfinite(bhi).all(axis=1) & (blo <= bhi).all(axis=1))
+        if len(rows) == 0:
+            return out
+        blo, bhi = blo[rows], bhi[rows]
+        aL, aH, cL, cH, gL, gH = self.lifted.derivatives(blo, bhi)
+        shape = (len(rows), n, n)
+        out[rows] = mean_value_sign((cL.reshape(shape), cH.reshape(shape)), (aL.reshape(shape), aH.reshape(shape)),
+                                    (gL.reshape(*shape, 2 * n), gH.reshape(*shape, 2 * n)), blo, bhi)
+        return out
