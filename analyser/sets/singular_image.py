@@ -262,8 +262,8 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
         r = contrib.sum(axis=2)
         finite = np.isfinite(r).all(axis=1) & np.isfinite(M).all(axis=(1, 2))
         done = finite & np.all(r <= target, axis=1)
-        if overhang is not None:
-            along = np.flatnonzero(finite & ~done & np.all(r <= overhang, axis=1))
+        if overhang is not None:   # (across a plane, at least min_i r_i / target_i: one joint within its target)
+            along = np.flatnonzero(finite & ~done & np.all(r <= overhang, axis=1) & np.any(r <= target, axis=1))
             done[along[thin_across(M[along], h[along], r[along], target)]] = True
         # by its plain interval box (a zonotope with axis generators): the rest at max_splits, and
         # early a piece whose Jacobian stays unbounded (g not Lipschitz: the edge of its domain)
