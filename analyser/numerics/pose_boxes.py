@@ -6,10 +6,10 @@ this module builds, once per robot, the interval functions over boxes of the pos
 - `enclosure(kin, centred)`: (g_1..g_n, det A, det B, conditions) on q = g(X). The signs of
   det A and det B come from the symbolic determinant where the entries of A and B are small
   (`sign_test`), else from the regularity of the interval matrices
-  (`analyser.numerics.regularity`).
-- `singular_enclosure(kin)`: the same, for the pieces of S, with det A's sign also from A as a
-  function of (X, q) where g has edges (its mean-value form is bounded where g's is not). The conditions (`conditions`) are >= 0 exactly where g
+  (`analyser.numerics.regularity`). The conditions (`conditions`) are >= 0 exactly where g
   is real: a box where one is certainly negative lies outside W.
+- `singular_enclosure(kin)`: the same, for the pieces of S, with det A's sign also from A as a
+  function of (X, q) where g has edges (its mean-value form is bounded where g's is not).
 - `g_jacobian_enclosure(kin)`: dg/dX, for the affine enclosures of images of boxes.
 - `domain_edges(kin)`: each edge {c = 0} of g's domain that is a square root's radicand, with
   g on it, whose image bounds Q inside the joint box.

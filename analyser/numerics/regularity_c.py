@@ -11,7 +11,7 @@ import ctypes
 
 import numpy as np
 
-from .ccompile import OPTIMISE, compile_c, threads
+from .ccompile import compile_c, threads
 from .interval_c import RUNTIME
 
 __all__ = ["mean_value_sign_c"]

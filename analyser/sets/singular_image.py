@@ -199,8 +199,8 @@ def thin_across(M: np.ndarray, h: np.ndarray, r: np.ndarray, target: np.ndarray)
     remainders r (P, n)) lies within ``target`` (n,) of a plane through g(c): in coordinates
     scaled by the target, its half-width sum_j |ν . M h_j| + sum_i |ν_i| r_i along a unit
     normal ν is at most 1, for ν among the normals of its generators taken n - 1 at a time
-    (for n = 3 their cross products; for other n the last left singular vector of M h, the
-    normal of the plate). (P,) bool."""
+    (n = 3: the cross products of two; n = 2: the perpendicular of each; otherwise the last left
+    singular vector of M h, the plate's normal). (P,) bool."""
     P, n = h.shape
     if P == 0:
         return np.zeros(0, dtype=bool)
