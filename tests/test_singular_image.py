@@ -86,9 +86,9 @@ def test_a_plate_with_its_remainder_along_it_is_thin_across():
     across = np.array([[0.001, 0.5, 0.001]])
     assert thin_across(M, h, along, target)[0]
     assert not thin_across(M, h, across, target)[0]
-    tilted = np.array([[[1.0, 0.0, 0.0], [0.0, 0.001, 0.3], [0.0, 0.0, 1.0]]])   # leaves the plane by 0.6
+    tilted = np.array([[[1.0, 0.0, 0.0], [0.0, 0.001, 0.3], [0.0, 0.0, 1.0]]])   # its plane turned: r_z across it
     assert not thin_across(tilted, h, along, target)[0]
-    for n in (2, 4):     # the other sizes: the normal of the generators, by cross product or SVD
+    for n in (2, 4):     # the other sizes: the normal of the generators, by perpendiculars or SVD
         M = np.eye(n)[None].copy()
         M[0, 1, 1] = 1e-4
         r = np.full((1, n), 1e-3)
@@ -99,8 +99,9 @@ def test_a_plate_with_its_remainder_along_it_is_thin_across():
 
 
 def test_pieces_thin_across_still_cover_g_of_s(rpr3_fast, rpr3):
-    """With an overhang (the analysis's: one fine cell), fewer pieces, and the images of points
-    on S in the leaves they are cut from still lie in the cells they mark."""
+    """With an overhang (the analysis's: one fine cell), fewer pieces, a band about as thin (a
+    piece taken whenever its remainder is within the overhang would mark far more cells), and
+    the images of points on S in the leaves they are cut from still lie in the cells they mark."""
     ws = rpr3_fast.workspace
     leaves = ws.may_meet_singular[:3000]
     lo, hi = ws.tree.bounds(leaves)
@@ -111,6 +112,7 @@ def test_pieces_thin_across_still_cover_g_of_s(rpr3_fast, rpr3):
     pieces = singular_pieces(rpr3, lo, hi, 0.15 * cell, overhang=cell)
     assert len(pieces) < len(strict)
     band = mark_singular_image(pieces, jlo, jhi, fine)
+    assert len(band) < 1.15 * len(mark_singular_image(strict, jlo, jhi, fine))   # as thin, across (+9 %)
     X, q = points_on_s(rpr3, 60_000, seed=5)
     inside = np.zeros(len(X), dtype=bool)
     for a, b in zip(lo, hi):

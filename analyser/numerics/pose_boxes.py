@@ -21,7 +21,7 @@ import sympy as sp
 
 from .enclosure import IntervalFunction
 from .expression_facts import domain_conditions
-from .regularity import SignEnclosure
+from .regularity import MEAN_VALUE_MAX_N, SignEnclosure
 
 __all__ = ["DETERMINANT_OPS", "conditions", "domain_edges", "enclosure", "singular_enclosure", "sign_test",
            "g_jacobian_enclosure", "DomainEdge"]
@@ -79,9 +79,10 @@ def enclosure(kin, centred: bool):
 def singular_enclosure(kin):
     """What the pieces of S are cut with: `enclosure(kin, True)`, and where its signs come from
     the interval matrices and g has edges, det A's sign also from A as a function of (X, q)
-    where the others leave it undecided (`SignEnclosure`'s ``lifted``)."""
+    where the others leave it undecided on a box that g is not real on throughout (a radicand
+    straddles 0: `SignEnclosure`'s ``lifted``)."""
     enclose = kin.enclosure(centred=True)
-    if not isinstance(enclose, SignEnclosure) or not kin.conditions:
+    if not isinstance(enclose, SignEnclosure) or not kin.conditions or kin.robot.n > MEAN_VALUE_MAX_N:
         return enclose
     robot = kin.robot
     A = sp.Matrix(robot.equations).jacobian(robot.pose)     # of (X, q): q not replaced by g(X)

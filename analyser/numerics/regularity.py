@@ -36,7 +36,8 @@ is smooth there, and for X in a box P with g real, (X, g(X)) lies in the box P x
 (the enclosure of g over P's real part), where the mean-value test applies to det A(X, q)
 with the 2n-dimensional box's centre; its sign there holds on P. That lifted test loses the
 correlation of q with X to first order (tighter elsewhere is the test above), so it is run
-only where the others leave det A undecided (`SignEnclosure`'s ``lifted``).
+only where the others leave det A undecided on a box that g is not real on throughout (a
+radicand straddles 0: `SignEnclosure`'s ``lifted``).
 
 The symbolic determinant of a robot with nested square roots or inverse trigonometric IKMs
 (a 3-RRR: 150,000 operations) is never formed; the entries of A and B are, n^2 small
@@ -154,7 +155,11 @@ class SignEnclosure:
     entries of A and B by `regular_sign`, and where it does not decide, by `mean_value_sign`
     (on boxes where g is real throughout and the matrix's entries have the centred form): a
     certified sign s gives the bounds (s * tiny, s * inf), an undecided one (-inf, inf). Only the
-    signs are meaningful, which is all that the workspace and the pieces of S use."""
+    signs are meaningful, which is all that the workspace and the pieces of S use.
+
+    ``lifted``: A's entries as an `IntervalFunction` of (X, q) with the centred form: det A's
+    sign also by the lifted test (module docstring) where the others leave it undecided and g
+    is not real on the whole box (`analyser.numerics.pose_boxes.singular_enclosure`)."""
 
     def __init__(self, entries, n: int, n_conditions: int, lifted=None):
         self.entries, self.n, self.m, self.lifted = entries, n, n_conditions, lifted

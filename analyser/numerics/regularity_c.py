@@ -17,7 +17,7 @@ from .interval_c import RUNTIME
 __all__ = ["mean_value_sign_c"]
 
 SOURCE = RUNTIME + r"""
-#define NMAX 4
+#define MAXN 4
 static inline I I_neg(I a) { return iv(-a.h, -a.l); }
 
 /* det of the m x m minor of M (n x n, row-major) on rows r[0..m-1] and columns c[0..m-1]: Laplace
@@ -26,7 +26,7 @@ static I minor_det(const I* M, int n, const int* r, const int* c, int m) {
   if (m == 0) return iv(1.0, 1.0);
   if (m == 1) return M[r[0] * n + c[0]];
   I out = iv(0.0, 0.0);
-  int cc[NMAX];
+  int cc[MAXN];
   for (int j = 0; j < m; ++j) {
     int t = 0;
     for (int b = 0; b < m; ++b) if (b != j) cc[t++] = c[b];
@@ -40,7 +40,7 @@ static I minor_det(const I* M, int n, const int* r, const int* c, int m) {
 
 /* the cofactor (i, j) of M, as regularity.interval_cofactors */
 static I cofactor(const I* M, int n, int i, int j) {
-  int r[NMAX], c[NMAX], t = 0, u = 0;
+  int r[MAXN], c[MAXN], t = 0, u = 0;
   for (int a = 0; a < n; ++a) if (a != i) r[t++] = a;
   for (int b = 0; b < n; ++b) if (b != j) c[u++] = b;
   I d = minor_det(M, n, r, c, n - 1);
@@ -53,8 +53,8 @@ int mean_value_sign(int n, int k, long long N, const double* cl, const double* c
   long long p;
   #pragma omp parallel for num_threads(nthreads) schedule(static)
   for (p = 0; p < N; ++p) {
-    I C[NMAX * NMAX], E[NMAX * NMAX], cof[NMAX * NMAX];
-    int all[NMAX];
+    I C[MAXN * MAXN], E[MAXN * MAXN], cof[MAXN * MAXN];
+    int all[MAXN];
     for (int a = 0; a < n * n; ++a) {
       C[a] = iv(cl[p * n * n + a], ch[p * n * n + a]);
       E[a] = iv(el[p * n * n + a], eh[p * n * n + a]);
@@ -103,8 +103,9 @@ def mean_value_sign_c(centre: tuple, entries: tuple, gradients: tuple, lo: np.nd
         return None
     N, n, _ = centre[0].shape
     k = lo.shape[1]
-    if n > 4:
-        return None
+    if n > 4 or any(a.shape != (N, n, n) for a in (*centre, *entries)) \
+            or any(a.shape != (N, n, n, k) for a in gradients) or hi.shape != (N, k):
+        return None   # the numpy version (which says what is wrong with the shapes)
     arrays = [np.ascontiguousarray(a, dtype=float) for a in (*centre, *entries, *gradients, lo, hi)]
     out = np.zeros(N, dtype=np.int8)
     if N:

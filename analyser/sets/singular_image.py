@@ -200,7 +200,7 @@ def thin_across(M: np.ndarray, h: np.ndarray, r: np.ndarray, target: np.ndarray)
     scaled by the target, its half-width sum_j |ν . M h_j| + sum_i |ν_i| r_i along a unit
     normal ν is at most 1, for ν among the normals of its generators taken n - 1 at a time
     (n = 3: the cross products of two; n = 2: the perpendicular of each; otherwise the last left
-    singular vector of M h, the plate's normal). (P,) bool."""
+    singular vector of the scaled generators, the plate's normal). (P,) bool."""
     P, n = h.shape
     if P == 0:
         return np.zeros(0, dtype=bool)
