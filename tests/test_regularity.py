@@ -170,7 +170,7 @@ def test_the_lifted_test_is_sound_and_decides_det_a_at_the_edge_of_gs_domain():
 
     robot = load_robot("fivebar")
     kin = compile_robot(robot)
-    enc = kin.singular_enclosure()
+    enc = kin.singular_enclosure
     assert enc.lifted is not None and kin.enclosure(centred=True).lifted is None
     n = robot.n
     rng = np.random.default_rng(7)
@@ -221,10 +221,8 @@ def test_the_compiled_mean_value_test_gives_the_numpy_signs():
         compiled = regularity_c.mean_value_sign_c(centre, entries, gradients, lo, hi)
         if compiled is None:
             pytest.skip("no C compiler")
-        saved, regularity_c._LIB[0] = regularity_c._LIB[0], None
-        try:
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(regularity_c, "_library", lambda: None)
             plain = mean_value_sign(centre, entries, gradients, lo, hi)
-        finally:
-            regularity_c._LIB[0] = saved
         assert np.array_equal(compiled, plain)
         assert 0.1 * N < np.sum(plain != 0) < N

@@ -414,6 +414,7 @@ class Kinematics:
     conditions = cached_property(pose_boxes.conditions)
     edges = cached_property(pose_boxes.domain_edges)
     sign_test = cached_property(pose_boxes.sign_test)
+    singular_enclosure = cached_property(pose_boxes.singular_enclosure)   # what the pieces of S are cut with
 
     def enclosure(self, centred: bool) -> IntervalFunction:
         """Sound enclosures over pose boxes of (g_1..g_n, det A, det B, conditions), with q = g(X)
@@ -422,12 +423,6 @@ class Kinematics:
         if name not in self.__dict__:
             self.__dict__[name] = pose_boxes.enclosure(self, centred)
         return self.__dict__[name]
-
-    def singular_enclosure(self) -> IntervalFunction:
-        """`enclosure(centred=True)` as the pieces of S use it (`analyser.numerics.pose_boxes.singular_enclosure`)."""
-        if "_singular_enclosure" not in self.__dict__:
-            self.__dict__["_singular_enclosure"] = pose_boxes.singular_enclosure(self)
-        return self.__dict__["_singular_enclosure"]
 
     def g_jacobian_enclosure(self) -> IntervalFunction:
         """Sound enclosures over pose boxes of dg/dX (n^2 outputs, row-major), natural interval form."""

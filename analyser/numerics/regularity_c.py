@@ -8,6 +8,7 @@ give the same signs bit for bit; the numpy version is the fallback where no comp
 from __future__ import annotations
 
 import ctypes
+from functools import lru_cache
 
 import numpy as np
 
@@ -81,6 +82,7 @@ int mean_value_sign(int n, int k, long long N, const double* cl, const double* c
 """
 
 
+@lru_cache(maxsize=1)
 def _library():
     lib = compile_c(SOURCE, "regularity")
     if lib is None:
@@ -91,14 +93,9 @@ def _library():
     return lib
 
 
-_LIB = []
-
-
 def mean_value_sign_c(centre: tuple, entries: tuple, gradients: tuple, lo: np.ndarray, hi: np.ndarray):
     """`mean_value_sign` compiled (same arguments, same signs), or None without a compiler."""
-    if not _LIB:
-        _LIB.append(_library())
-    lib = _LIB[0]
+    lib = _library()
     if lib is None:
         return None
     N, n, _ = centre[0].shape

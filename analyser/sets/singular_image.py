@@ -177,7 +177,7 @@ def _surface(kinematics: Kinematics, surface: int, mean_value: bool):
     output that says where g is real."""
     n = kinematics.robot.n
     if surface == 0:
-        enclose = kinematics.singular_enclosure() if mean_value else kinematics.enclosure(centred=False)
+        enclose = kinematics.singular_enclosure if mean_value else kinematics.enclosure(centred=False)
         if isinstance(enclose, SignEnclosure):   # det A's sign alone: det B's tests skipped
             enclose = functools.partial(enclose, det_b=False)
         return enclose, kinematics.g_jacobian_enclosure(), kinematics.g, n + 2
