@@ -5,10 +5,13 @@ numpy one mark the same cells."""
 import numpy as np
 import pytest
 
+from analyser.model.loader import load_robot
+from analyser.numerics.kinematics import compile_robot
+from analyser.sets.workspace import build_workspace
 from analyser.sets.raster_c import mark_numpy, separating_axes, start_cells
 from analyser.sets.tree import morton
-from analyser.sets.singular_image import (affine_enclosure, mark_singular_image, singular_pieces, thin_across,
-                                         zonotope_tests)
+from analyser.sets.singular_image import (affine_enclosure, cut_images, mark_singular_image, singular_pieces,
+                                         thin_across, zonotope_tests)
 
 
 def points_on_s(kin, count, seed):
@@ -120,3 +123,55 @@ def test_pieces_thin_across_still_cover_g_of_s(rpr3_fast, rpr3):
     assert inside.sum() > 200
     cells = np.floor((q[inside] - jlo) / cell).astype(np.int64)
     assert np.isin(morton(cells, fine), band).all()
+
+
+def test_boxed_pieces_images_are_cut_soundly_near_the_edges():
+    """Where a leg is almost stretched (a radicand of the 3-PRR's g straddles 0 on a piece), a
+    piece is taken by its interval box, whose image is a needle along that leg's joint; the
+    pieces keep the parts of it where det A(X, q) may vanish (`cut_images`). Points of S in such
+    pieces (found by bisecting det A(X, g(X)) between sampled poses of opposite signs) map into
+    the parts kept for their piece, which are a fraction of the needle."""
+    kin = compile_robot(load_robot("prr3").in_mode(2))
+    n = kin.robot.n
+
+    def det_a(X):   # det A(X, g(X)), NaN where g is not real
+        q = kin.g(X)
+        real = np.isfinite(q).all(axis=1)
+        out = np.full(len(X), np.nan)
+        out[real] = kin.det_A(q[real], X[real])
+        return out
+
+    ws = build_workspace(kin, 5, 2, True, singular_depth=7)
+    lo, hi = ws.tree.bounds(ws.may_meet_singular)
+    jlo, jhi = np.array(kin.robot.joint_limits).T
+    cell = (jhi - jlo) / 2 ** 8
+    pieces = singular_pieces(kin, lo, hi, 0.15 * cell, overhang=cell)
+    boxed = np.flatnonzero(~pieces.G.any(axis=(1, 2)))
+    boxes, of = np.unique(np.hstack([pieces.lo[boxed], pieces.hi[boxed]]), axis=0, return_inverse=True)
+    of = of.ravel()
+    q_lo, q_hi = pieces.z[boxed] - pieces.r[boxed], pieces.z[boxed] + pieces.r[boxed]
+    assert len(boxes) > 300
+    L, H = kin.singular_enclosure(boxes[:, :n], boxes[:, n:], det_b=False)
+    cells = lambda a, b: np.prod((b - a) / cell + 1, axis=1)   # about the fine cells a box meets
+    needles = cells(np.maximum(L[:, :n], jlo), np.minimum(H[:, :n], jhi))
+    assert np.bincount(of, weights=cells(q_lo, q_hi)).sum() < 0.7 * needles.sum()   # 0.52: half dropped
+    rng = np.random.default_rng(3)
+    checked = 0
+    for k in rng.permutation(len(boxes))[:300]:
+        P = rng.uniform(boxes[k, :n], boxes[k, n:], size=(400, n))
+        d = det_a(P)
+        pos, neg = P[d > 0], P[d < 0]
+        m = min(len(pos), len(neg))
+        a, b = pos[:m], neg[:m]
+        for _ in range(45):   # bisection of det A(X, g(X)) along each segment
+            mid = (a + b) / 2
+            dm = det_a(mid)
+            ok = np.isfinite(dm)
+            a, b, dm = np.where((dm > 0)[:, None], mid, a)[ok], np.where((dm < 0)[:, None], mid, b)[ok], dm[ok]
+        q = kin.g((a + b) / 2)
+        q = q[np.isfinite(q).all(axis=1) & np.all((q >= jlo) & (q <= jhi), axis=1)]
+        mine = np.flatnonzero(of == k)
+        inside = ((q[:, None, :] >= q_lo[mine][None] - 1e-9) & (q[:, None, :] <= q_hi[mine][None] + 1e-9)).all(axis=2)
+        assert inside.any(axis=1).all(), f"a point of S in piece {k} maps outside the parts kept for it"
+        checked += len(q)
+    assert checked > 1000

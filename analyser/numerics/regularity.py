@@ -206,7 +206,7 @@ class SignEnclosure:
                                           lo[todo], hi[todo])
             if o == n and self.lifted is not None:
                 todo = np.flatnonzero((s == 0) & ~real) if derivatives else np.flatnonzero(s == 0)
-                s[todo] = self._lifted_sign(lo[todo], hi[todo], L[todo, :n], H[todo, :n])
+                s[todo] = self.lifted_sign(lo[todo], hi[todo], L[todo, :n], H[todo, :n])
             signs.append(s)
         tiny = np.finfo(float).tiny
         out_lo = np.empty((len(L), n + 2 + m))
@@ -218,7 +218,7 @@ class SignEnclosure:
         out_lo[:, n + 2:], out_hi[:, n + 2:] = L[:, n + 2 * k:], H[:, n + 2 * k:]
         return out_lo, out_hi
 
-    def _lifted_sign(self, lo, hi, q_lo, q_hi) -> np.ndarray:
+    def lifted_sign(self, lo, hi, q_lo, q_hi) -> np.ndarray:
         """The sign of det A(X, q) over the boxes [lo, hi] x [q_lo, q_hi] by the mean-value test
         with A's entries as functions of (X, q) (module docstring); 0 where it does not decide
         or g's enclosure is not finite."""

@@ -31,7 +31,11 @@ A periodic joint's values are taken modulo its period: each enclosure is moved i
 window, with a copy one period over where it crosses the window's edge (`wrap_copies`).
 
 A piece whose Jacobian cannot be bounded (g not differentiable there, e.g. a square root
-at zero) is enclosed by its plain interval box once it reaches ``max_splits``: still sound.
+at zero: a leg almost stretched) is enclosed by its plain interval box after a few splits:
+still sound. Its image box is a needle along that leg's joint, and S crosses a short stretch
+of it: where det A has a test of its own as a function of (X, q) (`SignEnclosure.lifted_sign`),
+the box is cut along the joints and the parts where det A(X, q) keeps its sign are dropped
+(`cut_images`).
 """
 
 from __future__ import annotations
@@ -46,7 +50,7 @@ from ..numerics.regularity import SignEnclosure
 from .raster_c import mark_zonotopes, separating_axes
 
 __all__ = ["SingularPieces", "singular_pieces", "cut_again", "mark_singular_image", "zonotope_tests",
-           "affine_enclosure", "wrap_copies", "thin_across"]
+           "affine_enclosure", "wrap_copies", "thin_across", "cut_images"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,6 +78,12 @@ class SingularPieces:
 
 
 UNBOUNDED_SPLITS = 3  # per axis: where g is not Lipschitz, cutting more thins the band little
+# where the lifted det A test cuts the boxed pieces' images (`cut_images`): 2 per axis. On the
+# 3-PRR's mode 2 (40,000 leaves of S): 389,000 evaluations instead of 900,000, and a band of
+# 883,000 cells instead of 906,000 (1,003,000 at 2 without the cut)
+UNBOUNDED_SPLITS_CUT = 2
+IMAGE_CELLS = 2.0     # a boxed piece's image is cut until at most this many fine cells wide per joint
+IMAGE_ROUNDS = 5      # halvings of a boxed piece's image at most: 32 parts
 
 
 def wrap_copies(kinematics: Kinematics, z: np.ndarray, G: np.ndarray, r: np.ndarray):
@@ -174,15 +184,18 @@ def _concatenate(parts: list[SingularPieces], n: int | None = None) -> SingularP
 def _surface(kinematics: Kinematics, surface: int, mean_value: bool):
     """What `_pieces` cuts for a surface (0: S, k + 1: the edge k of g's domain): the enclosure
     whose output n vanishes on it, the Jacobian of g on it, g's value at points, and the first
-    output that says where g is real."""
+    output that says where g is real, and det A(X, q)'s sign test over pose boxes times joint
+    boxes where there is one (`cut_images`), else None."""
     n = kinematics.robot.n
     if surface == 0:
         enclose = kinematics.singular_enclosure if mean_value else kinematics.enclosure(centred=False)
+        lifted = None
         if isinstance(enclose, SignEnclosure):   # det A's sign alone: det B's tests skipped
+            lifted = enclose.lifted_sign if enclose.lifted is not None else None
             enclose = functools.partial(enclose, det_b=False)
-        return enclose, kinematics.g_jacobian_enclosure(), kinematics.g, n + 2
+        return enclose, kinematics.g_jacobian_enclosure(), kinematics.g, n + 2, lifted
     edge = kinematics.edges[surface - 1]
-    return edge.enclosure, edge.jacobian, _point_value(edge.enclosure, n), n + 1
+    return edge.enclosure, edge.jacobian, _point_value(edge.enclosure, n), n + 1, None
 
 
 def _point_value(enclosure, n: int):
@@ -234,11 +247,13 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
     the outputs that say where g is real are not all certainly negative, with affine
     enclosures by the Jacobian of g on it, thin as `singular_pieces` says. A piece whose
     Jacobian is still unbounded after ``UNBOUNDED_SPLITS`` n splits is taken with its interval
-    box."""
-    enclose, jac, point, real_from = _surface(kinematics, surface, mean_value)
+    box; where det A(X, q) has a sign test of its own and an ``overhang`` is given, already after
+    ``UNBOUNDED_SPLITS_CUT`` n splits, its box then cut along the joints (`cut_images`)."""
+    enclose, jac, point, real_from, lifted = _surface(kinematics, surface, mean_value)
     robot = kinematics.robot
     n = robot.n
-    unbounded_splits = UNBOUNDED_SPLITS * n
+    cut = lifted is not None and overhang is not None   # (overhang: one fine joint cell)
+    unbounded_splits = (UNBOUNDED_SPLITS_CUT if cut else UNBOUNDED_SPLITS) * n
     qlo, qhi = kinematics.stops
     lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
     src = np.arange(len(lo))
@@ -269,11 +284,17 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
         # early a piece whose Jacobian stays unbounded (g not Lipschitz: the edge of its domain)
         box = ~done if it == max_splits else (~finite if it >= unbounded_splits else np.zeros(len(lo), bool))
         if box.any():
-            out_c.append((L[box, :n] + H[box, :n]) / 2)
-            out_h.append(np.zeros((box.sum(), n)))
-            out_M.append(np.zeros((box.sum(), n, n)))
-            out_R.append((H[box, :n] - L[box, :n]) / 2 * (1 + 1e-12) + 1e-12 * (1 + np.abs(H[box, :n])))
-            out_lo.append(lo[box]), out_hi.append(hi[box]), out_src.append(src[box])
+            b_lo, b_hi = L[box, :n], H[box, :n]
+            rows = np.flatnonzero(box)
+            if cut:   # the image cut along the joints where det A(X, q) keeps its sign (`cut_images`)
+                b_lo, b_hi, part = cut_images(lifted, lo[box], hi[box], np.maximum(b_lo, qlo), np.minimum(b_hi, qhi),
+                                              IMAGE_CELLS * overhang)
+                rows = rows[part]
+            out_c.append((b_lo + b_hi) / 2)
+            out_h.append(np.zeros((len(rows), n)))
+            out_M.append(np.zeros((len(rows), n, n)))
+            out_R.append((b_hi - b_lo) / 2 * (1 + 1e-12) + 1e-12 * (1 + np.abs(b_hi)))
+            out_lo.append(lo[rows]), out_hi.append(hi[rows]), out_src.append(src[rows])
         out_lo.append(lo[done]), out_hi.append(hi[done]), out_src.append(src[done])
         c = (lo[done] + hi[done]) / 2
         out_c.append(point(c) if len(c) else np.empty((0, n)))
@@ -310,6 +331,41 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
     return SingularPieces(z=z, G=G, r=r, lo=np.concatenate(out_lo)[own], hi=np.concatenate(out_hi)[own],
                           source=np.concatenate(out_src)[own], surface=np.full(len(z), surface, dtype=np.int64),
                           evaluations=evaluations)
+
+
+def cut_images(sign, lo: np.ndarray, hi: np.ndarray, q_lo: np.ndarray, q_hi: np.ndarray, width: np.ndarray,
+               rounds: int = IMAGE_ROUNDS):
+    """The image boxes [q_lo, q_hi] (M, n) of pieces [lo, hi] of S taken by their interval box,
+    cut along the joints: each part halved along the joint where it is widest in units of
+    ``width`` (n,), until at most one width wide in every joint or after ``rounds`` halvings,
+    and dropped where ``sign(lo, hi, q_lo, q_hi)``, det A(X, q)'s sign over the piece times the
+    part (`SignEnclosure.lifted_sign`), is certified. Near an edge of g's domain a piece's
+    image is a needle along the joint of the leg almost stretched (g's square root: 23 fine cells
+    long and 1 wide on the 3-PRR), and S crosses a short stretch of it. Sound: a point X of S in
+    a piece has det A(X, g(X)) = 0 with g(X) in one of the parts, which is then not certified.
+    Returns the parts' q_lo, q_hi and the piece each comes from."""
+    keep_lo, keep_hi, keep_of = [], [], []
+    of = np.arange(len(lo))
+    for it in range(rounds + 1):
+        if len(of) == 0:
+            break
+        finite = np.isfinite(q_lo).all(axis=1) & np.isfinite(q_hi).all(axis=1)
+        open_ = np.flatnonzero(finite)
+        certified = np.zeros(len(of), dtype=bool)
+        certified[open_] = sign(lo[of[open_]], hi[of[open_]], q_lo[open_], q_hi[open_]) != 0
+        wide = (q_hi - q_lo) / width
+        final = ~certified & (~finite | np.all(wide <= 1.0, axis=1) | (it == rounds))
+        keep_lo.append(q_lo[final]), keep_hi.append(q_hi[final]), keep_of.append(of[final])
+        go = ~certified & ~final
+        q_lo, q_hi, of, wide = q_lo[go], q_hi[go], of[go], wide[go]
+        axis = np.argmax(wide, axis=1)
+        rows = np.arange(len(of))
+        mid = (q_lo[rows, axis] + q_hi[rows, axis]) / 2
+        lo2, hi2 = q_lo.copy(), q_hi.copy()
+        q_hi[rows, axis] = mid
+        lo2[rows, axis] = mid
+        q_lo, q_hi, of = np.concatenate([q_lo, lo2]), np.concatenate([q_hi, hi2]), np.concatenate([of, of])
+    return np.concatenate(keep_lo), np.concatenate(keep_hi), np.concatenate(keep_of)
 
 
 def zonotope_tests(z: np.ndarray, G: np.ndarray, r: np.ndarray, cell: np.ndarray):
