@@ -78,12 +78,16 @@ class SingularPieces:
 
 
 UNBOUNDED_SPLITS = 3  # per axis: where g is not Lipschitz, cutting more thins the band little
-# where the lifted det A test cuts the boxed pieces' images (`cut_images`): 2 per axis. On the
-# 3-PRR's mode 2 (40,000 leaves of S): 389,000 evaluations instead of 900,000, and a band of
-# 883,000 cells instead of 906,000 (1,003,000 at 2 without the cut)
+# where the lifted det A test cuts the boxed pieces' images (`cut_images`), a piece is taken at
+# 2 per axis if the cut keeps at most IMAGE_KEPT of its image's cells. On the 3-PRR's mode 2
+# (40,000 leaves of S): 473,000 evaluations instead of 900,000, a band of 882,000 cells
+# instead of 906,000; the 3-RRR at depth 5 (3,000 leaves): 47,000 cells instead of 68,000
 UNBOUNDED_SPLITS_CUT = 2
 IMAGE_CELLS = 2.0     # a boxed piece's image is cut until at most this many fine cells wide per joint
 IMAGE_ROUNDS = 5      # halvings of a boxed piece's image at most: 32 parts
+IMAGE_KEPT = 0.5      # the fraction of its image's cells that the cut keeps, for a piece to be taken early
+FRUITLESS = 2         # rounds after which a piece whose parts none was certified in a round stops
+CUT_CHUNK = 1 << 16   # parts tested at a time (the test's gradients take about 1 kB a part)
 
 
 def wrap_copies(kinematics: Kinematics, z: np.ndarray, G: np.ndarray, r: np.ndarray):
@@ -247,13 +251,15 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
     the outputs that say where g is real are not all certainly negative, with affine
     enclosures by the Jacobian of g on it, thin as `singular_pieces` says. A piece whose
     Jacobian is still unbounded after ``UNBOUNDED_SPLITS`` n splits is taken with its interval
-    box; where det A(X, q) has a sign test of its own and an ``overhang`` is given, already after
-    ``UNBOUNDED_SPLITS_CUT`` n splits, its box then cut along the joints (`cut_images`)."""
+    box; where det A(X, q) has a sign test of its own and an ``overhang`` is given, that box's
+    image is cut along the joints (`cut_images`), and the piece is taken already after
+    ``UNBOUNDED_SPLITS_CUT`` n splits where the cut keeps at most ``IMAGE_KEPT`` of its cells."""
     enclose, jac, point, real_from, lifted = _surface(kinematics, surface, mean_value)
     robot = kinematics.robot
     n = robot.n
     cut = lifted is not None and overhang is not None   # (overhang: one fine joint cell)
-    unbounded_splits = (UNBOUNDED_SPLITS_CUT if cut else UNBOUNDED_SPLITS) * n
+    unbounded_splits = UNBOUNDED_SPLITS * n
+    early = UNBOUNDED_SPLITS_CUT * n if cut else unbounded_splits
     qlo, qhi = kinematics.stops
     lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
     src = np.arange(len(lo))
@@ -282,14 +288,20 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
             done[along[thin_across(M[along], h[along], r[along], target)]] = True
         # by its plain interval box (a zonotope with axis generators): the rest at max_splits, and
         # early a piece whose Jacobian stays unbounded (g not Lipschitz: the edge of its domain)
-        box = ~done if it == max_splits else (~finite if it >= unbounded_splits else np.zeros(len(lo), bool))
+        box = ~done if it == max_splits else (~finite if it >= early else np.zeros(len(lo), bool))
         if box.any():
-            b_lo, b_hi = L[box, :n], H[box, :n]
             rows = np.flatnonzero(box)
+            b_lo, b_hi = L[rows, :n], H[rows, :n]
             if cut:   # the image cut along the joints where det A(X, q) keeps its sign (`cut_images`)
-                b_lo, b_hi, part = cut_images(lifted, lo[box], hi[box], np.maximum(b_lo, qlo), np.minimum(b_hi, qhi),
-                                              IMAGE_CELLS * overhang)
-                rows = rows[part]
+                b_lo, b_hi = np.maximum(b_lo, qlo), np.minimum(b_hi, qhi)
+                p_lo, p_hi, part = cut_images(lifted, lo[rows], hi[rows], b_lo, b_hi, IMAGE_CELLS * overhang)
+                if it < unbounded_splits:   # taken early only where the cut keeps at most half the image
+                    cells = lambda a, b: np.prod((b - a) / overhang + 1, axis=1)
+                    half = np.bincount(part, cells(p_lo, p_hi), len(rows)) <= IMAGE_KEPT * cells(b_lo, b_hi)
+                    box[rows[~half]] = False
+                    p_lo, p_hi, part = p_lo[half[part]], p_hi[half[part]], np.cumsum(half)[part[half[part]]] - 1
+                    rows = rows[half]
+                b_lo, b_hi, rows = p_lo, p_hi, rows[part]
             out_c.append((b_lo + b_hi) / 2)
             out_h.append(np.zeros((len(rows), n)))
             out_M.append(np.zeros((len(rows), n, n)))
@@ -339,7 +351,8 @@ def cut_images(sign, lo: np.ndarray, hi: np.ndarray, q_lo: np.ndarray, q_hi: np.
     cut along the joints: each part halved along the joint where it is widest in units of
     ``width`` (n,), until at most one width wide in every joint or after ``rounds`` halvings,
     and dropped where ``sign(lo, hi, q_lo, q_hi)``, det A(X, q)'s sign over the piece times the
-    part (`SignEnclosure.lifted_sign`), is certified. Near an edge of g's domain a piece's
+    part (`SignEnclosure.lifted_sign`), is certified; a piece none of whose parts is certified in
+    a round after the ``FRUITLESS``-th is not cut further. Near an edge of g's domain a piece's
     image is a needle along the joint of the leg almost stretched (g's square root: 23 fine cells
     long and 1 wide on the 3-PRR), and S crosses a short stretch of it. Sound: a point X of S in
     a piece has det A(X, g(X)) = 0 with g(X) in one of the parts, which is then not certified.
@@ -352,9 +365,15 @@ def cut_images(sign, lo: np.ndarray, hi: np.ndarray, q_lo: np.ndarray, q_hi: np.
         finite = np.isfinite(q_lo).all(axis=1) & np.isfinite(q_hi).all(axis=1)
         open_ = np.flatnonzero(finite)
         certified = np.zeros(len(of), dtype=bool)
-        certified[open_] = sign(lo[of[open_]], hi[of[open_]], q_lo[open_], q_hi[open_]) != 0
+        for k in range(0, len(open_), CUT_CHUNK):
+            rows = open_[k:k + CUT_CHUNK]
+            certified[rows] = sign(lo[of[rows]], hi[of[rows]], q_lo[rows], q_hi[rows]) != 0
         wide = (q_hi - q_lo) / width
-        final = ~certified & (~finite | np.all(wide <= 1.0, axis=1) | (it == rounds))
+        # a piece none of whose parts was certified this round (after the first halvings) is not
+        # cut further: its pose box is too coarse for the test (the 3-RRR at depth 5)
+        fruitless = np.ones(len(lo), dtype=bool)
+        fruitless[of[certified]] = False
+        final = ~certified & (~finite | np.all(wide <= 1.0, axis=1) | (it == rounds) | ((it >= FRUITLESS) & fruitless[of]))
         keep_lo.append(q_lo[final]), keep_hi.append(q_hi[final]), keep_of.append(of[final])
         go = ~certified & ~final
         q_lo, q_hi, of, wide = q_lo[go], q_hi[go], of[go], wide[go]
