@@ -238,7 +238,7 @@ class Analysis:
             groups = [u for u in d.uniqueness_domains if u.aspect == a.id]
             lines.append(f"uniqueness domains in WA{a.id + 1}: {len(groups)} (lower bound {d.lower_bound[a.id]}, "
                          f"{'met' if len(groups) == d.lower_bound[a.id] else 'not met'}; "
-                         f"{'exact minimum' if d.exact[a.id] else 'heuristic: the greedy fallback'})")
+                         f"{'exact minimum' if d.exact[a.id] else 'not proven minimal: too large for the exact search'})")
         lines.append(f"uniqueness domains: {len(d.uniqueness_domains)}")
         c = self.checks
         lines.append(f"checks on {c['samples']:,} joint vectors uniform in the joint box ({c['checked']:,} in domains, "

@@ -71,3 +71,21 @@ def test_the_cap_sends_large_cases_to_the_greedy_fallback():
     assert len(parts) == 1 and exact                       # below the cap: exact
     adj = {v: set(G[v]) for v in G}
     assert _connected_distinct_subsets(list(G), adj, label, limit=1000) is None
+
+
+def _valid(parts, G, label):
+    covered = sorted(v for p in parts for v in p)
+    return covered == sorted(G) and all(len({label[v] for v in p}) == len(p) and nx.is_connected(G.subgraph(p))
+                                        for p in parts)
+
+
+def test_a_search_out_of_budget_returns_a_valid_partition_not_proven_minimal():
+    """The exact search stops after its budget (candidates scanned) with the best partition found
+    or the greedy one, whichever is smaller, flagged as not proven; with the default budget the
+    same graph is solved exactly, with no more groups."""
+    G, label = _graph(7, n=18, p=0.2, labels=5)
+    small, exact_small = min_partition(list(G), label, list(G.edges), budget=50)
+    full, exact_full = min_partition(list(G), label, list(G.edges))
+    assert not exact_small and exact_full
+    assert _valid(small, G, label) and _valid(full, G, label)
+    assert len(full) <= len(small)

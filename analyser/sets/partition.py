@@ -9,16 +9,20 @@ from __future__ import annotations
 
 import itertools
 
-__all__ = ["min_partition"]
+__all__ = ["min_partition", "SEARCH_BUDGET"]
+
+SEARCH_BUDGET = 200_000_000   # candidates scanned by the exact search: 3 to 20 s here (the 3-RRR at depth 6 took 250 s)
 
 
-def min_partition(nodes, label: dict, edges, exact_limit: int = 40) -> tuple[list[set], bool]:
+def min_partition(nodes, label: dict, edges, exact_limit: int = 40,
+                  budget: int = SEARCH_BUDGET) -> tuple[list[set], bool]:
     """A partition of a graph into the fewest connected groups whose labels are pairwise distinct.
 
     Exact (branch and bound over the connected label-distinct subsets) for at most
-    ``exact_limit`` nodes and 200,000 candidate groups; otherwise greedy growth from the
-    node with the rarest label (the fallback). Returns the groups and whether the result is
-    proven minimal (False: the greedy fallback was used).
+    ``exact_limit`` nodes and 200,000 candidate groups, within ``budget`` steps of the search;
+    otherwise greedy growth from the node with the rarest label (the fallback), or, where the
+    search ran out of steps, the smaller of its best partition and the greedy one. Returns the
+    groups and whether the result is proven minimal (False: not proven).
 
     Examples
     --------
@@ -36,7 +40,11 @@ def min_partition(nodes, label: dict, edges, exact_limit: int = 40) -> tuple[lis
     if len(nodes) <= exact_limit:
         cands = _connected_distinct_subsets(nodes, adj, label, limit=200_000)
         if cands is not None:
-            return _exact_cover(nodes, cands, label), True
+            groups, complete = _exact_cover(nodes, cands, label, budget)
+            if complete:
+                return groups, True
+            greedy = _greedy(nodes, adj, label)
+            return (groups if groups is not None and len(groups) <= len(greedy) else greedy), False
     return _greedy(nodes, adj, label), False
 
 
@@ -73,7 +81,14 @@ def _connected_distinct_subsets(nodes, adj, label, limit):
     return out
 
 
-def _exact_cover(nodes, cands, label):
+class _OutOfSteps(Exception):
+    pass
+
+
+def _exact_cover(nodes, cands, label, budget: int):
+    """The fewest candidate groups covering ``nodes`` exactly, by depth-first search from the node
+    with the fewest candidates left, pruned by the lower bound; (groups, True), or after
+    ``budget`` steps the best cover found so far (None if none) and False."""
     by_node = {v: [c for c in cands if v in c] for v in nodes}
     for v in by_node:
         by_node[v].sort(key=len, reverse=True)
@@ -86,13 +101,20 @@ def _exact_cover(nodes, cands, label):
             counts[label[v]] = counts.get(label[v], 0) + 1
         return max(max(counts.values()), -(-len(uncovered) // biggest))
 
+    steps = [0]
+    sizes = {v: len(c) for v, c in by_node.items()}
+
     def search(uncovered, chosen):
         if not uncovered:
             if best[0] is None or len(chosen) < len(best[0]):
                 best[0] = list(chosen)
             return
+        steps[0] += len(uncovered)   # the work of the bound, and of choosing the node (their candidates scanned)
         if best[0] is not None and len(chosen) + lower(uncovered) >= len(best[0]):
             return
+        steps[0] += sum(sizes[u] for u in uncovered)
+        if steps[0] > budget:
+            raise _OutOfSteps
         v = min(uncovered, key=lambda u: sum(1 for c in by_node[u] if c <= uncovered))
         for c in by_node[v]:
             if c <= uncovered:
@@ -100,8 +122,11 @@ def _exact_cover(nodes, cands, label):
                 search(uncovered - c, chosen)
                 chosen.pop()
 
-    search(frozenset(nodes), [])
-    return [set(c) for c in best[0]]
+    try:
+        search(frozenset(nodes), [])
+    except _OutOfSteps:
+        return (None if best[0] is None else [set(c) for c in best[0]]), False
+    return [set(c) for c in best[0]], True
 
 
 def _greedy(nodes, adj, label):
