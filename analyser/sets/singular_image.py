@@ -80,13 +80,16 @@ class SingularPieces:
 UNBOUNDED_SPLITS = 3  # per axis: where g is not Lipschitz, cutting more thins the band little
 # where the lifted det A test cuts the boxed pieces' images (`cut_images`), a piece is taken at
 # 2 per axis if the cut keeps at most IMAGE_KEPT of its image's cells. On the 3-PRR's mode 2
-# (40,000 leaves of S): 473,000 evaluations instead of 900,000, a band of 882,000 cells
-# instead of 906,000; the 3-RRR at depth 5 (3,000 leaves): 47,000 cells instead of 68,000
+# (40,000 leaves of S): 509,000 evaluations instead of 900,000, a band of 885,000 cells
+# instead of 906,000; taking them all at 2 was as fast there, but cut the 3-RRR's (depth 5)
+# band of a 3,000-leaf sample from 68,000 cells to 158,000, where IMAGE_KEPT gives 47,000
 UNBOUNDED_SPLITS_CUT = 2
 IMAGE_CELLS = 2.0     # a boxed piece's image is cut until at most this many fine cells wide per joint
 IMAGE_ROUNDS = 5      # halvings of a boxed piece's image at most: 32 parts
 IMAGE_KEPT = 0.5      # the fraction of its image's cells that the cut keeps, for a piece to be taken early
-FRUITLESS = 2         # rounds after which a piece whose parts none was certified in a round stops
+FRUITLESS = 1         # rounds after which a piece none of whose parts a round certified stops
+# (3-RRR at depth 5, 20,000 leaves of S: 33 s and a band of 164,000 cells; 42 s and 160,000 at
+# 2; 41.5 s and 204,000 without the cut. The 3-PRR's sample: 885,000 cells, 882,000 at 2)
 CUT_CHUNK = 1 << 16   # parts tested at a time (the test's gradients take about 1 kB a part)
 
 
