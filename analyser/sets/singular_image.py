@@ -372,11 +372,12 @@ def cut_images(sign, lo: np.ndarray, hi: np.ndarray, q_lo: np.ndarray, q_hi: np.
             rows = open_[k:k + CUT_CHUNK]
             certified[rows] = sign(lo[of[rows]], hi[of[rows]], q_lo[rows], q_hi[rows]) != 0
         wide = (q_hi - q_lo) / width
-        # a piece none of whose parts was certified this round (after the first halvings) is not
+        # a piece none of whose parts was certified this round (after the first halving) is not
         # cut further: its pose box is too coarse for the test (the 3-RRR at depth 5)
         fruitless = np.ones(len(lo), dtype=bool)
         fruitless[of[certified]] = False
-        final = ~certified & (~finite | np.all(wide <= 1.0, axis=1) | (it == rounds) | ((it >= FRUITLESS) & fruitless[of]))
+        final = ~certified & (~finite | np.all(wide <= 1.0, axis=1) | (it == rounds)
+                              | ((it >= FRUITLESS) & fruitless[of]))
         keep_lo.append(q_lo[final]), keep_hi.append(q_hi[final]), keep_of.append(of[final])
         go = ~certified & ~final
         q_lo, q_hi, of, wide = q_lo[go], q_hi[go], of[go], wide[go]
