@@ -81,8 +81,8 @@ UNBOUNDED_SPLITS = 3  # per axis: where g is not Lipschitz, cutting more thins t
 # where the lifted det A test cuts the boxed pieces' images (`cut_images`), a piece is taken at
 # 2 per axis if the cut keeps at most IMAGE_KEPT of its image's cells. On the 3-PRR's mode 2
 # (40,000 leaves of S): 509,000 evaluations instead of 900,000, a band of 885,000 cells
-# instead of 906,000; taking them all at 2 was as fast there, but cut the 3-RRR's (depth 5)
-# band of a 3,000-leaf sample from 68,000 cells to 158,000, where IMAGE_KEPT gives 47,000
+# instead of 906,000; taking them all at 2 was as fast there, but grew the 3-RRR's (depth 5)
+# band on a 3,000-leaf sample from 68,000 cells to 158,000, where IMAGE_KEPT gives 47,000
 UNBOUNDED_SPLITS_CUT = 2
 IMAGE_CELLS = 2.0     # a boxed piece's image is cut until at most this many fine cells wide per joint
 IMAGE_ROUNDS = 5      # halvings of a boxed piece's image at most: 32 parts
@@ -298,9 +298,11 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
             if cut:   # the image cut along the joints where det A(X, q) keeps its sign (`cut_images`)
                 b_lo, b_hi = np.maximum(b_lo, qlo), np.minimum(b_hi, qhi)
                 p_lo, p_hi, part = cut_images(lifted, lo[rows], hi[rows], b_lo, b_hi, IMAGE_CELLS * overhang)
-                if it < unbounded_splits:   # taken early only where the cut keeps at most half the image
+                if it < min(unbounded_splits, max_splits):   # early only where the cut keeps at most half
                     cells = lambda a, b: np.prod((b - a) / overhang + 1, axis=1)
-                    half = np.bincount(part, cells(p_lo, p_hi), len(rows)) <= IMAGE_KEPT * cells(b_lo, b_hi)
+                    whole = cells(b_lo, b_hi)
+                    kept = np.bincount(part, cells(p_lo, p_hi), len(rows))
+                    half = (kept <= IMAGE_KEPT * whole) & np.isfinite(whole)
                     box[rows[~half]] = False
                     p_lo, p_hi, part = p_lo[half[part]], p_hi[half[part]], np.cumsum(half)[part[half[part]]] - 1
                     rows = rows[half]
@@ -355,11 +357,13 @@ def cut_images(sign, lo: np.ndarray, hi: np.ndarray, q_lo: np.ndarray, q_hi: np.
     ``width`` (n,), until at most one width wide in every joint or after ``rounds`` halvings,
     and dropped where ``sign(lo, hi, q_lo, q_hi)``, det A(X, q)'s sign over the piece times the
     part (`SignEnclosure.lifted_sign`), is certified; a piece none of whose parts is certified in
-    a round after the ``FRUITLESS``-th is not cut further. Near an edge of g's domain a piece's
+    a round, from the round after the first halving on (``FRUITLESS``), is not cut further. Near an edge of g's domain a piece's
     image is a needle along the joint of the leg almost stretched (g's square root: 23 fine cells
     long and 1 wide on the 3-PRR), and S crosses a short stretch of it. Sound: a point X of S in
     a piece has det A(X, g(X)) = 0 with g(X) in one of the parts, which is then not certified.
     Returns the parts' q_lo, q_hi and the piece each comes from."""
+    if len(lo) == 0:
+        return q_lo[:0], q_hi[:0], np.zeros(0, dtype=np.int64)
     keep_lo, keep_hi, keep_of = [], [], []
     of = np.arange(len(lo))
     for it in range(rounds + 1):
