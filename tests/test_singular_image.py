@@ -156,22 +156,35 @@ def test_boxed_pieces_images_are_cut_soundly_near_the_edges():
     needles = cells(np.maximum(L[:, :n], jlo), np.minimum(H[:, :n], jhi))
     assert np.bincount(of, weights=cells(q_lo, q_hi)).sum() < 0.7 * needles.sum()   # 0.52: half dropped
     rng = np.random.default_rng(3)
-    checked = 0
-    for k in rng.permutation(len(boxes))[:300]:
-        P = rng.uniform(boxes[k, :n], boxes[k, n:], size=(400, n))
+
+    def images_of_s(box_lo, box_hi):   # g at points of S in a box, by bisection between opposite signs
+        P = rng.uniform(box_lo, box_hi, size=(400, n))
         d = det_a(P)
         pos, neg = P[d > 0], P[d < 0]
         m = min(len(pos), len(neg))
         a, b = pos[:m], neg[:m]
-        for _ in range(45):   # bisection of det A(X, g(X)) along each segment
+        for _ in range(45):
             mid = (a + b) / 2
             dm = det_a(mid)
             ok = np.isfinite(dm)
-            a, b, dm = np.where((dm > 0)[:, None], mid, a)[ok], np.where((dm < 0)[:, None], mid, b)[ok], dm[ok]
+            a, b = np.where((dm > 0)[:, None], mid, a)[ok], np.where((dm < 0)[:, None], mid, b)[ok]
         q = kin.g((a + b) / 2)
-        q = q[np.isfinite(q).all(axis=1) & np.all((q >= jlo) & (q <= jhi), axis=1)]
+        return q[np.isfinite(q).all(axis=1) & np.all((q >= jlo) & (q <= jhi), axis=1)]
+
+    checked = 0
+    for k in rng.permutation(len(boxes))[:300]:
+        q = images_of_s(boxes[k, :n], boxes[k, n:])
         mine = np.flatnonzero(of == k)
         inside = ((q[:, None, :] >= q_lo[mine][None] - 1e-9) & (q[:, None, :] <= q_hi[mine][None] + 1e-9)).all(axis=2)
         assert inside.any(axis=1).all(), f"a point of S in piece {k} maps outside the parts kept for it"
+        checked += len(q)
+    assert checked > 1000
+    # and no piece lost on the way: points of S in the leaves the boxed pieces come from lie in the band
+    band = mark_singular_image(pieces, jlo, jhi, 8)
+    checked = 0
+    for k in rng.permutation(np.unique(pieces.source[boxed]))[:150]:
+        q = images_of_s(lo[k], hi[k])
+        cells = np.minimum(np.floor((q - jlo) / cell).astype(np.int64), 2 ** 8 - 1)
+        assert np.isin(morton(cells, 8), band).all(), f"a point of S in leaf {k} maps outside the band"
         checked += len(q)
     assert checked > 1000
