@@ -329,13 +329,8 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
         # split along the axis whose column widens the remainder most (the widest where unbounded)
         score = np.where(finite[:, None], np.nan_to_num(contrib.max(axis=1), nan=np.inf, posinf=np.inf), 0.0)
         score = np.where(finite[:, None], score, hi - lo)
-        axis = np.argmax(score, axis=1)
-        rows = np.arange(len(lo))
-        mid = (lo[rows, axis] + hi[rows, axis]) / 2
-        lo2, hi2 = lo.copy(), hi.copy()
-        hi[rows, axis] = mid
-        lo2[rows, axis] = mid
-        lo, hi, src = np.concatenate([lo, lo2]), np.concatenate([hi, hi2]), np.concatenate([src, src])
+        lo, hi = _halves(lo, hi, np.argmax(score, axis=1))
+        src = np.concatenate([src, src])
     if not out_c:
         e = np.empty((0, n))
         return SingularPieces(z=e, G=np.empty((0, n, n)), r=e, lo=e, hi=e, source=np.empty(0, dtype=np.int64),
@@ -385,14 +380,19 @@ def cut_images(sign, lo: np.ndarray, hi: np.ndarray, q_lo: np.ndarray, q_hi: np.
         keep_lo.append(q_lo[final]), keep_hi.append(q_hi[final]), keep_of.append(of[final])
         go = ~certified & ~final
         q_lo, q_hi, of, wide = q_lo[go], q_hi[go], of[go], wide[go]
-        axis = np.argmax(wide, axis=1)
-        rows = np.arange(len(of))
-        mid = (q_lo[rows, axis] + q_hi[rows, axis]) / 2
-        lo2, hi2 = q_lo.copy(), q_hi.copy()
-        q_hi[rows, axis] = mid
-        lo2[rows, axis] = mid
-        q_lo, q_hi, of = np.concatenate([q_lo, lo2]), np.concatenate([q_hi, hi2]), np.concatenate([of, of])
+        q_lo, q_hi = _halves(q_lo, q_hi, np.argmax(wide, axis=1))
+        of = np.concatenate([of, of])
     return np.concatenate(keep_lo), np.concatenate(keep_hi), np.concatenate(keep_of)
+
+
+def _halves(lo: np.ndarray, hi: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The boxes [lo, hi] (M, k) halved, each along its ``axis`` (M,): the lower halves, then the upper."""
+    rows = np.arange(len(lo))
+    mid = (lo[rows, axis] + hi[rows, axis]) / 2
+    lo2, hi2 = lo.copy(), hi.copy()
+    hi[rows, axis] = mid
+    lo2[rows, axis] = mid
+    return np.concatenate([lo, lo2]), np.concatenate([hi, hi2])
 
 
 def zonotope_tests(z: np.ndarray, G: np.ndarray, r: np.ndarray, cell: np.ndarray):
