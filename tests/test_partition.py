@@ -89,3 +89,16 @@ def test_a_search_out_of_budget_returns_a_valid_partition_not_proven_minimal():
     assert not exact_small and exact_full
     assert _valid(small, G, label) and _valid(full, G, label)
     assert len(full) <= len(small)
+
+
+def test_a_search_stopped_midway_returns_its_best_partition_when_smaller_than_the_greedy_one():
+    """A budget that stops the search after it has found partitions but before it has proven one
+    minimal: the result is the search's best, valid, fewer groups than the greedy fallback gives
+    on this graph, and no fewer than the exact minimum."""
+    G, label = _graph(14, n=18, p=0.2, labels=5)
+    greedy, exact_greedy = min_partition(list(G), label, list(G.edges), exact_limit=0)
+    midway, exact_midway = min_partition(list(G), label, list(G.edges), budget=2000)
+    full, exact_full = min_partition(list(G), label, list(G.edges))
+    assert not exact_greedy and not exact_midway and exact_full
+    assert _valid(midway, G, label) and _valid(greedy, G, label)
+    assert len(full) <= len(midway) < len(greedy)   # 6 <= 8 < 9

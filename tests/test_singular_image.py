@@ -128,7 +128,7 @@ def test_pieces_thin_across_still_cover_g_of_s(rpr3_fast, rpr3):
 def test_boxed_pieces_images_are_cut_soundly_near_the_edges():
     """Where a leg is almost stretched (a radicand of the 3-PRR's g straddles 0 on a piece), a
     piece is taken by its interval box, whose image is a needle along that leg's joint; the
-    pieces keep the parts of it where det A(X, q) may vanish (`singular_image.cut_images`). Points of S in such
+    pieces keep the parts of it where det A(X, q) may vanish (`image_cut.cut_images`). Points of S in such
     pieces (found by bisecting det A(X, g(X)) between sampled poses of opposite signs) map into
     the parts kept for their piece, which are a fraction of the needle."""
     kin = compile_robot(load_robot("prr3").in_mode(2))

@@ -1,0 +1,148 @@
+"""The image cut (`analyser.sets.image_cut`): the image boxes of pieces of S taken by their interval
+box, cut along the joints where det A(X, q) keeps its sign, lose no point of S, also across the
+window of periodic joints."""
+
+import dataclasses
+import math
+
+import numpy as np
+
+from analyser.model.loader import load_robot
+from analyser.numerics.kinematics import compile_robot
+from analyser.sets.image_cut import cut_images
+from analyser.sets.singular_image import mark_singular_image, singular_pieces, wrap_copies
+from analyser.sets.tree import morton
+from analyser.sets.workspace import build_workspace
+
+
+def test_cut_images_keeps_every_part_where_the_surface_passes():
+    """A sign test certified exactly where a box misses the plane q1 + 2 q2 = X1 (its sign over
+    the box is that of an interval): every point of the plane in a piece's image box lies in a kept
+    part, the parts are at most one width wide or stopped by the rounds, and most of the boxes
+    is dropped."""
+    rng = np.random.default_rng(0)
+    m = 200
+    lo = rng.uniform(-1, 1, size=(m, 2))
+    hi = lo + rng.uniform(0.01, 0.1, size=(m, 2))
+    q_lo = rng.uniform(-1, 1, size=(m, 2))
+    q_hi = q_lo + rng.uniform(0.5, 2, size=(m, 2))
+
+    def sign(xl, xh, ql, qh):   # of q1 + 2 q2 - X1 over the box times the part
+        low = ql[:, 0] + 2 * ql[:, 1] - xh[:, 0]
+        high = qh[:, 0] + 2 * qh[:, 1] - xl[:, 0]
+        return np.where(low > 0, 1, np.where(high < 0, -1, 0))
+
+    width = np.array([0.1, 0.1])
+    p_lo, p_hi, of = cut_images(sign, lo, hi, q_lo, q_hi, width)
+    assert np.all(sign(lo[of], hi[of], p_lo, p_hi) == 0)       # no certified part kept
+    for k in range(m):   # points of the plane over the piece, in its image box
+        X1 = rng.uniform(lo[k, 0], hi[k, 0], 500)
+        q1 = rng.uniform(q_lo[k, 0], q_hi[k, 0], 500)
+        q2 = (X1 - q1) / 2
+        q = np.stack([q1, q2], axis=1)[(q2 >= q_lo[k, 1]) & (q2 <= q_hi[k, 1])]
+        mine = of == k
+        inside = ((q[:, None] >= p_lo[mine][None] - 1e-12) & (q[:, None] <= p_hi[mine][None] + 1e-12)).all(axis=2)
+        assert inside.any(axis=1).all(), f"a point of the plane in box {k} lies in no kept part"
+    area = lambda a, b: np.prod(b - a, axis=1).sum()
+    assert area(p_lo, p_hi) < 0.5 * area(q_lo, q_hi)
+
+
+def test_boxed_pieces_of_a_periodic_robot_cover_s_across_the_window_edge():
+    """The five-bar (periodic actuated angles) with windows moved so that images of its boxed
+    pieces (a leg almost stretched or folded) cross a window's edge: points of S in a boxed
+    piece, their joints taken modulo 2 pi into the window, lie in the parts kept for it (their
+    copies one period over included), and points of S in the leaves that boxed pieces come from
+    lie in the band; the cut dropped part of the boxed pieces' images."""
+    robot = load_robot("fivebar").in_mode(0)
+    # the windows start just below where S meets the legs' edges (theta1 = 1.15928, theta2 =
+    # 1.98231 with the default geometry), so that boxed pieces' images straddle the windows' edges
+    windows = tuple((a, a + 2 * math.pi) for a in (1.159, 1.982))
+    kin = compile_robot(dataclasses.replace(robot, joint_limits=windows))
+    n, fine = 2, 9
+    jlo, jhi = np.array(windows).T
+    cell = (jhi - jlo) / 2 ** fine
+    ws = build_workspace(kin, 6, 2, True, singular_depth=8)
+    lo, hi = ws.tree.bounds(ws.may_meet_singular)
+    pieces = singular_pieces(kin, lo, hi, 0.15 * cell, overhang=cell)
+    boxed = np.flatnonzero(~pieces.G.any(axis=(1, 2)))
+    boxes, of = np.unique(np.hstack([pieces.lo[boxed], pieces.hi[boxed]]), axis=0, return_inverse=True)
+    of = of.ravel()
+    z, r = pieces.z[boxed], pieces.r[boxed]
+    assert len(boxes) > 300
+    assert (((z - r) < jlo) | ((z + r) > jhi)).any(axis=1).sum() > 50   # parts across the windows' edges
+    # the cut dropped part of the images: the kept parts are thinner than g's interval boxes
+    L, H = kin.enclosure(centred=True)(boxes[:, :n], boxes[:, n:])
+    cells = lambda a, b: np.prod((b - a) / cell + 1, axis=1)
+    assert cells(z - r, z + r).sum() < 0.8 * cells(L[:, :n], H[:, :n]).sum()
+
+    def det_a(X):
+        q = kin.g(X)
+        out = np.full(len(X), np.nan)
+        real = np.isfinite(q).all(axis=1)
+        out[real] = kin.det_A(q[real], X[real])
+        return out
+
+    rng = np.random.default_rng(5)
+
+    def images_of_s(box_lo, box_hi):   # g at points of S, by bisection between opposite signs of det A
+        P = rng.uniform(box_lo, box_hi, size=(400, n))
+        d = det_a(P)
+        pos, neg = P[d > 0], P[d < 0]
+        a, b = pos[:min(len(pos), len(neg))], neg[:min(len(pos), len(neg))]
+        for _ in range(45):
+            mid = (a + b) / 2
+            dm = det_a(mid)
+            ok = np.isfinite(dm)
+            a, b = np.where((dm > 0)[:, None], mid, a)[ok], np.where((dm < 0)[:, None], mid, b)[ok]
+        q = kin.g((a + b) / 2)
+        return jlo + np.mod(q[np.isfinite(q).all(axis=1)] - jlo, 2 * math.pi)
+
+    checked = 0
+    for k in range(len(boxes)):
+        q = images_of_s(boxes[k, :n], boxes[k, n:])
+        mine = np.flatnonzero(of == k)
+        inside = ((q[:, None] >= (z - r)[mine][None] - 1e-9) & (q[:, None] <= (z + r)[mine][None] + 1e-9)).all(axis=2)
+        assert inside.any(axis=1).all(), f"a point of S in boxed piece {k} maps outside the parts kept for it"
+        checked += len(q)
+    assert checked > 1000
+    band = mark_singular_image(pieces, jlo, jhi, fine)
+    checked = 0
+    for k in np.unique(pieces.source[boxed]):
+        q = images_of_s(lo[k], hi[k])
+        cells = np.minimum(np.floor((q - jlo) / cell).astype(np.int64), 2 ** fine - 1)
+        assert np.isin(morton(cells, fine), band).all(), f"a point of S in leaf {k} maps outside the band"
+        checked += len(q)
+    assert checked > 1000
+
+
+def test_wrap_copies_hold_every_point_modulo_the_period():
+    """Zonotopes of the lifted g straddling a periodic joint's window (the five-bar's): every point
+    of each, taken modulo 2 pi into the window, lies in a copy of it moved into the window."""
+    robot = load_robot("fivebar")
+    windows = ((0.5, 0.5 + 2 * math.pi), (-1.0, -1.0 + 2 * math.pi))
+    kin = compile_robot(dataclasses.replace(robot, joint_limits=windows))
+    rng = np.random.default_rng(1)
+    m = 300
+    z = rng.uniform(-8, 8, size=(m, 2))
+    G = rng.normal(0, 0.3, size=(m, 2, 2))
+    r = rng.uniform(0, 0.2, size=(m, 2))
+    z2, G2, r2, owner = wrap_copies(kin, z, G, r)
+    jlo = np.array(windows)[:, 0]
+    hull = np.abs(G).sum(axis=2) + r
+    assert (((z - hull) < jlo - 2 * math.pi * np.floor((z - jlo) / (2 * math.pi)))).any()   # some straddle
+    assert len(z2) > m and np.all(owner[:m] == np.arange(m))
+    v = rng.uniform(-1, 1, size=(m, 50, 2))
+    w = rng.uniform(-1, 1, size=(m, 50, 2))
+    points = z[:, None] + np.einsum("mij,mkj->mki", G, v) + r[:, None] * w
+    points = jlo + np.mod(points - jlo, 2 * math.pi)
+    for k in range(m):
+        copies = np.flatnonzero(owner == k)
+        # each copy is the original moved by a multiple of the period, and a point p lies in the copy
+        # moved by s where p - s is a point of the original: the point that p was wrapped from
+        shifts = z2[copies] - z[k]
+        assert np.allclose(np.round(shifts / (2 * math.pi)) * 2 * math.pi, shifts)
+        assert np.all(G2[copies] == G[k]) and np.all(r2[copies] == r[k])
+        lifted = points[k][:, None, :] - shifts[None]                  # back where the original lies
+        original = z[k] + np.einsum("ij,kj->ki", G[k], v[k]) + r[k] * w[k]
+        hit = np.isclose(lifted, original[:, None, :], atol=1e-9).all(axis=2).any(axis=1)
+        assert hit.all(), f"a point of zonotope {k}, modulo the period, lies in none of its copies"
