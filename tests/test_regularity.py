@@ -226,3 +226,56 @@ def test_the_compiled_mean_value_test_gives_the_numpy_signs():
             plain = mean_value_sign(centre, entries, gradients, lo, hi)
         assert np.array_equal(compiled, plain)
         assert 0.1 * N < np.sum(plain != 0) < N
+
+
+def test_the_compiled_regularity_test_gives_the_numpy_signs():
+    """`regular_sign` compiled and in numpy (the Laplace expansion in both, operation for
+    operation): the same signs on interval matrices of every width, with infinite and NaN
+    entries, near-singular centres among them; and for n > 4, LAPACK's path still decides."""
+    from analyser.numerics import regularity_c
+
+    rng = np.random.default_rng(12)
+    for n in (1, 2, 3, 4):
+        N = 4000
+        centre = rng.normal(size=(N, n, n))
+        centre[::7, 0] = centre[::7, 1 % n] * (1 + 1e-9)   # near-singular
+        radius = rng.random((N, n, n)) * np.geomspace(1e-6, 1, N)[:, None, None]
+        L, H = centre - radius, centre + radius
+        L[::101, 0, 0] = -np.inf
+        H[::103, -1, -1] = np.nan
+        compiled = regularity_c.regular_sign_c(L, H)
+        if compiled is None:
+            pytest.skip("no C compiler")
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(regularity_c, "_library", lambda: None)
+            plain = regular_sign(L, H)
+        assert np.array_equal(compiled, plain)
+        assert 0.1 * N < np.sum(plain != 0) < 0.99 * N
+    M = rng.normal(size=(200, 5, 5)) + 5 * np.eye(5)
+    assert np.array_equal(regular_sign(M - 1e-9, M + 1e-9), np.sign(np.linalg.det(M)).astype(np.int8))
+
+
+def test_the_compiled_sign_enclosure_gives_the_numpy_enclosures():
+    """`SignEnclosure` with both tests compiled on its outputs as they are (`matrix_signs_c`) and
+    with them in numpy on gathered entries: the same enclosures, det B included, on the 3-PRR's
+    and the 3-RPS's pose boxes of two sizes."""
+    from analyser import compile_robot
+    from analyser.numerics import regularity_c
+
+    for name, mode in (("prr3", 2), ("rps3", 0)):
+        kin = compile_robot(load_robot(name).in_mode(mode))
+        enc = kin.singular_enclosure
+        lo0, hi0 = np.array(kin.robot.pose_bounds).T
+        rng = np.random.default_rng(4)
+        c = rng.uniform(lo0, hi0, size=(6000, kin.robot.n))
+        w = (hi0 - lo0) * np.where(np.arange(6000) % 2, 2.0 ** -5, 2.0 ** -8)[:, None]
+        compiled = enc(c - w, c + w)
+        if regularity_c._library() is None:
+            pytest.skip("no C compiler")
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(regularity_c, "_library", lambda: None)
+            plain = enc(c - w, c + w)
+        assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(compiled, plain))
+        n = kin.robot.n
+        decided = (compiled[0][:, n] > 0) | (compiled[1][:, n] < 0)
+        assert 0.2 < decided.mean() < 0.98

@@ -49,38 +49,93 @@ from __future__ import annotations
 import numpy as np
 
 from .interval import _add, _down, _mul, _up
-from .regularity_c import mean_value_sign_c
+from .regularity_c import MARGIN, matrix_signs_c, mean_value_sign_c, regular_sign_c
 
 __all__ = ["regular_sign", "mean_value_sign", "interval_cofactors", "SignEnclosure"]
 
-MARGIN = 1e-6   # the norm must stay this far below 1: rounding in C, Mc and the products
 MEAN_VALUE_MAX_N = 4   # the cofactors by Laplace expansion: (n - 1)! products each
 CHUNK = 1 << 17        # boxes per evaluation of a SignEnclosure (memory: about 2 kB a box)
 
 
 def regular_sign(L: np.ndarray, H: np.ndarray) -> np.ndarray:
     """(N,) int8: the sign of det M for every M in the interval matrices [L, H] (N, n, n) where
-    the test proves them regular, 0 where it does not (or an entry is not finite)."""
+    the test proves them regular, 0 where it does not (or an entry is not finite).
+
+    For n <= ``MEAN_VALUE_MAX_N``, Mc's determinant, cofactors and inverse come from the Laplace
+    expansion, operation for operation as the compiled test (`analyser.numerics.regularity_c`,
+    the same signs bit for bit), which runs instead where a compiler is found."""
     N, n, _ = L.shape
+    if n <= MEAN_VALUE_MAX_N:
+        compiled = regular_sign_c(L, H)
+        if compiled is not None:
+            return compiled
     out = np.zeros(N, dtype=np.int8)
-    with np.errstate(invalid="ignore", over="ignore"):
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         Mc = (L + H) / 2
         D = (H - L) / 2 * (1 + 4 * np.finfo(float).eps)
         ok = np.isfinite(Mc).all(axis=(1, 2)) & np.isfinite(D).all(axis=(1, 2))
-        det = np.zeros(N)
-        det[ok] = np.linalg.det(Mc[ok])
-        scale = np.ones(N)
-        scale[ok] = np.prod(np.linalg.norm(Mc[ok], axis=2), axis=1)
+        if n > MEAN_VALUE_MAX_N:   # LAPACK's determinant and inverse
+            det = np.zeros(N)
+            det[ok] = np.linalg.det(Mc[ok])
+        else:
+            cof = _float_cofactors(Mc)
+            det = _first_row_sum(Mc, cof)
+        scale = None
+        for i in range(n):   # the product of the rows' norms (Hadamard's bound on |det|)
+            row = None
+            for j in range(n):
+                row = Mc[:, i, j] * Mc[:, i, j] if row is None else row + Mc[:, i, j] * Mc[:, i, j]
+            scale = np.sqrt(row) if scale is None else scale * np.sqrt(row)
         ok &= np.abs(det) > 1e-13 * scale          # invertible enough to precondition
     rows = np.flatnonzero(ok)
     if rows.size == 0:
         return out
     with np.errstate(invalid="ignore", over="ignore"):
-        C = np.linalg.inv(Mc[rows])
-        E = np.abs(np.eye(n) - C @ Mc[rows]) + np.abs(C) @ D[rows]
-        norm = E.sum(axis=2).max(axis=1)          # NaN (an overflow) is not below 1
-    regular = norm < 1 - MARGIN
+        M, D = Mc[rows], D[rows]
+        if n > MEAN_VALUE_MAX_N:
+            C = np.linalg.inv(M)
+        else:
+            C = cof[rows].transpose(0, 2, 1) / det[rows][:, None, None]
+        norm = None
+        for i in range(n):   # || |I - C Mc| + |C| D ||_inf, each sum in order
+            total = None
+            for j in range(n):
+                prod, spread = None, None
+                for m in range(n):
+                    p, q = C[:, i, m] * M[:, m, j], np.abs(C[:, i, m]) * D[:, m, j]
+                    prod, spread = (p, q) if prod is None else (prod + p, spread + q)
+                e = np.abs((1.0 if i == j else 0.0) - prod) + spread
+                total = e if total is None else total + e
+            norm = total if norm is None else np.maximum(norm, total)   # NaN (an overflow) stays NaN
+    regular = norm < 1 - MARGIN                    # and is not below 1
     out[rows[regular]] = np.sign(det[rows[regular]]).astype(np.int8)
+    return out
+
+
+def _float_cofactors(M: np.ndarray, row: int | None = None) -> np.ndarray:
+    """The cofactors (N, m, m) of the point matrices M (N, m, m), each minor's determinant by
+    Laplace expansion along its first row, as `interval_cofactors` (with ``row``, that row's only)."""
+    N, m, _ = M.shape
+    out = np.zeros((N, m, m))
+    for i in range(m) if row is None else (row,):
+        for j in range(m):
+            keep_r = [a for a in range(m) if a != i]
+            keep_c = [b for b in range(m) if b != j]
+            d = _float_det(M[:, keep_r][:, :, keep_c]) if m > 1 else np.ones(N)
+            out[:, i, j] = -d if (i + j) % 2 else d
+    return out
+
+
+def _float_det(M: np.ndarray) -> np.ndarray:
+    return M[:, 0, 0] if M.shape[1] == 1 else _first_row_sum(M, _float_cofactors(M, row=0))
+
+
+def _first_row_sum(M: np.ndarray, cof: np.ndarray) -> np.ndarray:
+    """sum_j M_0j cof_0j, in order: the determinant by Laplace expansion along the first row."""
+    out = None
+    for j in range(M.shape[1]):
+        p = M[:, 0, j] * cof[:, 0, j]
+        out = p if out is None else out + p
     return out
 
 
@@ -168,7 +223,7 @@ class SignEnclosure:
         row = np.cumsum(entries.centred) - 1          # output index -> row among the centred outputs
         # per matrix (A at output n, B at n + n^2): its entries' centred rows, where all have the form
         self.mean_value = [row[o:o + k] if n <= MEAN_VALUE_MAX_N and all(entries.centred[o:o + k]) else None
-                           for o in (n, n + k)]
+                           for o in (n, n + k)]   # (consecutive rows: all centred)
 
     def __call__(self, lo: np.ndarray, hi: np.ndarray, det_b: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """The enclosures over the boxes [lo, hi]; without ``det_b``, det B is left undecided
@@ -196,8 +251,14 @@ class SignEnclosure:
             if o == n + k and not det_b:
                 signs.append(np.zeros(len(L), dtype=np.int8))
                 continue
-            s = regular_sign(L[:, o:o + k].reshape(-1, n, n), H[:, o:o + k].reshape(-1, n, n))
-            if derivatives and rows is not None:
+            # compiled: both tests on the outputs as they are (no gathering), the same signs
+            compiled = matrix_signs_c(n, L, H, o, n + 2 * k, (cL, cH, gL, gH) if derivatives else None,
+                                      None if rows is None or not derivatives else int(rows[0]), lo, hi)
+            if compiled is not None:
+                s = compiled[0]
+            else:
+                s = regular_sign(L[:, o:o + k].reshape(-1, n, n), H[:, o:o + k].reshape(-1, n, n))
+            if compiled is None and derivatives and rows is not None:
                 todo = np.flatnonzero((s == 0) & real)
                 shape = (len(todo), n, n)
                 s[todo] = mean_value_sign((cL[todo][:, rows].reshape(shape), cH[todo][:, rows].reshape(shape)),
