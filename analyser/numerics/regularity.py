@@ -254,10 +254,8 @@ class SignEnclosure:
             # compiled: both tests on the outputs as they are (no gathering), the same signs
             compiled = matrix_signs_c(n, L, H, o, n + 2 * k, (cL, cH, gL, gH) if derivatives else None,
                                       None if rows is None or not derivatives else int(rows[0]), lo, hi)
-            if compiled is not None:
-                s = compiled[0]
-            else:
-                s = regular_sign(L[:, o:o + k].reshape(-1, n, n), H[:, o:o + k].reshape(-1, n, n))
+            s = compiled if compiled is not None else \
+                regular_sign(L[:, o:o + k].reshape(-1, n, n), H[:, o:o + k].reshape(-1, n, n))
             if compiled is None and derivatives and rows is not None:
                 todo = np.flatnonzero((s == 0) & real)
                 shape = (len(todo), n, n)

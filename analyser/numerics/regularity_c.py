@@ -167,13 +167,13 @@ int mean_value_sign(int n, int k, long long N, const double* cl, const double* c
 }
 
 /* SignEnclosure's tests of one matrix on an interval function's outputs, without gathering them:
-   its entries at columns o.. o + n*n - 1 of the enclosures (L, H: m per box), g real on the box where
-   the columns c0.. m - 1 are all > 0 (real: 1), and where mean (>= 0: the entries' first row among the
-   centred outputs, mc of them, with centres cl, ch and gradients gl, gh over k axes) and the regularity
-   test leaves the sign undecided on a box where g is real, the mean-value test */
+   its entries at columns o.. o + n*n - 1 of the enclosures (L, H: m per box), the regularity test, and
+   where it leaves the sign undecided on a box where g is real (the columns c0.. m - 1 all > 0) and
+   mean >= 0 (the entries' first row among the centred outputs, mc of them, with centres cl, ch and
+   gradients gl, gh over k axes), the mean-value test */
 int matrix_signs(int n, int k, long long N, const double* L, const double* H, int m, int o, int c0, int mean,
                  int mc, const double* cl, const double* ch, const double* gl, const double* gh,
-                 const double* lo, const double* hi, signed char* out, signed char* real, int nthreads) {
+                 const double* lo, const double* hi, signed char* out, int nthreads) {
   long long p;
   #pragma omp parallel for num_threads(nthreads) schedule(static)
   for (p = 0; p < N; ++p) {
@@ -181,7 +181,6 @@ int matrix_signs(int n, int k, long long N, const double* L, const double* H, in
     const double* h = H + p * m;
     int ok = 1;
     for (int c = c0; c < m; ++c) ok &= l[c] > 0;
-    real[p] = (signed char)ok;
     signed char s = regular_one(n, l + o, h + o);
     if (s == 0 && ok && mean >= 0)
       s = mean_value_one(n, k, cl + p * mc + mean, ch + p * mc + mean, l + o, h + o,
@@ -208,7 +207,7 @@ def _library():
     lib.regular_sign.argtypes = [ctypes.c_int, ctypes.c_longlong] + [ctypes.c_void_p] * 3 + [ctypes.c_int]
     lib.matrix_signs.restype = ctypes.c_int
     lib.matrix_signs.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_longlong, ctypes.c_void_p, ctypes.c_void_p] \
-        + [ctypes.c_int] * 5 + [ctypes.c_void_p] * 8 + [ctypes.c_int]
+        + [ctypes.c_int] * 5 + [ctypes.c_void_p] * 7 + [ctypes.c_int]
     return lib
 
 
@@ -235,8 +234,8 @@ def matrix_signs_c(n: int, L: np.ndarray, H: np.ndarray, o: int, c0: int, deriva
     enclosures L, H (N, m) of an interval function's outputs: the regularity test, then where it
     leaves the sign undecided on a box where g is real (the columns ``c0`` onwards all > 0), the
     mean-value test on the entries' centres and gradients (``derivatives``: cL, cH (N, mc), gL, gH
-    (N, mc, k)) from the centred output ``mean`` on (None: no mean-value test). Returns the signs
-    and where g is real, (N,) int8 and bool; None without a compiler."""
+    (N, mc, k)) from the centred output ``mean`` on (None: no mean-value test). Returns the signs,
+    (N,) int8; None without a compiler."""
     lib = _library()
     if lib is None or n > 4:
         return None
@@ -252,11 +251,10 @@ def matrix_signs_c(n: int, L: np.ndarray, H: np.ndarray, o: int, c0: int, deriva
     arrays = [np.ascontiguousarray(a, dtype=float) for a in (L, H, cl, ch, gl, gh, lo, hi)]
     mc = arrays[2].shape[1]
     out = np.zeros(N, dtype=np.int8)
-    real = np.zeros(N, dtype=np.int8)
     if N:
         lib.matrix_signs(n, k, N, arrays[0].ctypes.data, arrays[1].ctypes.data, m, o, c0, mean, mc,
-                         *(a.ctypes.data for a in arrays[2:]), out.ctypes.data, real.ctypes.data, _threads(N))
-    return out, real.astype(bool)
+                         *(a.ctypes.data for a in arrays[2:]), out.ctypes.data, _threads(N))
+    return out
 
 
 def mean_value_sign_c(centre: tuple, entries: tuple, gradients: tuple, lo: np.ndarray, hi: np.ndarray):
