@@ -12,7 +12,9 @@ Targets: each library robot's default analysis within 60 s (issue 11; the spatia
 excepted: its time is stated) and each mode of the 3-RRR within 60 s (issue 10). ``rrr3`` is
 left out unless named (at the default preset a mode takes hours here); ``--robots rrr3 --mode 0
 --depth 5`` measures one mode at depth 5. Baseline: the README's figures at the stop of
-2026-12-18 for the same command; the ratio printed is baseline / now (above 1: faster).
+2026-12-18 for the same command; the ratio printed is baseline / now (above 1: faster). This
+machine's speed varies by hour by up to half: the machine probe (`_speed.py`) is printed
+before each robot and at the end, so that a slow hour can be told from a slower code.
 """
 
 import argparse
@@ -23,6 +25,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from _speed import describe as describe_speed, probe
 
 # seconds, MB, for (robot, preset, depth, mode) as measured at the stop of 2026-12-18
 BASELINE = {("rpr3", "default", None, None): (23.4, 1540.0), ("rpr2", "default", None, None): (4.2, 250.0),
@@ -91,8 +95,11 @@ def main():
     ap.add_argument("--depth", type=int, help="the workspace tree's depth instead of the preset's")
     ap.add_argument("--mode", type=int, help="one working mode instead of all")
     args = ap.parse_args()
-    met = [describe(robot, (robot, args.preset, args.depth, args.mode),
-                    run(robot, args.preset, args.depth, args.mode)) for robot in args.robots]
+    met = []
+    for robot in args.robots:
+        print(describe_speed(*probe()), flush=True)
+        met.append(describe(robot, (robot, args.preset, args.depth, args.mode), run(robot, args.preset, args.depth, args.mode)))
+    print(describe_speed(*probe()))
     print(f"{sum(met)} of {len(met)} within their targets")
 
 
