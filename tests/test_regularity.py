@@ -228,6 +228,51 @@ def test_the_compiled_mean_value_test_gives_the_numpy_signs():
         assert 0.1 * N < np.sum(plain != 0) < N
 
 
+def _thin_around_a_singular_matrix(rng, N, n):
+    """Interval matrices (N, n, n) thin in one entry only (relative width 1e-13 to 1e-9), each
+    holding a singular point matrix, checked in exact rational arithmetic: the entry (n-1, n-1)
+    is the one that makes det vanish with the others fixed (det is affine in it)."""
+    from fractions import Fraction
+
+    M = rng.normal(size=(N, n, n))
+    L, H = M.copy(), M.copy()
+    for k in range(N):
+        F = [[Fraction(v) for v in row] for row in M[k]]
+        minor = sp.Matrix(F[:-1])[:, :-1].det() if n > 1 else 1
+        F[-1][-1] = Fraction(0)
+        rest = sp.Matrix(F).det()             # det = rest + minor * x, x the last entry
+        x = -sp.Rational(rest) / sp.Rational(minor)
+        width = abs(float(x)) * 10 ** rng.uniform(-13, -9)
+        lo = float(x) - width * rng.uniform(0.01, 0.99)
+        hi = lo + width
+        assert sp.Rational(lo) <= x <= sp.Rational(hi)   # the singular matrix is inside
+        L[k, -1, -1], H[k, -1, -1] = lo, hi
+    return L, H
+
+
+@pytest.mark.parametrize("n", [2, 3, 5])
+def test_no_sign_is_claimed_for_thin_interval_matrices_that_hold_a_singular_one(n):
+    """The regularity test's norm bounded in interval arithmetic and det Mc's sign from its
+    enclosure: a sign claimed on [L, H] holding a singular matrix would be false. (With the norm
+    in rounded arithmetic and a margin of 1e-6, 2 x 2 ones got a sign: 10 in 20,000, among them
+    the one below, found by review; for n = 3, 1 in 6,000.)"""
+    from analyser.numerics import regularity_c
+
+    a, b, c, d = 1.130766550574612, 0.7905659900302324, 1.3787359813067943, 0.9639317466077795
+    found = np.array([[[a, b], [c, 0.9639317465645079]]]), np.array([[[a, b], [c, d]]])
+    L, H = _thin_around_a_singular_matrix(np.random.default_rng(n), 1500, n)
+    if n == 2:
+        L, H = np.concatenate([found[0], L]), np.concatenate([found[1], H])
+    assert np.all(regular_sign(L, H) == 0)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(regularity_c, "_library", lambda: None)
+        assert np.all(regular_sign(L, H) == 0)
+    off = H.copy()   # the same matrices moved off the singular one: decided, with det's sign
+    off[:, -1, -1] += 0.05 * np.abs(off[:, -1, -1]) + 0.05
+    s = regular_sign(off, off)
+    assert np.mean(s != 0) > 0.95 and np.all((s == 0) | (s == np.sign(np.linalg.det(off))))
+
+
 def test_the_compiled_regularity_test_gives_the_numpy_signs():
     """`regular_sign` compiled and in numpy (the Laplace expansion in both, operation for
     operation): the same signs on interval matrices of every width, with infinite and NaN

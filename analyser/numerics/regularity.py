@@ -48,12 +48,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .interval import _add, _down, _mul, _up
-from .regularity_c import MARGIN, matrix_signs_c, mean_value_sign_c, regular_sign_c
+from .interval import _add, _down, _mul, _recip, _up
+from .regularity_c import MAXN, matrix_signs_c, mean_value_sign_c, regular_sign_c
 
 __all__ = ["regular_sign", "mean_value_sign", "interval_cofactors", "SignEnclosure"]
 
-MEAN_VALUE_MAX_N = 4   # the cofactors by Laplace expansion: (n - 1)! products each
+MEAN_VALUE_MAX_N = MAXN   # the cofactors by Laplace expansion: (n - 1)! products each (compiled up to MAXN)
 CHUNK = 1 << 17        # boxes per evaluation of a SignEnclosure (memory: about 2 kB a box)
 
 
@@ -61,9 +61,17 @@ def regular_sign(L: np.ndarray, H: np.ndarray) -> np.ndarray:
     """(N,) int8: the sign of det M for every M in the interval matrices [L, H] (N, n, n) where
     the test proves them regular, 0 where it does not (or an entry is not finite).
 
-    For n <= ``MEAN_VALUE_MAX_N``, Mc's determinant, cofactors and inverse come from the Laplace
-    expansion, operation for operation as the compiled test (`analyser.numerics.regularity_c`,
-    the same signs bit for bit), which runs instead where a compiler is found."""
+    Rump's test: with Mc the midpoint, D a radius such that [Mc - D, Mc + D] holds [L, H] and C
+    an approximate inverse of Mc, || |I - C Mc| + |C| D ||_inf < 1 proves every matrix of the
+    interval matrix regular, so that det keeps one sign over it: det Mc's. The norm is bounded
+    above with outward rounding (each product and sum rounded to nearest, then moved one ulp
+    outward) and det Mc's sign is taken from its interval enclosure, so that no rounding makes a
+    claim (the approximate inverse needs no care).
+
+    For n <= ``MEAN_VALUE_MAX_N``, C and det Mc come from the Laplace expansion, operation for
+    operation as the compiled test (`analyser.numerics.regularity_c`, the same signs bit for
+    bit), which runs instead where a compiler is found; above, C from LAPACK and det Mc's sign
+    from Gaussian elimination in interval arithmetic (`_point_det_sign`)."""
     N, n, _ = L.shape
     if n <= MEAN_VALUE_MAX_N:
         compiled = regular_sign_c(L, H)
@@ -72,7 +80,8 @@ def regular_sign(L: np.ndarray, H: np.ndarray) -> np.ndarray:
     out = np.zeros(N, dtype=np.int8)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         Mc = (L + H) / 2
-        D = (H - L) / 2 * (1 + 4 * np.finfo(float).eps)
+        D = np.fmax(_up(H - Mc), _up(Mc - L))      # as NMAX: a NaN stays NaN
+        D = np.where(np.isnan(H - Mc) | np.isnan(Mc - L), np.nan, D)
         ok = np.isfinite(Mc).all(axis=(1, 2)) & np.isfinite(D).all(axis=(1, 2))
         if n > MEAN_VALUE_MAX_N:   # LAPACK's determinant and inverse
             det = np.zeros(N)
@@ -86,7 +95,7 @@ def regular_sign(L: np.ndarray, H: np.ndarray) -> np.ndarray:
             for j in range(n):
                 row = Mc[:, i, j] * Mc[:, i, j] if row is None else row + Mc[:, i, j] * Mc[:, i, j]
             scale = np.sqrt(row) if scale is None else scale * np.sqrt(row)
-        ok &= np.abs(det) > 1e-13 * scale          # invertible enough to precondition
+        ok &= np.abs(det) > 1e-13 * scale          # too near singular to precondition
     rows = np.flatnonzero(ok)
     if rows.size == 0:
         return out
@@ -97,19 +106,53 @@ def regular_sign(L: np.ndarray, H: np.ndarray) -> np.ndarray:
         else:
             C = cof[rows].transpose(0, 2, 1) / det[rows][:, None, None]
         norm = None
-        for i in range(n):   # || |I - C Mc| + |C| D ||_inf, each sum in order
+        for i in range(n):   # an upper bound of || |I - C Mc| + |C| D ||_inf, as the C code bounds it
             total = None
             for j in range(n):
-                prod, spread = None, None
-                for m in range(n):
-                    p, q = C[:, i, m] * M[:, m, j], np.abs(C[:, i, m]) * D[:, m, j]
-                    prod, spread = (p, q) if prod is None else (prod + p, spread + q)
-                e = np.abs((1.0 if i == j else 0.0) - prod) + spread
-                total = e if total is None else total + e
-            norm = total if norm is None else np.maximum(norm, total)   # NaN (an overflow) stays NaN
-    regular = norm < 1 - MARGIN                    # and is not below 1
-    out[rows[regular]] = np.sign(det[rows[regular]]).astype(np.int8)
+                p = C[:, i, 0] * M[:, 0, j]
+                plo, phi, sup = _down(p), _up(p), _up(np.abs(C[:, i, 0]) * D[:, 0, j])
+                for m in range(1, n):
+                    p = C[:, i, m] * M[:, m, j]
+                    plo, phi = _down(plo + _down(p)), _up(phi + _up(p))
+                    sup = _up(sup + _up(np.abs(C[:, i, m]) * D[:, m, j]))
+                delta = 1.0 if i == j else 0.0
+                a, b = np.abs(_down(delta - phi)), np.abs(_up(delta - plo))
+                e = _up(np.where(np.isnan(a) | np.isnan(b), np.nan, np.fmax(a, b)) + sup)
+                total = e if total is None else _up(total + e)
+            norm = total if norm is None else np.where(np.isnan(norm) | np.isnan(total), np.nan, np.fmax(norm, total))
+        regular = norm < 1                             # NaN (an overflow) is not below 1
+        if n > MEAN_VALUE_MAX_N:
+            sign = _point_det_sign(M[regular])
+        else:
+            d_lo, d_hi = _interval_det(M[regular], M[regular])
+            sign = np.where(d_lo > 0, 1, np.where(d_hi < 0, -1, 0))
+    out[rows[regular]] = sign
     return out
+
+
+def _point_det_sign(M: np.ndarray) -> np.ndarray:
+    """(N,) int8: the sign of det M of the point matrices M (N, n, n), certified by Gaussian
+    elimination in interval arithmetic (rows pivoted on the midpoints' magnitudes), 0 where a
+    pivot's enclosure holds 0."""
+    N, n, _ = M.shape
+    lo, hi = M.astype(float), M.astype(float)
+    sign, ok, every = np.ones(N), np.ones(N, dtype=bool), np.arange(N)
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        for k in range(n):
+            p = k + np.argmax(np.abs(lo[:, k:, k] + hi[:, k:, k]), axis=1)
+            sign[p != k] *= -1
+            for a in (lo, hi):
+                a[every, k], a[every, p] = a[every, p], a[every, k].copy()
+            pivot = (lo[:, k, k], hi[:, k, k])
+            ok &= (pivot[0] > 0) | (pivot[1] < 0)
+            sign *= np.where(pivot[0] > 0, 1.0, -1.0)
+            inv = _recip(pivot)
+            for i in range(k + 1, n):
+                f = _mul((lo[:, i, k], hi[:, i, k]), inv)
+                for j in range(k + 1, n):
+                    t = _neg(_mul(f, (lo[:, k, j], hi[:, k, j])))
+                    lo[:, i, j], hi[:, i, j] = _add((lo[:, i, j], hi[:, i, j]), t)
+    return np.where(ok, sign, 0).astype(np.int8)
 
 
 def _float_cofactors(M: np.ndarray, row: int | None = None) -> np.ndarray:

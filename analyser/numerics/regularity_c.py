@@ -20,13 +20,12 @@ import numpy as np
 from .ccompile import compile_c, threads
 from .interval_c import RUNTIME
 
-__all__ = ["mean_value_sign_c", "regular_sign_c", "matrix_signs_c", "MARGIN"]
+__all__ = ["mean_value_sign_c", "regular_sign_c", "matrix_signs_c", "MAXN"]
 
-MARGIN = 1e-6   # the regularity test's norm must stay this far below 1: rounding in C, Mc and the products
+MAXN = 4   # the largest n compiled (the Laplace expansion: (n - 1)! products a cofactor; fixed-size arrays)
 
 SOURCE = RUNTIME + r"""
-#define MAXN 4
-#define MARGIN MARGIN_VALUE
+#define MAXN MAXN_VALUE
 static inline I I_neg(I a) { return iv(-a.h, -a.l); }
 
 /* det of the m x m minor of M (n x n, row-major) on rows r[0..m-1] and columns c[0..m-1]: Laplace
@@ -81,14 +80,17 @@ static double fcofactor(const double* M, int n, int i, int j) {
   return (i + j) % 2 ? -d : d;
 }
 
-/* regularity.regular_sign of one interval matrix [l, h] (n x n, row-major), operation for operation */
+/* regularity.regular_sign of one interval matrix [l, h] (n x n, row-major), operation for operation:
+   the norm || |I - C Mc| + |C| D ||_inf bounded above with outward rounding, [Mc - D, Mc + D]
+   holding [l, h], and the sign of det Mc from its interval Laplace expansion */
 static signed char regular_one(int n, const double* l, const double* h) {
   double Mc[MAXN * MAXN], D[MAXN * MAXN], C[MAXN * MAXN];
+  I P[MAXN * MAXN];
   int all[MAXN];
   int finite = 1;
   for (int a = 0; a < n * n; ++a) {
     Mc[a] = (l[a] + h[a]) / 2;
-    D[a] = (h[a] - l[a]) / 2 * (1 + 0x1p-50);
+    D[a] = NMAX(UP(h[a] - Mc[a]), UP(Mc[a] - l[a]));
     finite &= isfinite(Mc[a]) && isfinite(D[a]);
   }
   if (!finite) return 0;
@@ -99,25 +101,32 @@ static signed char regular_one(int n, const double* l, const double* h) {
     for (int j = 1; j < n; ++j) row = row + Mc[i * n + j] * Mc[i * n + j];
     scale = i == 0 ? sqrt(row) : scale * sqrt(row);
   }
-  if (!(fabs(det) > 1e-13 * scale)) return 0;
+  if (!(fabs(det) > 1e-13 * scale)) return 0;   /* too near singular to precondition */
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) C[i * n + j] = fcofactor(Mc, n, j, i) / det;
   double norm = 0.0;
   for (int i = 0; i < n; ++i) {
     double total = 0.0;
     for (int j = 0; j < n; ++j) {
-      double prod = C[i * n] * Mc[j], spread = fabs(C[i * n]) * D[j];
+      /* sum_m C_im Mc_mj enclosed in [plo, phi] and sum_m |C_im| D_mj bounded above by sup: each
+         product and sum rounded to nearest, then moved one ulp outward */
+      double p = C[i * n] * Mc[j], plo = DN(p), phi = UP(p), sup = UP(fabs(C[i * n]) * D[j]);
       for (int m = 1; m < n; ++m) {
-        prod = prod + C[i * n + m] * Mc[m * n + j];
-        spread = spread + fabs(C[i * n + m]) * D[m * n + j];
+        p = C[i * n + m] * Mc[m * n + j];
+        plo = DN(plo + DN(p));
+        phi = UP(phi + UP(p));
+        sup = UP(sup + UP(fabs(C[i * n + m]) * D[m * n + j]));
       }
-      double e = fabs((i == j ? 1.0 : 0.0) - prod) + spread;
-      total = j == 0 ? e : total + e;
+      double delta = i == j ? 1.0 : 0.0;
+      double e = UP(NMAX(fabs(DN(delta - phi)), fabs(UP(delta - plo))) + sup);
+      total = j == 0 ? e : UP(total + e);
     }
     norm = i == 0 ? total : NMAX(norm, total);
   }
-  if (!(norm < 1 - MARGIN)) return 0;
-  return det > 0 ? 1 : det < 0 ? -1 : 0;
+  if (!(norm < 1)) return 0;   /* NaN (an overflow) is not below 1 */
+  for (int a = 0; a < n * n; ++a) P[a] = iv(Mc[a], Mc[a]);
+  I d = minor_det(P, n, all, all, n);
+  return d.l > 0 ? 1 : d.h < 0 ? -1 : 0;
 }
 
 int regular_sign(int n, long long N, const double* L, const double* H, signed char* out, int nthreads) {
@@ -192,7 +201,7 @@ int matrix_signs(int n, int k, long long N, const double* L, const double* H, in
 """
 
 
-SOURCE = SOURCE.replace("MARGIN_VALUE", repr(MARGIN))
+SOURCE = SOURCE.replace("MAXN_VALUE", str(MAXN))
 
 
 @lru_cache(maxsize=1)
@@ -219,7 +228,7 @@ def regular_sign_c(L: np.ndarray, H: np.ndarray):
     """`regular_sign` compiled (n <= 4; the same signs), or None without a compiler."""
     lib = _library()
     N, n, _ = L.shape
-    if lib is None or n > 4 or H.shape != L.shape:
+    if lib is None or n > MAXN or H.shape != (N, n, n) or L.shape != (N, n, n):
         return None
     L, H = np.ascontiguousarray(L, dtype=float), np.ascontiguousarray(H, dtype=float)
     out = np.zeros(N, dtype=np.int8)
@@ -237,10 +246,13 @@ def matrix_signs_c(n: int, L: np.ndarray, H: np.ndarray, o: int, c0: int, deriva
     (N, mc, k)) from the centred output ``mean`` on (None: no mean-value test). Returns the signs,
     (N,) int8; None without a compiler."""
     lib = _library()
-    if lib is None or n > 4:
+    if lib is None or n > MAXN:
         return None
     N, m = L.shape
     k = lo.shape[1]
+    if H.shape != (N, m) or o + n * n > m or c0 > m or lo.shape != (N, k) or hi.shape != (N, k):
+        raise ValueError(f"matrix_signs_c: {n} x {n} entries from column {o} and conditions from column {c0} "
+                         f"of outputs {L.shape} / {H.shape}, boxes {lo.shape} / {hi.shape}")
     if derivatives is None or mean is None:
         e = np.zeros((N, 1))
         cl = ch = e
@@ -250,6 +262,9 @@ def matrix_signs_c(n: int, L: np.ndarray, H: np.ndarray, o: int, c0: int, deriva
         cl, ch, gl, gh = derivatives
     arrays = [np.ascontiguousarray(a, dtype=float) for a in (L, H, cl, ch, gl, gh, lo, hi)]
     mc = arrays[2].shape[1]
+    if mean >= 0 and (mean + n * n > mc or ch.shape != cl.shape or gl.shape != (N, mc, k) or gh.shape != gl.shape):
+        raise ValueError(f"matrix_signs_c: {n} x {n} centred entries from {mean} of centres {cl.shape} / {ch.shape}, "
+                         f"gradients {gl.shape} / {gh.shape}")
     out = np.zeros(N, dtype=np.int8)
     if N:
         lib.matrix_signs(n, k, N, arrays[0].ctypes.data, arrays[1].ctypes.data, m, o, c0, mean, mc,
@@ -264,7 +279,7 @@ def mean_value_sign_c(centre: tuple, entries: tuple, gradients: tuple, lo: np.nd
         return None
     N, n, _ = centre[0].shape
     k = lo.shape[1]
-    if n > 4 or any(a.shape != (N, n, n) for a in (*centre, *entries)) \
+    if n > MAXN or any(a.shape != (N, n, n) for a in (*centre, *entries)) \
             or any(a.shape != (N, n, n, k) for a in gradients) or hi.shape != (N, k):
         return None   # the numpy version (which says what is wrong with the shapes)
     arrays = [np.ascontiguousarray(a, dtype=float) for a in (*centre, *entries, *gradients, lo, hi)]
