@@ -20,6 +20,7 @@ before each robot and at the end, so that a slow hour can be told from a slower 
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -45,24 +46,29 @@ def run(robot: str, preset: str, depth: int | None, mode: int | None) -> dict:
     out = Path(tempfile.mkdtemp(prefix=f"analyser-bench-{robot}-"))
     env = {**os.environ, "ANALYSER_CACHE": tempfile.mkdtemp(prefix="analyser-cache-")}
     extra = [*(["--depth", str(depth)] if depth is not None else []), *(["--mode", str(mode)] if mode is not None else [])]
-    t = time.perf_counter()
-    p = subprocess.Popen([*ANALYSER, "analyse", robot, "--preset", preset, "--out", str(out), "--no-cache", *extra],
-                         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    _, status, usage = os.wait4(p.pid, 0)
-    wall = time.perf_counter() - t
-    err = p.stderr.read()
-    code = os.waitstatus_to_exitcode(status)
+    with tempfile.TemporaryFile("w+") as stderr:   # a file, not a pipe: a long stderr cannot block the child
+        t = time.perf_counter()
+        p = subprocess.Popen([*ANALYSER, "analyse", robot, "--preset", preset, "--out", str(out), "--no-cache",
+                              *extra], env=env, stdout=subprocess.DEVNULL, stderr=stderr, text=True)
+        _, status, usage = os.wait4(p.pid, 0)   # the child's own peak memory; p is reaped here
+        wall = time.perf_counter() - t
+        p.returncode = os.waitstatus_to_exitcode(status)
+        stderr.seek(0)
+        err = stderr.read()
+    shutil.rmtree(env["ANALYSER_CACHE"], ignore_errors=True)
+    code = p.returncode
     files = sorted(out.glob("mode_*/summary.json"), key=lambda f: int(f.parent.name[5:])) or [out / "summary.json"]
     if code not in (0, 3) or not all(f.exists() for f in files):   # 3: it ran, and reports problems
-        return {"failed": code, "stderr": err[-1500:]}
-    return {"wall": wall, "peak_mb": usage.ru_maxrss / 1024, "code": code,
-            "summaries": [json.loads(f.read_text()) for f in files]}
+        return {"failed": code, "stderr": err[-1500:], "out": str(out)}
+    summaries = [json.loads(f.read_text()) for f in files]
+    shutil.rmtree(out, ignore_errors=True)
+    return {"wall": wall, "peak_mb": usage.ru_maxrss / 1024, "code": code, "summaries": summaries}
 
 
 def describe(robot: str, key: tuple, r: dict) -> bool:
     """Print one robot's figures; whether it met its target."""
     if "failed" in r:
-        print(f"{robot}: exit {r['failed']}\n{r['stderr']}")
+        print(f"{robot}: exit {r['failed']} (outputs kept in {r['out']})\n{r['stderr']}")
         return False
     base = BASELINE.get(key)
     ratio = f"; baseline {base[0]:.1f} s / {base[1]:.0f} MB -> x{base[0] / r['wall']:.2f} time, " \
