@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -185,6 +186,67 @@ def test_budget_failure_is_recorded_and_the_sweep_goes_on(tmp_path):
     small = sweep("rpr2", {"d": [9.0]}, tmp_path / "memory", Options(depth=6), workers=1, memory_budget=2**20,
                   report=False, progress=False)
     assert "over its memory budget of 0.000977 GiB" in small.rows[0]["reason"]
+
+
+BUDGETS_AROUND_THREAD_POOLS = r"""
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from analyser.study import engine
+fired = 0
+for it in range(int(sys.argv[1])):
+    try:
+        with engine._Budget(0.001 * (it % 7), None):
+            while True:   # as the analysis's set-up: thread pools started again and again
+                with ThreadPoolExecutor(2) as pool:
+                    [f.result() for f in [pool.submit(sum, range(20000)) for _ in range(4)]]
+    except engine.BudgetExceeded:
+        fired += 1
+print(fired)
+"""
+
+
+def test_budgets_never_hang_work_that_starts_threads():
+    """A budget's exception raised while the work starts a thread: with an asynchronous
+    exception on the work's thread id, the starting thread got it too and died before it said it
+    had started, and the work waited forever (a sweep hung in CI so; this loop hung after 20 to
+    180 budgets, three runs). In a main thread the budget raises from a signal handler."""
+    out = subprocess.run([sys.executable, "-c", BUDGETS_AROUND_THREAD_POOLS, "150"], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["150"] and "Exception ignored in thread" not in out.stderr
+
+
+def test_a_budget_set_on_two_thread_states_is_undone_and_raised_later(monkeypatch):
+    """Outside a main thread (a dask worker's), the budget sets an asynchronous exception; where
+    it lands on two thread states (a thread being started holds the work's id), it is undone at
+    once and set again at the next check."""
+    from analyser.study import engine
+
+    real, calls, outcome = engine._set_async_exc, [], {}
+
+    def first_on_two(thread_id, exc):
+        calls.append(exc)
+        if len(calls) == 1:
+            real(thread_id, exc)
+            return 2            # as where a starting thread shares the id
+        return real(thread_id, exc)
+
+    def work():
+        budget = engine._Budget(0.05, None)
+        try:
+            with budget:
+                for _ in range(100):   # at most 10 s
+                    time.sleep(0.1)
+        except engine.BudgetExceeded:
+            outcome["reason"] = budget.reason
+
+    monkeypatch.setattr(engine, "_set_async_exc", first_on_two)
+    worker = threading.Thread(target=work)
+    worker.start()
+    worker.join()
+    assert calls[:2] == [engine.BudgetExceeded, None]              # set on two: undone
+    assert calls[2] is engine.BudgetExceeded and len(calls) == 3   # then raised at a later check
+    assert outcome["reason"] == "over its time budget of 0.05 s"
 
 
 def test_unreachable_scheduler_is_bad_input(tmp_path, capsys):

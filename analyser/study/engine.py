@@ -19,6 +19,7 @@ import ctypes
 import hashlib
 import multiprocessing
 import os
+import signal
 import socket
 import threading
 import time
@@ -65,31 +66,71 @@ def _rss() -> int | None:
         return None
 
 
+def _set_async_exc(thread_id: int, exc) -> int:
+    """PyThreadState_SetAsyncExc: ``exc`` (None: clear) raised in the thread ``thread_id`` at its
+    next Python instruction; returns the number of thread states it was set on."""
+    return ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(thread_id),
+                                                      None if exc is None else ctypes.py_object(exc))
+
+
 class _Budget:
     """Watch the time and resident memory of the current thread's work; over budget, raise
-    `BudgetExceeded` in it (at its next Python instruction) and keep the reason."""
+    `BudgetExceeded` in it and keep the reason.
+
+    In a process's main thread (a pool's worker runs each design so) the exception comes from a
+    signal handler (SIGUSR1, sent by the watching thread), which Python runs in the main thread
+    only. An asynchronous exception set on the thread (PyThreadState_SetAsyncExc) had hung sweeps:
+    a thread the work starts has its state made with the starter's id until it runs, the
+    exception was set on it too and killed it before it said it had started, and the starter
+    waited for it forever (reproduced: a loop starting thread pools under short budgets hangs
+    within 300 budgets). Elsewhere (a dask worker's thread) the asynchronous exception remains,
+    undone and tried again when set on two thread states, as Python's documentation says; the
+    new thread may take its id in between, so there the hang is rarer, not impossible.
+    """
+
+    SIGNAL = signal.SIGUSR1
 
     def __init__(self, seconds: float | None, memory: float | None):
         self.seconds, self.memory, self.reason = seconds, memory, None
         self._stop = threading.Event()
         self._thread_id = threading.get_ident()
+        self._by_signal = threading.current_thread() is threading.main_thread()
+        self._armed = False
 
-    def _raise(self, reason: str) -> None:
-        self.reason = reason
-        ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(self._thread_id), ctypes.py_object(BudgetExceeded))
+    def _raise(self, reason: str) -> bool:
+        """Raise BudgetExceeded in the work's thread; False where it could not be done now."""
+        self.reason = reason   # before the exception: the work reads it when it catches it
+        if self._by_signal:
+            signal.pthread_kill(self._thread_id, self.SIGNAL)
+            return True
+        if _set_async_exc(self._thread_id, BudgetExceeded) > 1:
+            _set_async_exc(self._thread_id, None)
+            self.reason = None
+            return False
+        return True
+
+    def _on_signal(self, signum, frame):
+        if self._armed and self.reason is not None:
+            self._armed = False
+            raise BudgetExceeded(self.reason)
 
     def _watch(self) -> None:
         start = time.monotonic()
         while not self._stop.wait(0.1):
+            reason = None
             if self.seconds is not None and time.monotonic() - start > self.seconds:
-                return self._raise(f"over its time budget of {self.seconds:g} s")
-            rss = _rss() if self.memory is not None else None
+                reason = f"over its time budget of {self.seconds:g} s"
+            rss = _rss() if self.memory is not None and reason is None else None
             if rss is not None and rss > self.memory:
-                return self._raise(f"over its memory budget of {self.memory / 2**30:.3g} GiB "
-                                   f"(resident {rss / 2**30:.3g} GiB)")
+                reason = f"over its memory budget of {self.memory / 2**30:.3g} GiB (resident {rss / 2**30:.3g} GiB)"
+            if reason is not None and self._raise(reason):
+                return
 
     def __enter__(self):
         if self.seconds is not None or self.memory is not None:
+            if self._by_signal:
+                self._previous = signal.signal(self.SIGNAL, self._on_signal)
+                self._armed = True
             self._watcher = threading.Thread(target=self._watch, daemon=True)
             self._watcher.start()
         return self
@@ -97,10 +138,14 @@ class _Budget:
     def __exit__(self, exc_type, exc, tb):
         self._stop.set()
         if hasattr(self, "_watcher"):
-            self._watcher.join()
+            self._watcher.join()   # no signal is sent after this (one sent before may raise here)
+        if self._armed or hasattr(self, "_previous"):
+            self._armed = False
+            signal.signal(self.SIGNAL, self._previous)
         if self.reason is not None and exc_type is None:
             # fired after the work ended but before the watcher stopped: clear it, report it
-            ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(self._thread_id), None)
+            if not self._by_signal:
+                _set_async_exc(self._thread_id, None)
             raise BudgetExceeded(self.reason)
         return False
 
