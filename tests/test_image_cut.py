@@ -9,7 +9,7 @@ import numpy as np
 
 from analyser.model.loader import load_robot
 from analyser.numerics.kinematics import compile_robot
-from analyser.sets.image_cut import cut_images
+from analyser.sets.image_cut import cut_images, halves
 from analyser.sets.singular_image import mark_singular_image, singular_pieces, wrap_copies
 from analyser.sets.tree import morton
 from analyser.sets.workspace import build_workspace
@@ -146,3 +146,20 @@ def test_wrap_copies_hold_every_point_modulo_the_period():
         original = z[k] + np.einsum("ij,kj->ki", G[k], v[k]) + r[k] * w[k]
         hit = np.isclose(lifted, original[:, None, :], atol=1e-9).all(axis=2).any(axis=1)
         assert hit.all(), f"a point of zonotope {k}, modulo the period, lies in none of its copies"
+
+
+def test_halves_split_each_box_in_two_along_its_axis_and_leave_the_boxes_as_they_are():
+    rng = np.random.default_rng(3)
+    lo = rng.uniform(-1, 0, (50, 3))
+    hi = lo + rng.uniform(0.1, 1, (50, 3))
+    axis = rng.integers(0, 3, 50)
+    before = lo.copy(), hi.copy()
+    L, H = halves(lo, hi, axis)
+    assert np.array_equal(lo, before[0]) and np.array_equal(hi, before[1])
+    rows = np.arange(50)
+    mid = (lo[rows, axis] + hi[rows, axis]) / 2
+    assert np.array_equal(H[rows, axis], mid) and np.array_equal(L[50 + rows, axis], mid)
+    assert np.array_equal(L[:50], lo) and np.array_equal(H[50:], hi)
+    other = np.ones((50, 3), dtype=bool)
+    other[rows, axis] = False
+    assert np.array_equal(H[:50][other], hi[other]) and np.array_equal(L[50:][other], lo[other])

@@ -283,7 +283,10 @@ def test_the_compiled_regularity_test_gives_the_numpy_signs():
     for n in (1, 2, 3, 4):
         N = 4000
         centre = rng.normal(size=(N, n, n))
-        centre[::7, 0] = centre[::7, 1 % n] * (1 + 1e-9)   # near-singular
+        if n > 1:
+            centre[::7, 0] = centre[::7, 1] * (1 + 1e-9)   # near-singular
+        else:
+            centre[::7] *= 1e-12   # near 0
         radius = rng.random((N, n, n)) * np.geomspace(1e-6, 1, N)[:, None, None]
         L, H = centre - radius, centre + radius
         L[::101, 0, 0] = -np.inf

@@ -62,10 +62,11 @@ def cut_images(sign, lo: np.ndarray, hi: np.ndarray, q_lo: np.ndarray, q_hi: np.
 
 
 def halves(lo: np.ndarray, hi: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The boxes [lo, hi] (M, k) halved, each along its ``axis`` (M,): the lower halves, then the upper."""
+    """The boxes [lo, hi] (M, k) halved, each along its ``axis`` (M,): the lower halves, then the
+    upper (new arrays: lo and hi are left as they are)."""
     rows = np.arange(len(lo))
     mid = (lo[rows, axis] + hi[rows, axis]) / 2
-    lo2, hi2 = lo.copy(), hi.copy()
-    hi[rows, axis] = mid
-    lo2[rows, axis] = mid
-    return np.concatenate([lo, lo2]), np.concatenate([hi, hi2])
+    out_lo, out_hi = np.concatenate([lo, lo]), np.concatenate([hi, hi])
+    out_hi[rows, axis] = mid
+    out_lo[len(lo) + rows, axis] = mid
+    return out_lo, out_hi
