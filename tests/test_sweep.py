@@ -192,6 +192,7 @@ BUDGETS_AROUND_THREAD_POOLS = r"""
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from analyser.study import engine
+engine._Budget.POLL = 0.005
 fired = 0
 for it in range(int(sys.argv[1])):
     try:
@@ -208,12 +209,13 @@ print(fired)
 def test_budgets_never_hang_work_that_starts_threads():
     """A budget's exception raised while the work starts a thread: with an asynchronous
     exception on the work's thread id, the starting thread got it too and died before it said it
-    had started, and the work waited forever (a sweep hung in CI so; this loop hung after 20 to
-    180 budgets, three runs). In a main thread the budget raises from a signal handler."""
-    out = subprocess.run([sys.executable, "-c", BUDGETS_AROUND_THREAD_POOLS, "150"], capture_output=True,
+    had started, and the work waited forever (a sweep hung in CI so; this loop, checked every 0.1
+    s, hung after 20 to 180 budgets in three runs). In a main thread the budget raises from a
+    signal handler."""
+    out = subprocess.run([sys.executable, "-c", BUDGETS_AROUND_THREAD_POOLS, "600"], capture_output=True,
                          text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.split() == ["150"] and "Exception ignored in thread" not in out.stderr
+    assert out.stdout.split() == ["600"] and "Exception ignored in thread" not in out.stderr
 
 
 def test_a_budget_set_on_two_thread_states_is_undone_and_raised_later(monkeypatch):

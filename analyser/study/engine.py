@@ -89,6 +89,7 @@ class _Budget:
     """
 
     SIGNAL = signal.SIGUSR1
+    POLL = 0.1   # seconds between the watcher's checks
 
     def __init__(self, seconds: float | None, memory: float | None):
         self.seconds, self.memory, self.reason = seconds, memory, None
@@ -116,7 +117,7 @@ class _Budget:
 
     def _watch(self) -> None:
         start = time.monotonic()
-        while not self._stop.wait(0.1):
+        while not self._stop.wait(self.POLL):
             reason = None
             if self.seconds is not None and time.monotonic() - start > self.seconds:
                 reason = f"over its time budget of {self.seconds:g} s"
