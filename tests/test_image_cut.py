@@ -18,8 +18,8 @@ from analyser.sets.workspace import build_workspace
 def test_cut_images_keeps_every_part_where_the_surface_passes():
     """A sign test certified exactly where a box misses the plane q1 + 2 q2 = X1 (its sign over
     the box is that of an interval): every point of the plane in a piece's image box lies in a kept
-    part, the parts are at most one width wide or stopped by the rounds, and most of the boxes
-    is dropped."""
+    part (thousands of points checked), no kept part is certified, and most of the boxes is
+    dropped."""
     rng = np.random.default_rng(0)
     m = 200
     lo = rng.uniform(-1, 1, size=(m, 2))
@@ -35,6 +35,7 @@ def test_cut_images_keeps_every_part_where_the_surface_passes():
     width = np.array([0.1, 0.1])
     p_lo, p_hi, of = cut_images(sign, lo, hi, q_lo, q_hi, width)
     assert np.all(sign(lo[of], hi[of], p_lo, p_hi) == 0)       # no certified part kept
+    checked = 0
     for k in range(m):   # points of the plane over the piece, in its image box
         X1 = rng.uniform(lo[k, 0], hi[k, 0], 500)
         q1 = rng.uniform(q_lo[k, 0], q_hi[k, 0], 500)
@@ -43,6 +44,8 @@ def test_cut_images_keeps_every_part_where_the_surface_passes():
         mine = of == k
         inside = ((q[:, None] >= p_lo[mine][None] - 1e-12) & (q[:, None] <= p_hi[mine][None] + 1e-12)).all(axis=2)
         assert inside.any(axis=1).all(), f"a point of the plane in box {k} lies in no kept part"
+        checked += len(q)
+    assert checked > 10_000
     area = lambda a, b: np.prod(b - a, axis=1).sum()
     assert area(p_lo, p_hi) < 0.5 * area(q_lo, q_hi)
 
