@@ -189,7 +189,7 @@ def test_budget_failure_is_recorded_and_the_sweep_goes_on(tmp_path):
 
 
 BUDGETS_AROUND_THREAD_POOLS = r"""
-import sys
+import signal, sys
 from concurrent.futures import ThreadPoolExecutor
 from analyser.study import engine
 engine._Budget.POLL = 0.005
@@ -202,6 +202,7 @@ for it in range(int(sys.argv[1])):
                     [f.result() for f in [pool.submit(sum, range(20000)) for _ in range(4)]]
     except engine.BudgetExceeded:
         fired += 1
+    assert signal.getsignal(signal.SIGUSR1) == signal.SIG_DFL   # the handler there before, back
 print(fired)
 """
 

@@ -138,11 +138,13 @@ class _Budget:
 
     def __exit__(self, exc_type, exc, tb):
         self._stop.set()
-        if hasattr(self, "_watcher"):
-            self._watcher.join()   # no signal is sent after this (one sent before may raise here)
-        if self._armed or hasattr(self, "_previous"):
-            self._armed = False
-            signal.signal(self.SIGNAL, self._previous)
+        try:
+            if hasattr(self, "_watcher"):
+                self._watcher.join()   # no signal is sent after this (one sent before may raise here)
+        finally:
+            if hasattr(self, "_previous"):   # the handler there before, whatever was raised
+                self._armed = False
+                signal.signal(self.SIGNAL, self._previous)
         if self.reason is not None and exc_type is None:
             # fired after the work ended but before the watcher stopped: clear it, report it
             if not self._by_signal:
