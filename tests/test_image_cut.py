@@ -13,6 +13,7 @@ from analyser.sets.image_cut import cut_images, halves
 from analyser.sets.singular_image import mark_singular_image, singular_pieces, wrap_copies
 from analyser.sets.tree import morton
 from analyser.sets.workspace import build_workspace
+from singular_points import poses_on_s
 
 
 def test_cut_images_keeps_every_part_where_the_surface_passes():
@@ -78,26 +79,10 @@ def test_boxed_pieces_of_a_periodic_robot_cover_s_across_the_window_edge():
     cells = lambda a, b: np.prod((b - a) / cell + 1, axis=1)
     assert cells(z - r, z + r).sum() < 0.8 * cells(L[:, :n], H[:, :n]).sum()
 
-    def det_a(X):
-        q = kin.g(X)
-        out = np.full(len(X), np.nan)
-        real = np.isfinite(q).all(axis=1)
-        out[real] = kin.det_A(q[real], X[real])
-        return out
-
     rng = np.random.default_rng(5)
 
-    def images_of_s(box_lo, box_hi):   # g at points of S, by bisection between opposite signs of det A
-        P = rng.uniform(box_lo, box_hi, size=(400, n))
-        d = det_a(P)
-        pos, neg = P[d > 0], P[d < 0]
-        a, b = pos[:min(len(pos), len(neg))], neg[:min(len(pos), len(neg))]
-        for _ in range(45):
-            mid = (a + b) / 2
-            dm = det_a(mid)
-            ok = np.isfinite(dm)
-            a, b = np.where((dm > 0)[:, None], mid, a)[ok], np.where((dm < 0)[:, None], mid, b)[ok]
-        q = kin.g((a + b) / 2)
+    def images_of_s(box_lo, box_hi):   # g at points of S, their joints taken into the windows
+        q = kin.g(poses_on_s(kin, box_lo, box_hi, rng))
         return jlo + np.mod(q[np.isfinite(q).all(axis=1)] - jlo, 2 * math.pi)
 
     checked = 0

@@ -8,6 +8,7 @@ import pytest
 from analyser.model.loader import load_robot
 from analyser.numerics.kinematics import compile_robot
 from analyser.sets.workspace import build_workspace
+from singular_points import poses_on_s
 from analyser.sets.raster_c import mark_numpy, separating_axes, start_cells
 from analyser.sets.tree import morton
 from analyser.sets.singular_image import (affine_enclosure, mark_singular_image, singular_pieces, thin_across,
@@ -134,13 +135,6 @@ def test_boxed_pieces_images_are_cut_soundly_near_the_edges():
     kin = compile_robot(load_robot("prr3").in_mode(2))
     n = kin.robot.n
 
-    def det_a(X):   # det A(X, g(X)), NaN where g is not real
-        q = kin.g(X)
-        real = np.isfinite(q).all(axis=1)
-        out = np.full(len(X), np.nan)
-        out[real] = kin.det_A(q[real], X[real])
-        return out
-
     ws = build_workspace(kin, 5, 2, True, singular_depth=7)
     lo, hi = ws.tree.bounds(ws.may_meet_singular)
     jlo, jhi = np.array(kin.robot.joint_limits).T
@@ -157,18 +151,8 @@ def test_boxed_pieces_images_are_cut_soundly_near_the_edges():
     assert np.bincount(of, weights=cells(q_lo, q_hi)).sum() < 0.7 * needles.sum()   # 0.52: half dropped
     rng = np.random.default_rng(3)
 
-    def images_of_s(box_lo, box_hi):   # g at points of S in a box, by bisection between opposite signs
-        P = rng.uniform(box_lo, box_hi, size=(400, n))
-        d = det_a(P)
-        pos, neg = P[d > 0], P[d < 0]
-        m = min(len(pos), len(neg))
-        a, b = pos[:m], neg[:m]
-        for _ in range(45):
-            mid = (a + b) / 2
-            dm = det_a(mid)
-            ok = np.isfinite(dm)
-            a, b = np.where((dm > 0)[:, None], mid, a)[ok], np.where((dm < 0)[:, None], mid, b)[ok]
-        q = kin.g((a + b) / 2)
+    def images_of_s(box_lo, box_hi):   # g at points of S in a box, within the joint limits
+        q = kin.g(poses_on_s(kin, box_lo, box_hi, rng))
         return q[np.isfinite(q).all(axis=1) & np.all((q >= jlo) & (q <= jhi), axis=1)]
 
     checked = 0

@@ -1,0 +1,30 @@
+"""Points of S in pose boxes, found without the analysis: bisection of det A(X, g(X)) between
+sampled poses of opposite signs (for the tests that check where the pieces of S map)."""
+
+import numpy as np
+
+
+def det_a_on_g(kin, X: np.ndarray) -> np.ndarray:
+    """det A(X, g(X)) at the poses X (M, n), NaN where g is not real."""
+    q = kin.g(X)
+    real = np.isfinite(q).all(axis=1)
+    out = np.full(len(X), np.nan)
+    out[real] = kin.det_A(q[real], X[real])
+    return out
+
+
+def poses_on_s(kin, box_lo: np.ndarray, box_hi: np.ndarray, rng, samples: int = 400, steps: int = 45) -> np.ndarray:
+    """Poses of S in the box [box_lo, box_hi]: ``samples`` uniform poses, paired positive with
+    negative det A, each pair bisected ``steps`` times (pairs that meet a pose where g is not
+    real are dropped)."""
+    P = rng.uniform(box_lo, box_hi, size=(samples, len(box_lo)))
+    d = det_a_on_g(kin, P)
+    pos, neg = P[d > 0], P[d < 0]
+    m = min(len(pos), len(neg))
+    a, b = pos[:m], neg[:m]
+    for _ in range(steps):
+        mid = (a + b) / 2
+        dm = det_a_on_g(kin, mid)
+        ok = np.isfinite(dm)
+        a, b = np.where((dm > 0)[:, None], mid, a)[ok], np.where((dm < 0)[:, None], mid, b)[ok]
+    return (a + b) / 2
