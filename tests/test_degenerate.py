@@ -50,7 +50,9 @@ def test_good_robots_load(name, geometry):
 def test_a_good_robot_file_loads_with_and_without_ikm(tmp_path):
     path = _file(tmp_path, "good")
     assert load_robot(path).n == 2
-    assert load_robot(path, ikm=False).ikm is None
+    solved = load_robot(path, ikm=False)   # the IKM solved from F: the branch within the limits
+    assert len(solved.modes) == 1
+    assert all(sp.simplify(a - b) == 0 for a, b in zip(solved.ikm, load_robot(path).ikm))
 
 
 def test_check_is_fast_for_rpr3():

@@ -26,11 +26,12 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Mapping
 
+import numpy as np
 import sympy as sp
 
 from .errors import RobotError
 
-__all__ = ["Robot"]
+__all__ = ["Robot", "leg_branches", "solved_ikm"]
 
 
 def _symbols(value, what: str, name: str) -> tuple[sp.Symbol, ...]:
@@ -89,7 +90,9 @@ class Robot:
         joint the sequence of its branches, e.g. ((g1_plus, g1_minus), ...): a working mode
         is a choice of one branch per joint (Chablat and Wenger, 1998). A branch may be real
         on part of the pose box only (a square root of a negative number: the leg cannot
-        reach), where the pose is outside W for that mode.
+        reach), where the pose is outside W for that mode. Omitted where each equation
+        involves one joint, it is solved from F (`solved_ikm`): every branch that lands within
+        the joint's limits somewhere in the pose box, so every working mode.
     mode : the working mode this Robot stands for (an index into ``modes``), 0 by default.
     description : free text, shown by `analyser robots`.
     drawing : optional, how to draw the manipulator: {"base": points, "platform": points,
@@ -152,7 +155,8 @@ class Robot:
                                  f"not its period {periodic[j]:g} (a joint with stops is not periodic: give its "
                                  "limits and leave it out of periodic)")
         box = self._box(pose, periodic, name)
-        ikm = self._ikm(pose, name) if self.ikm is not None else None
+        ikm = self._ikm(pose, name) if self.ikm is not None else \
+            solved_ikm(equations, pose, joints, limits, box, periodic)
         n_modes = math.prod(len(b) for b in ikm) if isinstance(ikm, tuple) and isinstance(ikm[0], tuple) else 1
         if not (isinstance(self.mode, int) and 0 <= self.mode < n_modes):
             raise RobotError(f"robot {name!r}: mode {self.mode!r} is not one of its {n_modes} working modes "
@@ -308,3 +312,89 @@ class Robot:
         mode = f", {self.mode_name}" if self.mode_name else ""
         return (f"Robot({self.name!r}, pose={[s.name for s in self.pose]}, "
                 f"joints={[s.name for s in self.joints]}{mode})")
+
+
+IKM_SAMPLES = 4096   # seeded poses on which a solved branch is tried against the joint limits
+
+
+def leg_branches(equation: sp.Expr, joint: sp.Symbol) -> list[sp.Expr] | None:
+    """The closed-form solutions for ``joint`` of ``equation`` = 0, where it is a polynomial of
+    degree 1 or 2 in the joint (a slider: the quadratic's two roots) or a cos q + b sin q + c
+    (a revolute joint: q = atan2(b, a) -+ acos(-c / sqrt(a^2 + b^2)), real where the leg
+    reaches); None for another form (sympy's general ``solve`` is not tried: on the 3-RRR's
+    equations it ran for minutes)."""
+    e = sp.expand(equation)
+    if not e.has(sp.sin(joint), sp.cos(joint)):
+        try:
+            poly = sp.Poly(e, joint)
+        except sp.PolynomialError:
+            return None
+        if poly.degree() == 1:
+            c1, c0 = poly.all_coeffs()
+            return [-c0 / c1]
+        if poly.degree() == 2:
+            a, b, c = poly.all_coeffs()
+            root = sp.sqrt(b**2 - 4 * a * c)
+            return [(-b - root) / (2 * a), (-b + root) / (2 * a)]
+        return None
+    C, S = sp.Dummy("C"), sp.Dummy("S")
+    e = sp.expand(e.subs(sp.sin(joint)**2, 1 - sp.cos(joint)**2))   # |leg|^2: the squares cancel
+    linear = e.subs({sp.cos(joint): C, sp.sin(joint): S})
+    if linear.has(joint):
+        return None   # (the joint also outside cos q and sin q, or their multiples)
+    try:
+        poly = sp.Poly(linear, C, S)
+    except sp.PolynomialError:
+        return None
+    if poly.total_degree() != 1:
+        return None
+    a, b = poly.coeff_monomial(C), poly.coeff_monomial(S)
+    c = poly.coeff_monomial(1)
+    base = sp.atan2(b, a)
+    turn = sp.acos(-c / sp.sqrt(a**2 + b**2))
+    return [base - turn, base + turn]
+
+
+def solved_ikm(equations, pose, joints, limits, box, periodic) -> tuple | None:
+    """The IKM solved from F where each equation involves one joint (`leg_branches`): per
+    joint, every branch that is real and within the joint's limits (a periodic joint's value
+    taken modulo its period) at one of ``IKM_SAMPLES`` seeded poses of the pose box at least,
+    so that each working mode is one (a square root's + and - branches within a slider's
+    stroke: two). n expressions where each joint keeps one branch, n tuples of branches
+    otherwise, as `Robot`'s ``ikm``; None where F is not of that form or a joint keeps no
+    branch (g unknown: what needs it says so)."""
+    used = [e.free_symbols & set(joints) for e in equations]
+    if any(len(u) != 1 for u in used) or len({next(iter(u)) for u in used}) != len(joints):
+        return None
+    rng = np.random.default_rng(0)
+    bounds = np.array([(-periodic[s] / 2, periodic[s] / 2) if s in periodic else box[s] for s in pose])
+    samples = rng.uniform(bounds[:, 0], bounds[:, 1], size=(IKM_SAMPLES, len(pose)))
+    legs = {}
+    for e, u in zip(equations, used):
+        joint = next(iter(u))
+        k = joints.index(joint)
+        lo, hi = limits[k]
+        kept = []
+        solutions = leg_branches(e, joint)
+        if solutions is None:
+            return None   # (no closed form here: g unknown, as without the solving)
+        for branch in solutions:
+            if branch.free_symbols - set(pose):
+                continue
+            try:   # (a function that numpy has not: the compile check names it later)
+                f = sp.lambdify(pose, branch, "numpy")
+                with np.errstate(all="ignore"):
+                    v = np.asarray(f(*samples.T), dtype=complex) * np.ones(len(samples))
+            except Exception:
+                continue
+            real = np.abs(v.imag) <= 1e-12 * (1 + np.abs(v.real))
+            value = v.real
+            if joint in periodic:
+                value = lo + np.mod(value - lo, periodic[joint])
+            if np.any(real & (value >= lo) & (value <= hi)):
+                kept.append(branch)
+        if not kept:
+            return None
+        legs[k] = tuple(kept)
+    branches = tuple(legs[k] for k in range(len(joints)))
+    return tuple(b[0] for b in branches) if all(len(b) == 1 for b in branches) else branches

@@ -13,7 +13,6 @@ import math
 from dataclasses import dataclass
 from functools import cached_property
 
-import numpy as np
 import sympy as sp
 
 from .errors import RobotError
@@ -154,32 +153,6 @@ def polynomial_form(equations, pose, periods) -> PolynomialForm:
 
 
 def ikm_expressions(robot) -> tuple[sp.Expr, ...] | None:
-    """The IKM q = g(X) as sympy expressions: the robot's own (of its working mode), or solved
-    from F when each equation involves one joint (choosing the branch that lands in the joint
-    limits), else None."""
-    if robot.ikm is not None:
-        return robot.mode_ikm
-    joints = set(robot.joints)
-    used = [e.free_symbols & joints for e in robot.equations]
-    if any(len(u) != 1 for u in used) or len({next(iter(u)) for u in used}) != robot.n:
-        return None
-    rng = np.random.default_rng(0)
-    lo, hi = np.array(robot.pose_bounds).T
-    samples = rng.uniform(lo, hi, size=(200, robot.n))
-    by_joint = {}
-    for e, u in zip(robot.equations, used):
-        qj = next(iter(u))
-        k = robot.joints.index(qj)
-        jlo, jhi = robot.joint_limits[k]
-        best, best_hits = None, 0
-        for branch in sp.solve(e, qj):
-            f = sp.lambdify(robot.pose, branch, "numpy")
-            with np.errstate(all="ignore"):
-                v = np.asarray(f(*samples.T), dtype=complex) * np.ones(len(samples))
-            hits = int(np.sum((np.abs(v.imag) < 1e-12) & (v.real >= jlo) & (v.real <= jhi)))
-            if hits > best_hits:
-                best, best_hits = branch, hits
-        if best is None:
-            return None
-        by_joint[k] = best
-    return tuple(by_joint[k] for k in range(robot.n))
+    """The IKM q = g(X) of the robot's working mode as sympy expressions: its own, or the one
+    solved from F when its file gives none (`analyser.model.robot.solved_ikm`), else None."""
+    return robot.mode_ikm
