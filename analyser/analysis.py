@@ -150,9 +150,17 @@ def _w_side(kin, ws, js, o: Options):
 def _build(kin, o: Options) -> None:
     """Build what the steps compile on first use, two jobs at a time: on a cold cache each waits
     on the C compiler for much of its time, so the symbolic work of one overlaps the other's.
-    (Leaving the jobs the workspace does not need to run beside it gained nothing: measured.)"""
+    (Leaving the jobs the workspace does not need to run beside it gained nothing: measured.)
+    The joint space's own functions (A of (X, q), g on each edge of its domain) are among them:
+    built in that step, they took the 3-PRR's mode 0 at depth 5 from 9.5 to 4.1 s of it from
+    a cold cache, on one core."""
+    _ = kin.sign_test, kin.edges    # (symbolic, quick: once, before the threads that read them)
     jobs = [lambda: kin.start_system(o.dkm_seed), lambda: kin.enclosure(centred=False),
             lambda: kin.enclosure(centred=o.mean_value), kin.g_jacobian_enclosure, raster_library, volumes_library]
+    if o.mean_value:
+        jobs.append(lambda: kin.lifted_a)
+    for edge in kin.edges:
+        jobs += [lambda e=edge: e.enclosure, lambda e=edge: e.jacobian]
     with ThreadPoolExecutor(2) as pool:
         for job in [pool.submit(j) for j in jobs]:
             job.result()

@@ -415,6 +415,7 @@ class Kinematics:
     edges = cached_property(pose_boxes.domain_edges)
     sign_test = cached_property(pose_boxes.sign_test)
     singular_enclosure = cached_property(pose_boxes.singular_enclosure)   # what the pieces of S are cut with
+    lifted_a = cached_property(pose_boxes.lifted_a)                       # A of (X, q), for it
 
     def enclosure(self, centred: bool) -> IntervalFunction:
         """Sound enclosures over pose boxes of (g_1..g_n, det A, det B, conditions), with q = g(X)

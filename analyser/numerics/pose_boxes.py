@@ -23,7 +23,7 @@ from .enclosure import IntervalFunction
 from .expression_facts import domain_conditions
 from .regularity import MEAN_VALUE_MAX_N, SignEnclosure
 
-__all__ = ["DETERMINANT_OPS", "conditions", "domain_edges", "enclosure", "singular_enclosure", "sign_test",
+__all__ = ["DETERMINANT_OPS", "conditions", "domain_edges", "enclosure", "singular_enclosure", "lifted_a", "sign_test",
            "g_jacobian_enclosure", "DomainEdge"]
 
 DETERMINANT_OPS = 120   # operations in the entries of A and B up to which the symbolic determinant is formed
@@ -80,16 +80,23 @@ def singular_enclosure(kin):
     """What the pieces of S are cut with: `enclosure(kin, True)`, and where its signs come from
     the interval matrices and g has edges, det A's sign also from A as a function of (X, q)
     where the others leave it undecided on a box that g is not real on throughout (a radicand
-    straddles 0: `SignEnclosure`'s ``lifted``)."""
+    straddles 0: `SignEnclosure`'s ``lifted``, `lifted_a`)."""
     enclose = kin.enclosure(centred=True)
-    if not isinstance(enclose, SignEnclosure) or not kin.conditions or kin.robot.n > MEAN_VALUE_MAX_N:
+    if not isinstance(enclose, SignEnclosure) or kin.lifted_a is None:
         return enclose
+    return SignEnclosure(enclose.entries, kin.robot.n, len(kin.conditions), kin.lifted_a)
+
+
+def lifted_a(kin) -> IntervalFunction | None:
+    """A = dF/dX as a function of (X, q) (q not replaced by g(X)) with the centred form, where
+    `singular_enclosure` uses it (det A's signs from the interval matrices, g with edges, n small
+    enough for the mean-value test), else None."""
     robot = kin.robot
-    A = sp.Matrix(robot.equations).jacobian(robot.pose)     # of (X, q): q not replaced by g(X)
+    if kin.sign_test != "regularity" or not kin.conditions or robot.n > MEAN_VALUE_MAX_N:
+        return None
+    A = sp.Matrix(robot.equations).jacobian(robot.pose)
     lifted = IntervalFunction(list(A), (*robot.pose, *robot.joints), mean_value=True, key=f"{kin.key}-lifted-A")
-    if not all(lifted.centred):
-        return enclose
-    return SignEnclosure(enclose.entries, robot.n, len(kin.conditions), lifted)
+    return lifted if all(lifted.centred) else None
 
 
 def g_jacobian_enclosure(kin) -> IntervalFunction:
@@ -105,10 +112,24 @@ class DomainEdge:
     boundary of Q inside the joint box, is enclosed as thinly as g(S) is."""
 
     def __init__(self, kin, condition: sp.Expr, g: tuple[sp.Expr, ...], others, index: int):
-        self.condition, self.g = condition, g
-        pose = kin.robot.pose
-        # outputs: g on the edge (n), the edge's condition, the other conditions (where g is real)
-        self.enclosure = IntervalFunction([*g, condition, *others], pose, mean_value=True,
-                                          key=f"{kin.key}-edge{index}")
-        J = sp.Matrix(g).jacobian(pose)
-        self.jacobian = IntervalFunction(list(J), pose, key=f"{kin.key}-edge{index}-dg")
+        self.condition, self.g, self.others = condition, g, tuple(others)
+        self.pose, self.key = kin.robot.pose, f"{kin.key}-edge{index}"
+        self._built: dict[str, IntervalFunction] = {}
+
+    # built on first use (`analyser.analysis` builds them beside the others, one job each: no
+    # cached_property, whose lock in Python 3.11 is one for all the instances of a class)
+    @property
+    def enclosure(self) -> IntervalFunction:
+        """Outputs: g on the edge (n), the edge's condition, the other conditions (where g is real)."""
+        if "enclosure" not in self._built:
+            self._built["enclosure"] = IntervalFunction([*self.g, self.condition, *self.others], self.pose,
+                                                        mean_value=True, key=self.key)
+        return self._built["enclosure"]
+
+    @property
+    def jacobian(self) -> IntervalFunction:
+        """d(g on the edge)/dX, n^2 outputs row-major, natural interval form."""
+        if "jacobian" not in self._built:
+            J = sp.Matrix(self.g).jacobian(self.pose)
+            self._built["jacobian"] = IntervalFunction(list(J), self.pose, key=f"{self.key}-dg")
+        return self._built["jacobian"]
