@@ -13,7 +13,7 @@ import pytest
 import sympy as sp
 from scipy.integrate import quad
 
-from analyser import Options, Robot, analyse, load_robot, solve_dkm, compile_robot
+from analyser import Options, Robot, RobotError, analyse, compile_robot, load_robot, solve_dkm
 from analyser.model.robot import leg_branches
 
 
@@ -67,6 +67,37 @@ def test_closed_forms_of_a_slider_and_of_a_revolute_joint():
         assert abs((2 - 3 * np.cos(v))**2 + (2 - 3 * np.sin(v))**2 - 4) < 1e-12
     assert leg_branches(q**3 - x, q) is None            # not of a closed form here: no IKM
     assert leg_branches(sp.cos(q) * q - x, q) is None
+
+
+def test_an_angle_with_stops_is_solved_within_one_turn_about_its_limits():
+    """The five-bar's actuated angles given stops instead of a period: each solved branch is a
+    declared one modulo 2 pi, taken within the turn centred on the limits (no jump inside them);
+    limits wider than a turn leave g unknown (one angle, two joint values), said when needed."""
+    fivebar = load_robot("fivebar")
+    fields = {f: getattr(fivebar, f) for f in fivebar.__dataclass_fields__}
+    limits = ((2.0, 2.0 + 5.5), (-2.5, 2.5))     # the first across pi, where atan2 jumps
+    robot = Robot(**{**fields, "ikm": None, "mode": 0, "pose_box": dict(fivebar.pose_box), "periodic": {},
+                     "joint_limits": limits})
+    assert len(robot.modes) == 4
+    rng = np.random.default_rng(6)
+    lo, hi = np.array(robot.pose_bounds).T
+    X = rng.uniform(lo, hi, size=(3000, 2))
+    for k, (mine, theirs) in enumerate(zip(robot.branches, fivebar.branches)):
+        middle = sum(limits[k]) / 2
+        for theirs_b in theirs:
+            want = _values(theirs_b, robot.pose, X)
+            real = np.isfinite(want)
+            gaps = []
+            for mine_b in mine:
+                got = _values(mine_b, robot.pose, X)[real]
+                assert np.all(np.abs(got - middle) <= np.pi + 1e-12)
+                gaps.append(np.max(np.abs((got - want[real] + np.pi) % (2 * np.pi) - np.pi)))
+            assert min(gaps) < 1e-9
+    wide = Robot(**{**fields, "ikm": None, "mode": 0, "pose_box": dict(fivebar.pose_box), "periodic": {},
+                    "joint_limits": ((-4.0, 4.0), (-2.5, 2.5))})
+    assert wide.ikm is None
+    with pytest.raises(RobotError, match="needs the IKM g"):
+        analyse(wide, Options(depth=3), progress=False)
 
 
 BIGLIDE = textwrap.dedent('''

@@ -358,7 +358,8 @@ def leg_branches(equation: sp.Expr, joint: sp.Symbol) -> list[sp.Expr] | None:
 def solved_ikm(equations, pose, joints, limits, box, periodic) -> tuple | None:
     """The IKM solved from F where each equation involves one joint (`leg_branches`): per
     joint, every branch that is real and within the joint's limits (a periodic joint's value
-    taken modulo its period) at one of ``IKM_SAMPLES`` seeded poses of the pose box at least,
+    taken modulo its period, an angle with stops within one turn about its limits' middle) at one
+    of ``IKM_SAMPLES`` seeded poses of the pose box at least,
     so that each working mode is one (a square root's + and - branches within a slider's
     stroke: two). n expressions where each joint keeps one branch, n tuples of branches
     otherwise, as `Robot`'s ``ikm``; None where F is not of that form or a joint keeps no
@@ -391,6 +392,16 @@ def solved_ikm(equations, pose, joints, limits, box, periodic) -> tuple | None:
             value = v.real
             if joint in periodic:
                 value = lo + np.mod(value - lo, periodic[joint])
+            elif e.has(sp.sin(joint), sp.cos(joint)):
+                # an angle with stops: the branch's value (atan2 -+ acos, within -2 pi..2 pi) is
+                # taken within one turn centred on the limits' middle m, m + atan2(sin(v - m),
+                # cos(v - m)), whose cut (m + pi) lies outside the limits; with limits wider than
+                # a turn, one angle has two joint values: g is not a function there
+                if hi - lo >= 2 * math.pi:
+                    return None
+                m = sp.Float((lo + hi) / 2)
+                branch = m + sp.atan2(sp.sin(branch - m), sp.cos(branch - m))
+                value = (lo + hi) / 2 + np.angle(np.exp(1j * (value - (lo + hi) / 2)))
             if np.any(real & (value >= lo) & (value <= hi)):
                 kept.append(branch)
         if not kept:

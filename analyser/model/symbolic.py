@@ -43,7 +43,9 @@ class SymbolicModel:
         """g, or a RobotError saying that ``what`` needs it."""
         if self.g is None:
             raise RobotError(f"robot {self.robot.name!r}: {what} needs the IKM g(X); give ikm=... in the robot "
-                             "file (it cannot be solved from F one joint per equation)")
+                             "file (analyser solves it from F only where each equation involves one joint, "
+                             "linearly, quadratically or as a cos q + b sin q + c, and an angle's limits span "
+                             "less than a turn)")
         return self.g
 
     @cached_property
