@@ -156,8 +156,9 @@ def _build(kin, o: Options) -> None:
     a cold cache, on one core."""
     _ = kin.sign_test, kin.edges    # (symbolic, quick: once, before the threads that read them)
     jobs = [lambda: kin.start_system(o.dkm_seed), lambda: kin.enclosure(centred=False),
-            lambda: kin.enclosure(centred=o.mean_value), kin.g_jacobian_enclosure, raster_library, volumes_library]
+            kin.g_jacobian_enclosure, raster_library, volumes_library]
     if o.mean_value:
+        jobs[2:2] = [lambda: kin.enclosure(centred=True)]
         jobs.append(lambda: kin.lifted_a)
     for edge in kin.edges:
         jobs += [lambda e=edge: e.enclosure, lambda e=edge: e.jacobian]

@@ -317,3 +317,14 @@ def test_a_segment_across_an_edge_of_gs_domain_is_not_certified():
         poses = solve_dkm(kin, q).poses
         in_mode.append(int(kin.in_mode(np.repeat(q[None], len(poses), 0), poses).sum()) if len(poses) else 0)
     assert sorted(in_mode) == [0, 1]
+
+
+def test_a_neck_search_over_no_domain_relabels_nothing():
+    """With no joint-space domain (a band that covers the joint box, as a robot whose image of S
+    is not resolved), the relabelling keeps the ids (all 'no domain') instead of failing, so that
+    the analysis goes on to report the problem in its summary."""
+    from analyser.sets.necks import NeckSearch
+    empty = NeckSearch(necks=(), pairs=0, segments=0, uncertified=(), lut=np.zeros(0, dtype=np.int64))
+    assert np.array_equal(empty.relabel(np.array([-1, -1, -2])), [-1, -1, -2])
+    some = NeckSearch(necks=(), pairs=0, segments=0, uncertified=(), lut=np.array([0, 0, 1]))
+    assert np.array_equal(some.relabel(np.array([2, -1, 1])), [1, -1, 0])

@@ -100,6 +100,27 @@ def test_an_angle_with_stops_is_solved_within_one_turn_about_its_limits():
         analyse(wide, Options(depth=3), progress=False)
 
 
+def test_a_five_bar_without_ikm_analyses_as_with_its_own():
+    """The five-bar's revolute legs solved from F as one atan2 over a square root (the form its
+    file writes: g's domain edges are square roots' radicands): its mode 0 analysed at depth 4
+    has the W where both legs reach (the lens of two discs of radius l1 + l2 about the base
+    joints, less the two discs of radius l2 - l1 about them, inside it), two aspects, and domains of 1 and 2 solutions, no problem. (Written with an acos, g
+    had edges with an unbounded Jacobian: the band covered the whole joint box, no domain.)"""
+    fivebar = load_robot("fivebar")
+    robot = _without_ikm(fivebar)
+    assert all("acos" not in str(b) for leg in robot.branches for b in leg)
+    a = analyse(robot.in_mode(0), Options(depth=4, check_samples=300), progress=False)
+    R, r, d = 22.0, 2.0, 8.0     # the file's l1 + l2, l2 - l1 and base length
+    area = 2 * R**2 * np.arccos(d / (2 * R)) - d / 2 * np.sqrt(4 * R**2 - d**2) - 2 * np.pi * r**2
+    lo, hi = a.workspace.volume_bounds()
+    assert lo <= area <= hi and abs(a.workspace.volume() - area) < 0.01 * area
+    assert len(a.aspects.aspects) == 2 and a.problems() == [], a.problems()
+    by_count = {}
+    for dom in a.domains.joint_domains:
+        by_count[dom.solutions] = by_count.get(dom.solutions, 0.0) + dom.volume
+    assert by_count.get(1, 0) > 5 and by_count.get(2, 0) > 0, by_count
+
+
 BIGLIDE = textwrap.dedent('''
     import sympy as sp
     from analyser import Robot
@@ -145,7 +166,7 @@ def test_a_robot_file_without_ikm_gets_every_working_mode(tmp_path):
     q = np.random.default_rng(2).uniform(-12, 12, size=(200, 2))
     batch = solve_dkm(kin, q)
     modes = kin.modes_of(q[batch.owner], batch.poses)
-    assert len(batch.poses) > 100 and modes.sum(axis=1).min() == 1   # one mode each (off the edges)
+    assert len(batch.poses) > 100 and (modes.sum(axis=1) == 1).all()   # one mode each (off the edges)
     for m in range(len(robot.modes)):
         X = batch.poses[modes[:, m]]
         s = np.sqrt(64 - (X[:, 0] + 5)**2), np.sqrt(64 - (X[:, 0] - 5)**2)

@@ -27,7 +27,6 @@ import numpy as np
 import sympy as sp
 
 from .errors import RobotError
-from .symbolic import ikm_expressions
 
 __all__ = ["check_not_degenerate"]
 
@@ -124,9 +123,7 @@ def check_not_degenerate(robot) -> None:
         return
     rng = np.random.default_rng(_SEED)
     try:
-        g = _first_branches(robot.ikm)
-        if g is None:
-            g = _first_branches(ikm_expressions(robot))
+        g = _first_branches(robot.ikm)   # (the file's IKM, or the one solved from F: `Robot`)
         points = _points(robot, g, rng)
         F = sp.Matrix(robot.equations)
         entries = list(F.jacobian(pose)) + list(F.jacobian(joints))

@@ -91,8 +91,9 @@ class Robot:
         is a choice of one branch per joint (Chablat and Wenger, 1998). A branch may be real
         on part of the pose box only (a square root of a negative number: the leg cannot
         reach), where the pose is outside W for that mode. Omitted where each equation
-        involves one joint, it is solved from F (`solved_ikm`): every branch that lands within
-        the joint's limits somewhere in the pose box, so every working mode.
+        involves one joint in closed form, it is solved from F (`solved_ikm`): every branch that
+        lands within the joint's limits at one of ``IKM_SAMPLES`` seeded poses, so every working
+        mode.
     mode : the working mode this Robot stands for (an index into ``modes``), 0 by default.
     description : free text, shown by `analyser robots`.
     drawing : optional, how to draw the manipulator: {"base": points, "platform": points,
@@ -317,13 +318,16 @@ class Robot:
 IKM_SAMPLES = 4096   # seeded poses on which a solved branch is tried against the joint limits
 
 
-def leg_branches(equation: sp.Expr, joint: sp.Symbol) -> list[sp.Expr] | None:
-    """The closed-form solutions for ``joint`` of ``equation`` = 0, where it is a polynomial of
-    degree 1 or 2 in the joint (a slider: the quadratic's two roots) or a cos q + b sin q + c
-    (a revolute joint: q = atan2(b, a) -+ acos(-c / sqrt(a^2 + b^2)), real where the leg
-    reaches); None for another form (sympy's general ``solve`` is not tried: on the 3-RRR's
-    equations it ran for minutes)."""
-    e = sp.expand(equation)
+def leg_branches(equation: sp.Expr, joint: sp.Symbol, middle: float = 0.0) -> list[sp.Expr] | None:
+    """The closed-form solutions for ``joint`` of ``equation`` = 0, where it is linear in the
+    joint, quadratic with a constant leading coefficient (a slider: the two roots), or
+    a cos q + b sin q + c (a revolute joint): there, with D = sqrt(a^2 + b^2 - c^2) (real where
+    the leg reaches), q = atan2(-c b -+ a D, -c a +- b D), the form a user writes (g's domain
+    edge is D's radicand; `analyser.numerics.pose_boxes.domain_edges`), within the turn
+    centred on ``middle`` (m + the same with a, b rotated by m: its cut lies at m + pi). None
+    for another form (sympy's general ``solve`` is not tried: on the 3-RRR's equations it ran
+    for minutes)."""
+    e = sp.expand(equation, trig=True)   # (cos(q + phi): cos q cos phi - sin q sin phi)
     if not e.has(sp.sin(joint), sp.cos(joint)):
         try:
             poly = sp.Poly(e, joint)
@@ -334,6 +338,8 @@ def leg_branches(equation: sp.Expr, joint: sp.Symbol) -> list[sp.Expr] | None:
             return [-c0 / c1]
         if poly.degree() == 2:
             a, b, c = poly.all_coeffs()
+            if not (a.is_number and a != 0):
+                return None   # (where a vanishes or changes sign, the roots' labels swap)
             root = sp.sqrt(b**2 - 4 * a * c)
             return [(-b - root) / (2 * a), (-b + root) / (2 * a)]
         return None
@@ -350,9 +356,12 @@ def leg_branches(equation: sp.Expr, joint: sp.Symbol) -> list[sp.Expr] | None:
         return None
     a, b = poly.coeff_monomial(C), poly.coeff_monomial(S)
     c = poly.coeff_monomial(1)
-    base = sp.atan2(b, a)
-    turn = sp.acos(-c / sp.sqrt(a**2 + b**2))
-    return [base - turn, base + turn]
+    shift = sp.S.Zero
+    if middle:   # q = m + p: a cos q + b sin q = a' cos p + b' sin p
+        shift = sp.Float(middle)
+        a, b = a * math.cos(middle) + b * math.sin(middle), b * math.cos(middle) - a * math.sin(middle)
+    D = sp.sqrt(a**2 + b**2 - c**2)
+    return [shift + sp.atan2(-c * b - a * D, -c * a + b * D), shift + sp.atan2(-c * b + a * D, -c * a - b * D)]
 
 
 def solved_ikm(equations, pose, joints, limits, box, periodic) -> tuple | None:
@@ -376,7 +385,10 @@ def solved_ikm(equations, pose, joints, limits, box, periodic) -> tuple | None:
         k = joints.index(joint)
         lo, hi = limits[k]
         kept = []
-        solutions = leg_branches(e, joint)
+        angle = joint not in periodic and sp.expand(e, trig=True).has(sp.sin(joint), sp.cos(joint))
+        if angle and hi - lo > 2 * math.pi * (1 + 1e-12):
+            return None   # (an angle with stops wider than a turn: two joint values, g no function)
+        solutions = leg_branches(e, joint, (lo + hi) / 2 if angle else 0.0)
         if solutions is None:
             return None   # (no closed form here: g unknown, as without the solving)
         for branch in solutions:
@@ -392,16 +404,6 @@ def solved_ikm(equations, pose, joints, limits, box, periodic) -> tuple | None:
             value = v.real
             if joint in periodic:
                 value = lo + np.mod(value - lo, periodic[joint])
-            elif e.has(sp.sin(joint), sp.cos(joint)):
-                # an angle with stops: the branch's value (atan2 -+ acos, within -2 pi..2 pi) is
-                # taken within one turn centred on the limits' middle m, m + atan2(sin(v - m),
-                # cos(v - m)), whose cut (m + pi) lies outside the limits; with limits wider than
-                # a turn, one angle has two joint values: g is not a function there
-                if hi - lo >= 2 * math.pi:
-                    return None
-                m = sp.Float((lo + hi) / 2)
-                branch = m + sp.atan2(sp.sin(branch - m), sp.cos(branch - m))
-                value = (lo + hi) / 2 + np.angle(np.exp(1j * (value - (lo + hi) / 2)))
             if np.any(real & (value >= lo) & (value <= hi)):
                 kept.append(branch)
         if not kept:

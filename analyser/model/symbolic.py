@@ -44,8 +44,8 @@ class SymbolicModel:
         if self.g is None:
             raise RobotError(f"robot {self.robot.name!r}: {what} needs the IKM g(X); give ikm=... in the robot "
                              "file (analyser solves it from F only where each equation involves one joint, "
-                             "linearly, quadratically or as a cos q + b sin q + c, and an angle's limits span "
-                             "less than a turn)")
+                             "linearly, quadratically or as a cos q + b sin q + c, an angle's limits span at "
+                             "most a turn, and a branch lands within the limits at some of 4096 seeded poses)")
         return self.g
 
     @cached_property

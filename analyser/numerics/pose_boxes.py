@@ -44,8 +44,9 @@ def domain_edges(kin) -> tuple["DomainEdge", ...]:
     for c in kin.conditions:
         on_edge = [e.replace(lambda a: a.is_Pow and a.base == c and a.exp == sp.S.Half, lambda a: sp.S.Zero)
                    for e in g]
-        if any(e.has(c) for e in on_edge) or c.is_Piecewise:
-            continue   # not a plain square root of c: such an edge is cut by boxes alone
+        if any(e.has(c) for e in on_edge) or c.is_Piecewise or tuple(on_edge) == tuple(g):
+            continue   # not (only) a plain square root of c (an acos's argument's 1 - u^2, where g
+            #            keeps acos(+-1), not Lipschitz): such an edge is cut by boxes alone
         others = [o for o in kin.conditions if o != c]
         out.append(DomainEdge(kin, c, tuple(on_edge), others, len(out)))
     return tuple(out)

@@ -81,6 +81,8 @@ class NeckSearch:
         """Old domain ids (any array; negative values, no domain, kept) in the joined numbering:
         for what was labelled before the join, such as the image domains of S_c."""
         ids = np.asarray(domain_ids)
+        if len(self.lut) == 0:   # no domain at all (the band covers the joint box): nothing to relabel
+            return ids.copy()
         return np.where(ids >= 0, self.lut[np.maximum(ids, 0)], ids)
 
     def summary(self) -> dict:
