@@ -184,3 +184,17 @@ def test_a_robot_file_without_ikm_gets_every_working_mode(tmp_path):
         want = biglide_volume(*_below(robot, mode))
         assert lo <= want <= hi and abs(a.workspace.volume() - want) < 0.02 * want, (k, lo, want, hi)
         assert a.problems() == [], a.problems()
+
+
+def test_a_declared_angle_branch_a_turn_outside_its_stops_is_refused():
+    """The five-bar's own branches (atan2 forms, within -pi..pi) with stops 2..7.5: at many poses
+    a branch gives a value below 2 whose angle a turn up lies within the stops; the analysis would
+    put those poses outside W, so the file is refused with a message that names the branch, a
+    pose and the fix. Stops within -pi..pi load as they are."""
+    fivebar = load_robot("fivebar")
+    fields = {f: getattr(fivebar, f) for f in fivebar.__dataclass_fields__}
+    common = {**fields, "mode": 0, "pose_box": dict(fivebar.pose_box), "periodic": {}}
+    with pytest.raises(RobotError, match=r"ikm\[0\]\[0\] gives theta1 = .* outside its limits 2..7.5, where "
+                                         r"the same angle, .*, lies within them"):
+        Robot(**{**common, "joint_limits": ((2.0, 7.5), (-2.5, 2.5))})
+    assert len(Robot(**{**common, "joint_limits": ((-2.5, 2.5), (-2.5, 2.5))}).modes) == 4

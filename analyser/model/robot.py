@@ -156,8 +156,11 @@ class Robot:
                                  f"not its period {periodic[j]:g} (a joint with stops is not periodic: give its "
                                  "limits and leave it out of periodic)")
         box = self._box(pose, periodic, name)
-        ikm = self._ikm(pose, name) if self.ikm is not None else \
-            solved_ikm(equations, pose, joints, limits, box, periodic)
+        if self.ikm is not None:
+            ikm = self._ikm(pose, name)
+            _check_angles_within_limits(name, equations, pose, joints, limits, box, periodic, ikm)
+        else:
+            ikm = solved_ikm(equations, pose, joints, limits, box, periodic)
         n_modes = math.prod(len(b) for b in ikm) if isinstance(ikm, tuple) and isinstance(ikm[0], tuple) else 1
         if not (isinstance(self.mode, int) and 0 <= self.mode < n_modes):
             raise RobotError(f"robot {name!r}: mode {self.mode!r} is not one of its {n_modes} working modes "
@@ -318,6 +321,77 @@ class Robot:
 IKM_SAMPLES = 4096   # seeded poses on which a solved branch is tried against the joint limits
 
 
+def _pose_samples(pose, box, periodic, count: int = IKM_SAMPLES) -> np.ndarray:
+    """(count, n) seeded poses uniform in the pose box (a periodic axis over one period)."""
+    bounds = np.array([(-periodic[s] / 2, periodic[s] / 2) if s in periodic else box[s] for s in pose])
+    return np.random.default_rng(0).uniform(bounds[:, 0], bounds[:, 1], size=(count, len(pose)))
+
+
+def _values(expr, symbols, points: np.ndarray) -> np.ndarray | None:
+    """(N,) complex values of ``expr`` at the points (N, k) of ``symbols``; None where numpy
+    cannot evaluate it (a function it has not: the compile check names it later)."""
+    try:
+        f = sp.lambdify(symbols, expr, "numpy")
+        with np.errstate(all="ignore"):
+            return np.asarray(f(*points.T), dtype=complex) * np.ones(len(points))
+    except Exception:
+        return None
+
+
+def _is_angle(equations, joint, joints, pose, limits, samples: np.ndarray) -> bool:
+    """Whether the equations that involve ``joint`` take it inside sines and cosines and do not
+    change when it turns by 2 pi (at the seeded poses ``samples``, joints drawn in their limits):
+    an angle, whose values a turn apart are one configuration."""
+    eqs = [e for e in equations if joint in e.free_symbols]
+    if not any(joint in a.free_symbols for e in eqs for a in e.atoms(sp.sin, sp.cos)):
+        return False
+    rng = np.random.default_rng(1)
+    q = np.array([rng.uniform(lo, hi, len(samples)) for lo, hi in limits]).T
+    turned = q.copy()
+    turned[:, joints.index(joint)] += 2 * math.pi
+    symbols = (*joints, *pose)
+    for e in eqs:
+        a = _values(e, symbols, np.concatenate([q, samples], axis=1))
+        b = _values(e, symbols, np.concatenate([turned, samples], axis=1))
+        if a is None or b is None or not np.allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True):
+            return False
+    return True
+
+
+def _check_angles_within_limits(name, equations, pose, joints, limits, box, periodic, ikm) -> None:
+    """Refuse a declared IKM branch of an angle with stops (limits within a turn) that gives, at a
+    seeded pose, a value outside the limits where the same angle a turn away lies within them:
+    the analysis takes g literally and would put that pose outside W for its mode."""
+    legs = [b if isinstance(b, tuple) else (b,) for b in ikm] if isinstance(ikm[0], tuple) else [(b,) for b in ikm]
+    samples = None
+    for k, joint in enumerate(joints):
+        lo, hi = limits[k]
+        if joint in periodic or hi - lo > 2 * math.pi * (1 + 1e-12):
+            continue
+        if samples is None:
+            samples = _pose_samples(pose, box, periodic)
+        if not _is_angle(equations, joint, joints, pose, limits, samples[:256]):
+            continue
+        for b, branch in enumerate(legs[k]):
+            v = _values(branch, pose, samples)
+            if v is None:
+                continue
+            real = np.abs(v.imag) <= 1e-12 * (1 + np.abs(v.real))
+            x = v.real
+            within = lambda a: (a >= lo) & (a <= hi)
+            bad = np.flatnonzero(real & ~within(x) & (within(x + 2 * math.pi) | within(x - 2 * math.pi)))
+            if len(bad):
+                i = bad[0]
+                same = x[i] + 2 * math.pi if within(x[i] + 2 * math.pi) else x[i] - 2 * math.pi
+                where = ", ".join(f"{s.name}={c:.4g}" for s, c in zip(pose, samples[i]))
+                label = f"ikm[{k}][{b}]" if len(legs[k]) > 1 else f"ikm[{k}]"
+                raise RobotError(f"robot {name!r}: {label} gives {joint.name} = {x[i]:.6g} at ({where}), outside its "
+                                 f"limits {lo:g}..{hi:g}, where the same angle, {same:.6g}, lies within them "
+                                 f"({len(bad)} of {len(samples)} seeded poses): the analysis would put such poses "
+                                 f"outside W. Write the branch within the limits (m + atan2(sin(g - m), cos(g - m)) "
+                                 f"about their middle m), or make {joint.name} periodic if it has no stops")
+
+
 def leg_branches(equation: sp.Expr, joint: sp.Symbol, middle: float = 0.0) -> list[sp.Expr] | None:
     """The closed-form solutions for ``joint`` of ``equation`` = 0, where it is linear in the
     joint, quadratic with a constant leading coefficient (a slider: the two roots), or
@@ -376,9 +450,7 @@ def solved_ikm(equations, pose, joints, limits, box, periodic) -> tuple | None:
     used = [e.free_symbols & set(joints) for e in equations]
     if any(len(u) != 1 for u in used) or len({next(iter(u)) for u in used}) != len(joints):
         return None
-    rng = np.random.default_rng(0)
-    bounds = np.array([(-periodic[s] / 2, periodic[s] / 2) if s in periodic else box[s] for s in pose])
-    samples = rng.uniform(bounds[:, 0], bounds[:, 1], size=(IKM_SAMPLES, len(pose)))
+    samples = _pose_samples(pose, box, periodic)
     legs = {}
     for e, u in zip(equations, used):
         joint = next(iter(u))
@@ -394,11 +466,8 @@ def solved_ikm(equations, pose, joints, limits, box, periodic) -> tuple | None:
         for branch in solutions:
             if branch.free_symbols - set(pose):
                 continue
-            try:   # (a function that numpy has not: the compile check names it later)
-                f = sp.lambdify(pose, branch, "numpy")
-                with np.errstate(all="ignore"):
-                    v = np.asarray(f(*samples.T), dtype=complex) * np.ones(len(samples))
-            except Exception:
+            v = _values(branch, pose, samples)
+            if v is None:
                 continue
             real = np.abs(v.imag) <= 1e-12 * (1 + np.abs(v.real))
             value = v.real
