@@ -1,4 +1,4 @@
-"""The IKM solved from F when a robot file gives none (`analyser.model.robot.solved_ikm`): every
+"""The IKM solved from F when a robot file gives none (`analyser.model.ikm.solved_ikm`): every
 branch within the joint limits, so every working mode, and never a silent choice of one.
 
 The references are the library's own robot files, whose IKMs were written by hand (each branch
@@ -14,7 +14,7 @@ import sympy as sp
 from scipy.integrate import quad
 
 from analyser import Options, Robot, RobotError, analyse, compile_robot, load_robot, solve_dkm
-from analyser.model.robot import leg_branches
+from analyser.model.ikm import leg_branches
 
 
 def _without_ikm(robot: Robot) -> Robot:

@@ -156,5 +156,5 @@ def polynomial_form(equations, pose, periods) -> PolynomialForm:
 
 def ikm_expressions(robot) -> tuple[sp.Expr, ...] | None:
     """The IKM q = g(X) of the robot's working mode as sympy expressions: its own, or the one
-    solved from F when its file gives none (`analyser.model.robot.solved_ikm`), else None."""
+    solved from F when its file gives none (`analyser.model.ikm.solved_ikm`), else None."""
     return robot.mode_ikm
