@@ -31,14 +31,15 @@ def _pose_samples(pose, box, periodic, count: int = IKM_SAMPLES) -> np.ndarray:
 
 
 def _values(expr, symbols, points: np.ndarray) -> np.ndarray | None:
-    """(N,) complex values of ``expr`` at the points (N, k) of ``symbols``; None where numpy
-    cannot evaluate it (a function it has not: the compile check names it later)."""
+    """(N,) the values of ``expr`` at the points (N, k) of ``symbols``, NaN where it is not real;
+    None where numpy cannot evaluate it (a function it has not: the compile check names it later)."""
     try:
         f = sp.lambdify(symbols, expr, "numpy")
         with np.errstate(all="ignore"):
-            return np.asarray(f(*points.T), dtype=complex) * np.ones(len(points))
+            v = np.asarray(f(*points.T), dtype=complex) * np.ones(len(points))
     except Exception:
         return None
+    return np.where(np.abs(v.imag) <= 1e-12 * (1 + np.abs(v.real)), v.real, np.nan)
 
 
 def _is_angle(equations, joint, joints, pose, limits, samples: np.ndarray) -> bool:
@@ -76,13 +77,11 @@ def check_angles_within_limits(name, equations, pose, joints, limits, box, perio
         if not _is_angle(equations, joint, joints, pose, limits, samples[:256]):
             continue
         for b, branch in enumerate(legs[k]):
-            v = _values(branch, pose, samples)
-            if v is None:
+            x = _values(branch, pose, samples)
+            if x is None:
                 continue
-            real = np.abs(v.imag) <= 1e-12 * (1 + np.abs(v.real))
-            x = v.real
-            within = lambda a: (a >= lo) & (a <= hi)
-            bad = np.flatnonzero(real & ~within(x) & (within(x + 2 * math.pi) | within(x - 2 * math.pi)))
+            within = lambda a: (a >= lo) & (a <= hi)   # (NaN, not real: never within)
+            bad = np.flatnonzero(~within(x) & (within(x + 2 * math.pi) | within(x - 2 * math.pi)))
             if len(bad):
                 i = bad[0]
                 same = x[i] + 2 * math.pi if within(x[i] + 2 * math.pi) else x[i] - 2 * math.pi
@@ -169,14 +168,12 @@ def solved_ikm(equations, pose, joints, limits, box, periodic) -> tuple | None:
         for branch in solutions:
             if branch.free_symbols - set(pose):
                 continue
-            v = _values(branch, pose, samples)
-            if v is None:
+            value = _values(branch, pose, samples)
+            if value is None:
                 continue
-            real = np.abs(v.imag) <= 1e-12 * (1 + np.abs(v.real))
-            value = v.real
             if joint in periodic:
                 value = lo + np.mod(value - lo, periodic[joint])
-            if np.any(real & (value >= lo) & (value <= hi)):
+            if np.any((value >= lo) & (value <= hi)):   # (NaN, not real: never within)
                 kept.append(branch)
         if not kept:
             return None
