@@ -234,8 +234,11 @@ class Analysis:
                      + (f", {joined} joined by continuation" if joined else ""))
         lines.append(f"region adjacency across S_c: {len(d.adjacency)} pairs (tracked across g(S)); "
                      f"W side: {len(d.w_adjacency)}")
-        for a in self.aspects.aspects:
+        for a, held in zip(self.aspects.aspects, per_aspect):
             groups = [u for u in d.uniqueness_domains if u.aspect == a.id]
+            if not held:   # nothing to partition: no minimum to claim
+                lines.append(f"uniqueness domains in WA{a.id + 1}: 0 (no basic region in this aspect)")
+                continue
             lines.append(f"uniqueness domains in WA{a.id + 1}: {len(groups)} (lower bound {d.lower_bound[a.id]}, "
                          f"{'met' if len(groups) == d.lower_bound[a.id] else 'not met'}; "
                          f"{'exact minimum' if d.exact[a.id] else 'not proven minimal: too large for the exact search'})")

@@ -234,3 +234,17 @@ def test_an_interrupt_on_the_q_side_returns_without_waiting_for_the_w_side(monke
     t = time.monotonic()
     done = subprocess.run([sys.executable, "-c", script], timeout=50)
     assert done.returncode == 130 and time.monotonic() - t < 30
+
+
+def test_an_aspect_without_basic_regions_claims_no_minimum(rpr3_analysis):
+    """Where an aspect holds no basic region (an analysis that found no domain, or an aspect whose
+    regions all lie in specks), its line says so instead of 'exact minimum' over nothing."""
+    from dataclasses import replace
+    d = rpr3_analysis.domains
+    first = rpr3_analysis.aspects.aspects[0].id
+    emptied = replace(d, regions=tuple(x for x in d.regions if x.aspect != first),
+                      uniqueness_domains=tuple(u for u in d.uniqueness_domains if u.aspect != first))
+    text = replace(rpr3_analysis, domains=emptied).summary_text()
+    assert f"uniqueness domains in WA{first + 1}: 0 (no basic region in this aspect)" in text
+    line = next(x for x in rpr3_analysis.summary_text().splitlines() if x.startswith(f"uniqueness domains in WA{first + 1}:"))
+    assert "exact minimum" in line and "no basic region" not in line

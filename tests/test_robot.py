@@ -56,6 +56,8 @@ BAD_FILES = {
                                         "periodic axis w is neither a pose symbol nor a joint"),
     "periodic joint with stops": (_variant("pose_box=", "periodic={r1: 6.28}, pose_box="),
                                   "the limits of the periodic joint rho1 span 8, not its period 6.28"),
+    "no limits for a joint with stops": (_variant("((4, 12), (4, 12))", "((4, 12), (None, None))"),
+                                         "joint_limits[1] (rho2) has no limits, but rho2 is not in periodic"),
     "equation without joints": (_variant("x**2 + y**2 - r1**2", "x**2 + y**2 - 1"),
                                 "does not involve the joints"),
     "unknown function": (_variant("x**2 + y**2 - r1**2", "x**2 + sp.Function('f')(y)**2 - r1**2"),
@@ -63,6 +65,15 @@ BAD_FILES = {
     "missing pose box": (_variant("pose_box={x: (-12, 22), y: (-12, 12)}", "pose_box={x: (-12, 22)}"),
                          "no bounds for the non-periodic axis y"),
 }
+
+
+def test_a_periodic_joint_may_give_its_limits_as_none_or_a_pair_of_none():
+    x, y, t1, t2 = sp.symbols("x y theta1 theta2")
+    eqs = (x**2 + y**2 - 4 * sp.cos(t1) ** 2 - 1, x - sp.sin(t2))
+    made = [Robot(name="p", pose=(x, y), joints=(t1, t2), equations=eqs, joint_limits=limits,
+                  pose_box={x: (-3, 3), y: (-3, 3)}, periodic={t1: 2 * math.pi, t2: 2 * math.pi}).joint_limits
+            for limits in ((None, None), ((None, None), None))]
+    assert made[0] == made[1] == ((-math.pi, math.pi),) * 2
 
 
 def test_good_file_loads(tmp_path):

@@ -148,9 +148,16 @@ class Robot:
         periodic = self._periodic(pose, joints, name)
         if not isinstance(self.joint_limits, (list, tuple)) or len(self.joint_limits) != n:
             raise RobotError(f"robot {name!r}: joint_limits must hold {n} pairs (low, high)")
-        limits = tuple((-periodic[j] / 2, periodic[j] / 2) if p is None and j in periodic
+        unbounded = [p is None or (isinstance(p, (list, tuple)) and len(p) == 2 and p[0] is None and p[1] is None)
+                     for p in self.joint_limits]             # None or (None, None): no stops
+        for i, (j, u) in enumerate(zip(joints, unbounded)):
+            if u and j not in periodic:
+                raise RobotError(f"robot {name!r}: joint_limits[{i}] ({j.name}) has no limits, but {j.name} is not "
+                                 f"in periodic: a joint without stops needs its period (periodic={{{j.name}: "
+                                 "2 * math.pi}), a joint with stops its limits (low, high)")
+        limits = tuple((-periodic[j] / 2, periodic[j] / 2) if u
                        else _interval(p, f"joint_limits[{i}] ({j.name})", name)
-                       for i, (j, p) in enumerate(zip(joints, self.joint_limits)))
+                       for i, (j, p, u) in enumerate(zip(joints, self.joint_limits, unbounded)))
         for j, (lo, hi) in zip(joints, limits):
             if j in periodic and abs(hi - lo - periodic[j]) > 1e-9 * periodic[j]:
                 raise RobotError(f"robot {name!r}: the limits of the periodic joint {j.name} span {hi - lo:g}, "

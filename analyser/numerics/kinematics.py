@@ -242,7 +242,7 @@ class Kinematics:
         return (self.g(q), q) if X is None else (q, X)
 
     def g(self, X) -> np.ndarray:
-        """The IKM q = g(X), (N, n): the robot's explicit ikm (or one solved from F by sympy),
+        """The IKM q = g(X), (N, n): the robot's explicit ikm (or one solved from F in closed form),
         else Newton on F(., X) = 0 in q from the centre of the joint box (one IKM solution,
         the paper's hypothesis), stopped once every row solves F to RESIDUAL relative to the
         equations' magnitude; a row that does not within 50 steps is NaN."""
