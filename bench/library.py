@@ -9,9 +9,10 @@ back from its summary.json: vol W, the aspects, the joint-space domains by DKM c
 regions, the uniqueness domains, the problems reported, and the mode's steps in seconds.
 
 Targets: each library robot's default analysis within 60 s (issue 11; the spatial ``rps3``
-excepted: its time is stated) and each mode of the 3-RRR within 60 s (issue 10). ``rrr3`` is
-left out unless named (at the default preset a mode takes hours here); ``--robots rrr3 --mode 0
---depth 5`` measures one mode at depth 5. Baseline: the README's figures at the stop of
+excepted: its time is stated) and each mode of the 3-RRR within 60 s (issue 10). ``rrr3`` and
+``delta`` are left out unless named (at the default preset a mode takes hours, or more than a
+quarter of an hour, here); ``--robots rrr3 --mode 0 --depth 5`` measures one mode at depth 5,
+``--robots delta --mode 0 --preset fast --joint-depth 8`` the Delta's first mode. Baseline: the README's figures at the stop of
 2026-12-18 for the same command; the ratio printed is baseline / now (above 1: faster). This
 machine's speed varies by hour by up to half: the machine probe (`_speed.py`) is printed
 before each robot and at the end, so that a slow hour can be told from a slower code.
@@ -40,12 +41,13 @@ EXEMPT = {"rps3": "the spatial robot: its time is stated, not held to the target
 ANALYSER = [sys.executable, "-m", "analyser"]
 
 
-def run(robot: str, preset: str, depth: int | None, mode: int | None) -> dict:
+def run(robot: str, preset: str, depth: int | None, mode: int | None, joint_depth: int | None = None) -> dict:
     """One `analyser analyse ROBOT` process from an empty cache: its time, peak memory, exit code
     and the summaries of its modes."""
     out = Path(tempfile.mkdtemp(prefix=f"analyser-bench-{robot}-"))
     env = {**os.environ, "ANALYSER_CACHE": tempfile.mkdtemp(prefix="analyser-cache-")}
-    extra = [*(["--depth", str(depth)] if depth is not None else []), *(["--mode", str(mode)] if mode is not None else [])]
+    extra = [*(["--depth", str(depth)] if depth is not None else []), *(["--mode", str(mode)] if mode is not None else []),
+             *(["--joint-depth", str(joint_depth)] if joint_depth is not None else [])]
     with tempfile.TemporaryFile("w+") as stderr:   # a file, not a pipe: a long stderr cannot block the child
         t = time.perf_counter()
         p = subprocess.Popen([*ANALYSER, "analyse", robot, "--preset", preset, "--out", str(out), "--no-cache",
@@ -76,7 +78,7 @@ def describe(robot: str, key: tuple, r: dict) -> bool:
     modes = len(r["summaries"])
     if robot in EXEMPT:
         verdict = EXEMPT[robot]
-    elif robot == "rrr3":
+    elif robot in ("rrr3", "delta"):
         worst = max(sum(s["timings"].values()) for s in r["summaries"])
         verdict = f"target {TARGET_S:.0f} s a mode {'met' if worst <= TARGET_S else 'NOT met'} (slowest mode's steps {worst:.1f} s)"
     else:
@@ -96,15 +98,17 @@ def describe(robot: str, key: tuple, r: dict) -> bool:
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--robots", nargs="+", default=LIBRARY, help=f"default: {' '.join(LIBRARY)} (rrr3 when named)")
+    ap.add_argument("--robots", nargs="+", default=LIBRARY, help=f"default: {' '.join(LIBRARY)} (rrr3, delta when named)")
     ap.add_argument("--preset", default="default")
     ap.add_argument("--depth", type=int, help="the workspace tree's depth instead of the preset's")
     ap.add_argument("--mode", type=int, help="one working mode instead of all")
+    ap.add_argument("--joint-depth", type=int, help="the fine joint grid's depth instead of the preset's")
     args = ap.parse_args()
     met = []
     for robot in args.robots:
         print(describe_speed(*probe()), flush=True)
-        met.append(describe(robot, (robot, args.preset, args.depth, args.mode), run(robot, args.preset, args.depth, args.mode)))
+        met.append(describe(robot, (robot, args.preset, args.depth, args.mode),
+                            run(robot, args.preset, args.depth, args.mode, args.joint_depth)))
     print(describe_speed(*probe()))
     print(f"{sum(met)} of {len(met)} within their targets")
 

@@ -29,7 +29,7 @@ def _values(branch, pose, X):
         return np.asarray(f(*X.T), dtype=float) * np.ones(len(X))
 
 
-@pytest.mark.parametrize("name", ["rpr3", "rpr2", "prr2", "prr3", "fivebar", "rrr3", "upu3", "rps3"])
+@pytest.mark.parametrize("name", ["rpr3", "rpr2", "prr2", "prr3", "fivebar", "rrr3", "upu3", "rps3", "delta"])
 def test_the_solved_branches_are_the_library_files_own(name):
     """Per joint, the solved branches are the declared ones (the same functions where real, modulo
     a periodic joint's period, in any order): as many working modes."""
