@@ -48,14 +48,15 @@ from .sets.workspace import build_workspace
 __all__ = ["analyse", "analyse_modes"]
 
 
-def analyse(robot: Robot, options: Options | None = None, progress: bool | None = None) -> Analysis:
+def analyse(robot: Robot, options: Options | None = None, progress: bool | str | None = None) -> Analysis:
     """Run the analysis of ``robot`` (see the module docstring for the steps).
 
     Parameters
     ----------
     robot : from `load_robot`.
     options : an `Options`, or None for ``PRESETS["default"]``.
-    progress : print progress on stderr (default: when stderr is a terminal).
+    progress : print progress on stderr (default: when stderr is a terminal); "lines": as plain
+        lines for a log (`analyser.io.progress.Progress`).
     """
     o = PRESETS["default"] if options is None else options
     rng = np.random.default_rng(o.seed)

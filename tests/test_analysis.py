@@ -248,3 +248,22 @@ def test_an_aspect_without_basic_regions_claims_no_minimum(rpr3_analysis):
     assert f"uniqueness domains in WA{first + 1}: 0 (no basic region in this aspect)" in text
     line = next(x for x in rpr3_analysis.summary_text().splitlines() if x.startswith(f"uniqueness domains in WA{first + 1}:"))
     assert "exact minimum" in line and "no basic region" not in line
+
+
+def test_progress_as_lines_for_a_log(tmp_path, capsys, monkeypatch):
+    """`analyse --progress` where stderr is not a terminal (a log): plain lines, each step's start
+    and end, no carriage returns; without it, no progress at all there."""
+    from analyser.io import progress
+    monkeypatch.setattr(progress, "LINES_EVERY", 0.0)   # every update a line
+    args = ["analyse", "rpr2", "--depth", "4", "--no-figures", "--no-cache", "--out", str(tmp_path / "a")]
+    assert main(args + ["--progress"]) == 0
+    err = capsys.readouterr().err
+    lines = err.splitlines()
+    assert "\r" not in err and "\033" not in err
+    assert "analyser: workspace ..." in lines and any(x.startswith("analyser: workspace: level") for x in lines)
+    assert any(x.startswith("analyser: joint space: ") and x.endswith(" s") for x in lines)
+    assert any(x.startswith("analyser: checks: ") for x in lines)
+    assert main(args) == 0
+    assert "analyser: workspace" not in capsys.readouterr().err
+    with pytest.raises(ValueError, match="progress must be"):
+        progress.Progress("yes")

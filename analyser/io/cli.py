@@ -70,6 +70,9 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--vtu", action="store_true", help="also export the trees as VTU for ParaView")
     a.add_argument("--no-cache", action="store_true", help="recompute even if a cached result exists")
     a.add_argument("--report", action="store_true", help="also write report.html, one self-contained page")
+    a.add_argument("--progress", action="store_true",
+                   help="progress on stderr even where it is not a terminal, as plain lines for a log (each "
+                        "step's start and end, and a line every 30 s within a step)")
     a.set_defaults(run=cmd_analyse)
     sw = sub.add_parser("sweep", help="a design study: analyse a grid of geometries, each in its own process")
     sw.add_argument("robot", help="a shipped robot's name or the path of a robot file")

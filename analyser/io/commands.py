@@ -147,7 +147,8 @@ def _cached_analysis(robot, args) -> tuple[Analysis, Future]:
             return Analysis.load(cached, robot), saved
         except (InputError, KeyError, ValueError):
             pass  # an unreadable cache entry is recomputed
-    result = analyse(robot, options)
+    shown = getattr(args, "progress", False)
+    result = analyse(robot, options, progress=("lines" if not sys.stderr.isatty() else True) if shown else None)
     return result, _SAVER.submit(lambda: result.save(cached) or cached)
 
 
