@@ -160,7 +160,7 @@ def _build(kin, o: Options) -> None:
             kin.g_jacobian_enclosure, raster_library, volumes_library]
     if o.mean_value:
         jobs[2:2] = [lambda: kin.enclosure(centred=True)]
-        jobs.append(lambda: kin.lifted_a)
+        jobs += [lambda: kin.lifted_f, lambda: kin.g_real] if kin.conditions else []   # (lifted_f builds lifted_a)
     for edge in kin.edges:
         jobs += [lambda e=edge: e.enclosure, lambda e=edge: e.jacobian]
     with ThreadPoolExecutor(2) as pool:

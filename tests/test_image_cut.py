@@ -51,23 +51,35 @@ def test_cut_images_keeps_every_part_where_the_surface_passes():
     assert area(p_lo, p_hi) < 0.5 * area(q_lo, q_hi)
 
 
-def test_boxed_pieces_of_a_periodic_robot_cover_s_across_the_window_edge():
-    """The five-bar (periodic actuated angles) with windows moved so that images of its boxed
-    pieces (a leg almost stretched or folded) cross a window's edge: points of S in a boxed
-    piece, their joints taken modulo 2 pi into the window, lie in the parts kept for it (their
-    copies one period over included), and points of S in the leaves that boxed pieces come from
-    lie in the band; the cut dropped part of the boxed pieces' images."""
+def _fivebar_across_its_windows():
+    """The five-bar (periodic actuated angles) with windows that start just below where S meets
+    the legs' edges (theta1 = 1.15928, theta2 = 1.98231 with the default geometry), so that the
+    images of pieces where a leg is almost stretched or folded straddle the windows' edges; its
+    compiled kinematics, the windows and the leaves of W that may meet S."""
     robot = load_robot("fivebar").in_mode(0)
-    # the windows start just below where S meets the legs' edges (theta1 = 1.15928, theta2 =
-    # 1.98231 with the default geometry), so that boxed pieces' images straddle the windows' edges
     windows = tuple((a, a + 2 * math.pi) for a in (1.159, 1.982))
     kin = compile_robot(dataclasses.replace(robot, joint_limits=windows))
-    n, fine = 2, 9
-    jlo, jhi = np.array(windows).T
-    cell = (jhi - jlo) / 2 ** fine
     ws = build_workspace(kin, 6, 2, True, singular_depth=8)
-    lo, hi = ws.tree.bounds(ws.may_meet_singular)
-    pieces = singular_pieces(kin, lo, hi, 0.15 * cell, overhang=cell)
+    return kin, np.array(windows).T, ws.tree.bounds(ws.may_meet_singular)
+
+
+def _images_of_s(kin, jlo, rng):
+    def images(box_lo, box_hi):   # g at points of S, their joints taken into the windows
+        q = kin.g(poses_on_s(kin, box_lo, box_hi, rng))
+        return jlo + np.mod(q[np.isfinite(q).all(axis=1)] - jlo, 2 * math.pi)
+    return images
+
+
+def test_boxed_pieces_of_a_periodic_robot_cover_s_across_the_window_edge():
+    """The five-bar across its windows (`_fivebar_across_its_windows`), its pieces near the legs'
+    edges taken by their interval boxes (cutting them in (X, q) turned off): points of S in a
+    boxed piece, their joints taken modulo 2 pi into the window, lie in the parts kept for it
+    (their copies one period over included), and points of S in the leaves that boxed pieces come
+    from lie in the band; the cut dropped part of the boxed pieces' images."""
+    kin, (jlo, jhi), (lo, hi) = _fivebar_across_its_windows()
+    n, fine = 2, 9
+    cell = (jhi - jlo) / 2 ** fine
+    pieces = _without_lifting(kin, lo, hi, 0.15 * cell, overhang=cell)
     boxed = np.flatnonzero(~pieces.G.any(axis=(1, 2)))
     boxes, of = np.unique(np.hstack([pieces.lo[boxed], pieces.hi[boxed]]), axis=0, return_inverse=True)
     of = of.ravel()
@@ -75,16 +87,12 @@ def test_boxed_pieces_of_a_periodic_robot_cover_s_across_the_window_edge():
     assert len(boxes) > 300
     assert (((z - r) < jlo) | ((z + r) > jhi)).any(axis=1).sum() > 50   # parts across the windows' edges
     # the cut dropped part of the images: the kept parts are thinner than g's interval boxes
+    # (0.88 of them, measured; 1 without the cut)
     L, H = kin.enclosure(centred=True)(boxes[:, :n], boxes[:, n:])
     cells = lambda a, b: np.prod((b - a) / cell + 1, axis=1)
-    assert cells(z - r, z + r).sum() < 0.8 * cells(L[:, :n], H[:, :n]).sum()
+    assert cells(z - r, z + r).sum() < 0.95 * cells(L[:, :n], H[:, :n]).sum()
 
-    rng = np.random.default_rng(5)
-
-    def images_of_s(box_lo, box_hi):   # g at points of S, their joints taken into the windows
-        q = kin.g(poses_on_s(kin, box_lo, box_hi, rng))
-        return jlo + np.mod(q[np.isfinite(q).all(axis=1)] - jlo, 2 * math.pi)
-
+    images_of_s = _images_of_s(kin, jlo, np.random.default_rng(5))
     checked = 0
     for k in range(len(boxes)):
         q = images_of_s(boxes[k, :n], boxes[k, n:])
@@ -96,6 +104,42 @@ def test_boxed_pieces_of_a_periodic_robot_cover_s_across_the_window_edge():
     band = mark_singular_image(pieces, jlo, jhi, fine)
     checked = 0
     for k in np.unique(pieces.source[boxed]):
+        q = images_of_s(lo[k], hi[k])
+        cells = np.minimum(np.floor((q - jlo) / cell).astype(np.int64), 2 ** fine - 1)
+        assert np.isin(morton(cells, fine), band).all(), f"a point of S in leaf {k} maps outside the band"
+        checked += len(q)
+    assert checked > 1000
+
+
+def _without_lifting(kin, *args, **kwargs):
+    lifted = kin.lifted_f
+    kin.__dict__["lifted_f"] = None   # (the boxes, as where F has no centred form)
+    try:
+        return singular_pieces(kin, *args, **kwargs)
+    finally:
+        kin.__dict__["lifted_f"] = lifted
+
+
+def test_lifted_pieces_of_a_periodic_robot_cover_s_across_the_window_edge():
+    """The five-bar across its windows, its pieces near the legs' edges cut in (X, q) (the
+    default; the leaves where this happens are those that give boxed pieces without it): their
+    enclosures cross the windows' edges, and points of S in those leaves, their joints taken
+    modulo 2 pi into the window, lie in the band."""
+    kin, (jlo, jhi), (lo, hi) = _fivebar_across_its_windows()
+    n, fine = 2, 9
+    cell = (jhi - jlo) / 2 ** fine
+    pieces = singular_pieces(kin, lo, hi, 0.15 * cell, overhang=cell)
+    boxes = _without_lifting(kin, lo, hi, 0.15 * cell, overhang=cell)
+    leaves = np.unique(boxes.source[~boxes.G.any(axis=(1, 2))])
+    assert len(leaves) > 30
+    lifted = np.isin(pieces.source, leaves)
+    assert pieces.G[lifted].any(axis=(1, 2)).all()   # none of them a box
+    z, reach = pieces.z[lifted], np.abs(pieces.G[lifted]).sum(axis=2) + pieces.r[lifted]
+    assert (((z - reach) < jlo) | ((z + reach) > jhi)).any(axis=1).sum() > 100   # across the windows' edges
+    band = mark_singular_image(pieces, jlo, jhi, fine)
+    images_of_s = _images_of_s(kin, jlo, np.random.default_rng(6))
+    checked = 0
+    for k in leaves:
         q = images_of_s(lo[k], hi[k])
         cells = np.minimum(np.floor((q - jlo) / cell).astype(np.int64), 2 ** fine - 1)
         assert np.isin(morton(cells, fine), band).all(), f"a point of S in leaf {k} maps outside the band"

@@ -127,7 +127,8 @@ def test_pieces_thin_across_still_cover_g_of_s(rpr3_fast, rpr3):
 
 
 def test_boxed_pieces_images_are_cut_soundly_near_the_edges():
-    """Where a leg is almost stretched (a radicand of the 3-PRR's g straddles 0 on a piece), a
+    """Where a leg is almost stretched (a radicand of the 3-PRR's g straddles 0 on a piece) and
+    the pieces are not cut in (X, q) (here turned off: a robot whose F has no centred form), a
     piece is taken by its interval box, whose image is a needle along that leg's joint; the
     pieces keep the parts of it where det A(X, q) may vanish (`image_cut.cut_images`). Points of S in such
     pieces (found by bisecting det A(X, g(X)) between sampled poses of opposite signs) map into
@@ -139,7 +140,12 @@ def test_boxed_pieces_images_are_cut_soundly_near_the_edges():
     lo, hi = ws.tree.bounds(ws.may_meet_singular)
     jlo, jhi = np.array(kin.robot.joint_limits).T
     cell = (jhi - jlo) / 2 ** 8
-    pieces = singular_pieces(kin, lo, hi, 0.15 * cell, overhang=cell)
+    lifted = kin.lifted_f
+    kin.__dict__["lifted_f"] = None   # (the boxes, as where F has no centred form)
+    try:
+        pieces = singular_pieces(kin, lo, hi, 0.15 * cell, overhang=cell)
+    finally:
+        kin.__dict__["lifted_f"] = lifted
     boxed = np.flatnonzero(~pieces.G.any(axis=(1, 2)))
     boxes, of = np.unique(np.hstack([pieces.lo[boxed], pieces.hi[boxed]]), axis=0, return_inverse=True)
     of = of.ravel()
@@ -148,7 +154,7 @@ def test_boxed_pieces_images_are_cut_soundly_near_the_edges():
     L, H = kin.singular_enclosure(boxes[:, :n], boxes[:, n:], det_b=False)
     cells = lambda a, b: np.prod((b - a) / cell + 1, axis=1)   # about the fine cells a box meets
     needles = cells(np.maximum(L[:, :n], jlo), np.minimum(H[:, :n], jhi))
-    assert np.bincount(of, weights=cells(q_lo, q_hi)).sum() < 0.7 * needles.sum()   # 0.52: half dropped
+    assert np.bincount(of, weights=cells(q_lo, q_hi)).sum() < 0.7 * needles.sum()
     rng = np.random.default_rng(3)
 
     def images_of_s(box_lo, box_hi):   # g at points of S in a box, within the joint limits

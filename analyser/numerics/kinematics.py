@@ -28,6 +28,7 @@ from .codegen import BatchFunction, build_library
 from .conditioning import condition_numbers
 from .enclosure import IntervalFunction
 from .homotopy import DEFAULT_START_SEED, Homotopy
+from .regularity import lifted_det_sign
 from .tolerances import CONTRACTION, IKM_MATCH, LAST_STEP_TOL, RESIDUAL
 from .translate import to_casadi, to_casadi_magnitude
 
@@ -416,6 +417,12 @@ class Kinematics:
     sign_test = cached_property(pose_boxes.sign_test)
     singular_enclosure = cached_property(pose_boxes.singular_enclosure)   # what the pieces of S are cut with
     lifted_a = cached_property(pose_boxes.lifted_a)                       # A of (X, q), for it
+    lifted_f = cached_property(pose_boxes.lifted_f)                       # F of (X, q): pieces in (X, q)
+    g_real = cached_property(pose_boxes.g_real)                           # g and where it is real
+
+    def lifted_det_sign(self, lo, hi, q_lo, q_hi) -> np.ndarray:
+        """The sign of det A(X, q) over boxes of (X, q) (`analyser.numerics.regularity.lifted_det_sign`)."""
+        return lifted_det_sign(self.lifted_a, self.robot.n, lo, hi, q_lo, q_hi)
 
     def enclosure(self, centred: bool) -> IntervalFunction:
         """Sound enclosures over pose boxes of (g_1..g_n, det A, det B, conditions), with q = g(X)

@@ -11,6 +11,9 @@ this module builds, once per robot, the interval functions over boxes of the pos
 - `singular_enclosure(kin)`: the same, for the pieces of S, with det A's sign also from A as a
   function of (X, q) where g has edges (its mean-value form is bounded where g's is not).
 - `g_jacobian_enclosure(kin)`: dg/dX, for the affine enclosures of images of boxes.
+- `lifted_a(kin)`, `lifted_f(kin)`, `g_real(kin)`: A and F as functions of (X, q), and g with
+  its conditions, for the pieces of S cut in the space of (X, q) where g is not Lipschitz
+  (`analyser.sets.lifted_pieces`).
 - `domain_edges(kin)`: each edge {c = 0} of g's domain that is a square root's radicand, with
   g on it, whose image bounds Q inside the joint box.
 """
@@ -23,8 +26,8 @@ from .enclosure import IntervalFunction
 from .expression_facts import domain_conditions
 from .regularity import MEAN_VALUE_MAX_N, SignEnclosure
 
-__all__ = ["DETERMINANT_OPS", "conditions", "domain_edges", "enclosure", "singular_enclosure", "lifted_a", "sign_test",
-           "g_jacobian_enclosure", "DomainEdge"]
+__all__ = ["DETERMINANT_OPS", "conditions", "domain_edges", "enclosure", "singular_enclosure", "lifted_a", "lifted_f",
+           "g_real", "sign_test", "g_jacobian_enclosure", "DomainEdge"]
 
 DETERMINANT_OPS = 120   # operations in the entries of A and B up to which the symbolic determinant is formed
 
@@ -89,15 +92,33 @@ def singular_enclosure(kin):
 
 
 def lifted_a(kin) -> IntervalFunction | None:
-    """A = dF/dX as a function of (X, q) (q not replaced by g(X)) with the centred form, where
-    `singular_enclosure` uses it (det A's signs from the interval matrices, g with edges, n small
-    enough for the mean-value test), else None."""
+    """A = dF/dX as a function of (X, q) (q not replaced by g(X)) with the centred form, where g
+    has edges and n is small enough for the mean-value test of its determinant, else None: det A's
+    sign over boxes of (X, q) for `singular_enclosure` (where the signs come from the interval
+    matrices) and for the pieces of S cut in that space (`analyser.sets.lifted_pieces`)."""
     robot = kin.robot
-    if kin.sign_test != "regularity" or not kin.conditions or robot.n > MEAN_VALUE_MAX_N:
+    if not kin.conditions or robot.n > MEAN_VALUE_MAX_N:
         return None
     A = sp.Matrix(robot.equations).jacobian(robot.pose)
     lifted = IntervalFunction(list(A), (*robot.pose, *robot.joints), mean_value=True, key=f"{kin.key}-lifted-A")
     return lifted if all(lifted.centred) else None
+
+
+def lifted_f(kin) -> IntervalFunction | None:
+    """F as a function of (X, q) with the centred form (its gradient: [A B] over a box), where
+    `lifted_a` is, and F's outputs all have that form; else None (no pieces cut in (X, q))."""
+    robot = kin.robot
+    if kin.lifted_a is None:
+        return None
+    F = IntervalFunction(list(robot.equations), (*robot.pose, *robot.joints), mean_value=True, key=f"{kin.key}-lifted-F")
+    return F if all(F.centred) else None
+
+
+def g_real(kin) -> IntervalFunction:
+    """(g_1..g_n, conditions) over pose boxes, centred form: where the mode's branch lies over a box
+    and whether g is real on part of it, for the pieces of S cut in (X, q)."""
+    g = kin.symbolic.require_ikm("the image of the singular surface")
+    return IntervalFunction([*g, *kin.conditions], kin.robot.pose, mean_value=True, key=f"{kin.key}-g-real")
 
 
 def g_jacobian_enclosure(kin) -> IntervalFunction:

@@ -51,7 +51,7 @@ import numpy as np
 from .interval import _add, _down, _mul, _recip, _up
 from .regularity_c import MAXN, matrix_signs_c, mean_value_sign_c, regular_sign_c
 
-__all__ = ["regular_sign", "mean_value_sign", "interval_cofactors", "SignEnclosure"]
+__all__ = ["regular_sign", "mean_value_sign", "lifted_det_sign", "interval_cofactors", "SignEnclosure"]
 
 MEAN_VALUE_MAX_N = MAXN   # the cofactors by Laplace expansion: (n - 1)! products each (compiled up to MAXN)
 CHUNK = 1 << 17        # boxes per evaluation of a SignEnclosure (memory: about 2 kB a box)
@@ -321,18 +321,22 @@ class SignEnclosure:
         return out_lo, out_hi
 
     def lifted_sign(self, lo, hi, q_lo, q_hi) -> np.ndarray:
-        """The sign of det A(X, q) over the boxes [lo, hi] x [q_lo, q_hi] by the mean-value test
-        with A's entries as functions of (X, q) (module docstring); 0 where it does not decide
-        or g's enclosure is not finite."""
-        n = self.n
-        out = np.zeros(len(lo), dtype=np.int8)
-        blo, bhi = np.concatenate([lo, q_lo], axis=1), np.concatenate([hi, q_hi], axis=1)
-        rows = np.flatnonzero(np.isfinite(blo).all(axis=1) & np.isfinite(bhi).all(axis=1) & (blo <= bhi).all(axis=1))
-        if len(rows) == 0:
-            return out
-        blo, bhi = blo[rows], bhi[rows]
-        aL, aH, cL, cH, gL, gH = self.lifted.derivatives(blo, bhi)
-        shape = (len(rows), n, n)
-        out[rows] = mean_value_sign((cL.reshape(shape), cH.reshape(shape)), (aL.reshape(shape), aH.reshape(shape)),
-                                    (gL.reshape(*shape, 2 * n), gH.reshape(*shape, 2 * n)), blo, bhi)
+        """`lifted_det_sign` with this enclosure's ``lifted``."""
+        return lifted_det_sign(self.lifted, self.n, lo, hi, q_lo, q_hi)
+
+
+def lifted_det_sign(lifted, n: int, lo, hi, q_lo, q_hi) -> np.ndarray:
+    """The sign of det A(X, q) over the boxes [lo, hi] x [q_lo, q_hi] by the mean-value test
+    with A's entries ``lifted`` as an `IntervalFunction` of (X, q) (module docstring); 0 where it
+    does not decide or the joint box is not finite."""
+    out = np.zeros(len(lo), dtype=np.int8)
+    blo, bhi = np.concatenate([lo, q_lo], axis=1), np.concatenate([hi, q_hi], axis=1)
+    rows = np.flatnonzero(np.isfinite(blo).all(axis=1) & np.isfinite(bhi).all(axis=1) & (blo <= bhi).all(axis=1))
+    if len(rows) == 0:
         return out
+    blo, bhi = blo[rows], bhi[rows]
+    aL, aH, cL, cH, gL, gH = lifted.derivatives(blo, bhi)
+    shape = (len(rows), n, n)
+    out[rows] = mean_value_sign((cL.reshape(shape), cH.reshape(shape)), (aL.reshape(shape), aH.reshape(shape)),
+                                (gL.reshape(*shape, 2 * n), gH.reshape(*shape, 2 * n)), blo, bhi)
+    return out

@@ -30,12 +30,14 @@ domains, thin ones included. It is built in two steps:
 A periodic joint's values are taken modulo its period: each enclosure is moved into the
 window, with a copy one period over where it crosses the window's edge (`wrap_copies`).
 
-A piece whose Jacobian cannot be bounded (g not differentiable there, e.g. a square root
-at zero: a leg almost stretched) is enclosed by its plain interval box after a few splits:
-still sound. Its image box is a needle along that leg's joint, and S crosses a short stretch
-of it: where det A has a test of its own as a function of (X, q) (`SignEnclosure.lifted_sign`),
-the box is cut along the joints and the parts where det A(X, q) keeps its sign are dropped
-(`analyser.sets.image_cut`).
+A piece of S whose Jacobian cannot be bounded (g not differentiable there, e.g. a square root
+at zero: a leg almost stretched) is cut in the space of (X, q), where F is smooth, into thin
+plates of its image (`analyser.sets.lifted_pieces`). Where that cannot run, it is enclosed by
+its plain interval box after a few splits: still sound. That box's image is a needle along the
+leg's joint, and S crosses a short stretch of it: where det A has a test of its own as a
+function of (X, q) (`SignEnclosure.lifted_sign`), the box is cut along the joints and the parts
+where det A(X, q) keeps its sign are dropped (`analyser.sets.image_cut`), as it is for any piece
+still too wide after the most splits.
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ import numpy as np
 from ..numerics.kinematics import Kinematics
 from ..numerics.regularity import SignEnclosure
 from .image_cut import IMAGE_CELLS, cut_images, halves
+from .lifted_pieces import lifted_pieces
 from .raster_c import mark_zonotopes, separating_axes
 
 __all__ = ["SingularPieces", "singular_pieces", "cut_again", "mark_singular_image", "zonotope_tests",
@@ -79,13 +82,8 @@ class SingularPieces:
 
 
 UNBOUNDED_SPLITS = 3  # per axis: where g is not Lipschitz, cutting more thins the band little
-# where the lifted det A test cuts the boxed pieces' images (`cut_images`), a piece is taken at
-# 2 per axis if the cut keeps at most IMAGE_KEPT of its image's cells. On the 3-PRR's mode 2
-# (40,000 leaves of S): 509,000 evaluations instead of 900,000, a band of 885,000 cells
-# instead of 906,000; taking them all at 2 was as fast there, but grew the 3-RRR's (depth 5)
-# band on a 3,000-leaf sample from 68,000 cells to 158,000, where IMAGE_KEPT gives 47,000
-UNBOUNDED_SPLITS_CUT = 2
-IMAGE_KEPT = 0.5      # the fraction of its image's cells that the cut keeps, for a piece to be taken early
+# (where F and A of (X, q) have the centred form, such pieces are cut in (X, q) instead, at once:
+# `analyser.sets.lifted_pieces`)
 
 
 def wrap_copies(kinematics: Kinematics, z: np.ndarray, G: np.ndarray, r: np.ndarray):
@@ -247,17 +245,18 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
     """Pieces of ``surface`` (`_surface`), the zero set of output n of its enclosure (det A, or
     an edge's condition), where the first n outputs (g, or g on the edge) meet the joint box and
     the outputs that say where g is real are not all certainly negative, with affine
-    enclosures by the Jacobian of g on it, thin as `singular_pieces` says. A piece whose
-    Jacobian is still unbounded after ``UNBOUNDED_SPLITS`` n splits is taken with its interval
-    box; where det A(X, q) has a sign test of its own and an ``overhang`` is given, that box's
-    image is cut along the joints (`cut_images`), and the piece is taken already after
-    ``UNBOUNDED_SPLITS_CUT`` n splits where the cut keeps at most ``IMAGE_KEPT`` of its cells."""
+    enclosures by the Jacobian of g on it, thin as `singular_pieces` says. A piece of S whose
+    Jacobian is unbounded is cut in the space of (X, q) where F and A have the centred form there
+    (`analyser.sets.lifted_pieces`); elsewhere it is taken with its interval box after
+    ``UNBOUNDED_SPLITS`` n splits, as is any piece at ``max_splits``, whose box's image is then
+    cut along the joints where det A(X, q) has a sign test of its own and an ``overhang`` is
+    given (`cut_images`)."""
     enclose, jac, point, real_from, lifted = _surface(kinematics, surface, mean_value)
     robot = kinematics.robot
     n = robot.n
     cut = lifted is not None and overhang is not None   # (overhang: one fine joint cell)
-    unbounded_splits = UNBOUNDED_SPLITS * n
-    early = UNBOUNDED_SPLITS_CUT * n if cut else unbounded_splits
+    lift = surface == 0 and mean_value and kinematics.lifted_f is not None
+    early = 0 if lift else UNBOUNDED_SPLITS * n
     qlo, qhi = kinematics.stops
     lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
     src = np.arange(len(lo))
@@ -285,22 +284,24 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
             along = np.flatnonzero(finite & ~done & np.all(r <= overhang, axis=1) & np.any(r <= target, axis=1))
             done[along[thin_across(M[along], h[along], r[along], target)]] = True
         # by its plain interval box (a zonotope with axis generators): the rest at max_splits, and
-        # early a piece whose Jacobian stays unbounded (g not Lipschitz: the edge of its domain)
+        # early a piece whose Jacobian stays unbounded (g not Lipschitz: the edge of its domain),
+        # which is cut in (X, q) where it can be
         box = ~done if it == max_splits else (~finite if it >= early else np.zeros(len(lo), bool))
+        taken = box.copy()
+        if lift and box.any():
+            rows = np.flatnonzero(box & ~finite)
+            box[rows] = False
+            z, G, r_, p_lo, p_hi, part, spent = lifted_pieces(kinematics, lo[rows], hi[rows], L[rows, :n], H[rows, :n],
+                                                              target)
+            evaluations += spent
+            out_c.append(z), out_h.append(np.ones((len(z), n))), out_M.append(G), out_R.append(r_)
+            out_lo.append(p_lo), out_hi.append(p_hi), out_src.append(src[rows][part])
         if box.any():
             rows = np.flatnonzero(box)
             b_lo, b_hi = L[rows, :n], H[rows, :n]
             if cut:   # the image cut along the joints where det A(X, q) keeps its sign (`cut_images`)
                 b_lo, b_hi = np.maximum(b_lo, qlo), np.minimum(b_hi, qhi)
                 p_lo, p_hi, part = cut_images(lifted, lo[rows], hi[rows], b_lo, b_hi, IMAGE_CELLS * overhang)
-                if it < min(unbounded_splits, max_splits):   # early only where the cut keeps at most half
-                    cells = lambda a, b: np.prod((b - a) / overhang + 1, axis=1)
-                    whole = cells(b_lo, b_hi)
-                    kept = np.bincount(part, cells(p_lo, p_hi), len(rows))
-                    half = (kept <= IMAGE_KEPT * whole) & np.isfinite(whole)
-                    box[rows[~half]] = False
-                    p_lo, p_hi, part = p_lo[half[part]], p_hi[half[part]], np.cumsum(half)[part[half[part]]] - 1
-                    rows = rows[half]
                 b_lo, b_hi, rows = p_lo, p_hi, rows[part]
             out_c.append((b_lo + b_hi) / 2)
             out_h.append(np.zeros((len(rows), n)))
@@ -314,10 +315,10 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
         out_M.append(M[done])
         out_R.append(r[done] + 1e-12 * (1 + np.abs(out_c[-1])))   # the rounding of g(c)
         if progress is not None:
-            progress(it, int((~done & ~box).sum()), sum(len(c) for c in out_c))
+            progress(it, int((~done & ~taken).sum()), sum(len(c) for c in out_c))
         if it == max_splits:
             break
-        go = ~done & ~box
+        go = ~done & ~taken
         lo, hi, h, contrib, finite, src = lo[go], hi[go], h[go], contrib[go], finite[go], src[go]
         if len(lo) == 0:
             break

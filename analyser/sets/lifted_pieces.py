@@ -1,0 +1,144 @@
+"""Pieces of S where g is not Lipschitz, cut in the space of (X, q): thin plates of their images.
+
+Near an edge of g's domain (a leg almost stretched: a square root's radicand near 0) g's
+Jacobian is unbounded, so the affine enclosure of `analyser.sets.singular_image` cannot run on a
+pose box there, and the interval box of g over it is a needle along the stretched leg's joint
+(its width shrinks like the square root of the box's). In the space of (X, q) nothing is
+singular there: F(X, q) is smooth, and the points of S are those of
+
+    F(X, q) = 0,   det A(X, q) = 0,   q = g(X)
+
+whose projection onto q is g(S). A box P x Q of that space (Q: the enclosure of g over P, the
+working mode's branch) is cut until the projection of its part of {F = 0} is a thin plate. By
+the mean-value theorem, every (X, q) of the box with F = 0 satisfies
+
+    0  in  F(c) + [A] (X - X_c) + [B] (q - q_c)
+
+with the interval Jacobians [A] = [dF/dX], [B] = [dF/dq] over the box. With w the left singular
+vector of mid [A] for its least singular value (on S, A is singular), the row w^T of it gives
+
+    | w^T F(c) + nu^T (q - q_c) |  <=  t,   nu = mid[B]^T w,
+    t = |w^T mid[A]| h_X + |w|^T rad[A] h_X + |w|^T rad[B] h_q  (+ F(c)'s rounding),
+
+a slab of q across nu: the part of Q in it is a zonotope whose n - 1 generators span the
+slab's plane over Q's other axes, with the slab's half-width t / |nu_k| along the axis k where
+it is thinnest (in units of the target). As the box shrinks about a point of S, |w^T mid[A]|
+and the radii of [A] and [B] shrink with it: t is second order, as the affine remainder is on
+the pose side, and nothing in it is unbounded where g is.
+
+Boxes are dropped where F certainly misses 0, where det A(X, q) keeps its sign over the box
+(`analyser.numerics.regularity.lifted_det_sign`), where Q misses the joint box, or where g is
+certainly not real; each round Q is intersected with the enclosure of the mode's g over P.
+Sound: a point X of S in P gives (X, g(X)) in some box kept, whose plate holds g(X).
+
+On 10,000 of the default preset's leaves of S (mode 0 of the 3-RRR; the 3-PRR's mode 2; the
+Delta's mode 0), against the needles cut along the joints that it replaces (`image_cut`):
+149,000 -> 38,000 pieces and a band of 1.83 million -> 185,000 fine cells, 7.4 -> 2.4 s; 87,000
+-> 21,000 pieces, 585,000 -> 604,000 cells, 5.5 -> 0.7 s; 275,000 -> 99,000 pieces, 570,000 ->
+285,000 cells, 19.5 -> 9.3 s. Every point of S found by bisection along random segments in
+those leaves (10,000 to 100,000 a robot) lay in a marked cell, with either.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .image_cut import halves
+
+__all__ = ["LIFTED_SPLITS", "lifted_pieces"]
+
+LIFTED_SPLITS = 24   # rounds of halving a box of (X, q) at most; the rest is taken by its Q
+# (the Delta's mode 0: 33 of 3,804 input boxes' descendants reached it; none on the 3-PRR, 3-RRR)
+
+
+def lifted_pieces(kinematics, lo: np.ndarray, hi: np.ndarray, q_lo: np.ndarray, q_hi: np.ndarray,
+                  target: np.ndarray, rounds: int = LIFTED_SPLITS):
+    """Pieces of S in the pose boxes [lo, hi] (M, n), with [q_lo, q_hi] (M, n) enclosing g over
+    each, cut in the space of (X, q) until the enclosure of their images is within ``target``
+    (n,) of a plane (module docstring). Returns the enclosures' centres z (P, n), generators
+    G (P, n, n) and remainders r (P, n), the pieces' pose boxes lo, hi (P, n), the input box
+    each comes from (P,) and the number of boxes evaluated."""
+    n = kinematics.robot.n
+    F, g_real, det_sign = kinematics.lifted_f, kinematics.g_real, kinematics.lifted_det_sign
+    stop_lo, stop_hi = kinematics.stops
+    src = np.arange(len(lo))
+    out = []
+    evaluations = 0
+    for it in range(rounds + 1):
+        if len(lo) == 0:
+            break
+        L, H = g_real(lo, hi)                      # g over P (the mode's branch), and where it is real
+        evaluations += len(lo)
+        q_lo, q_hi = np.maximum(np.maximum(q_lo, L[:, :n]), stop_lo), np.minimum(np.minimum(q_hi, H[:, :n]), stop_hi)
+        keep = np.all(q_lo <= q_hi, axis=1) & np.all(H[:, n:] >= 0, axis=1)
+        lo, hi, q_lo, q_hi, src = lo[keep], hi[keep], q_lo[keep], q_hi[keep], src[keep]
+        FL, FH, cL, cH, JL, JH = F.derivatives(np.concatenate([lo, q_lo], axis=1), np.concatenate([hi, q_hi], axis=1))
+        keep = np.all((FL <= 0) & (FH >= 0), axis=1)
+        rows = np.flatnonzero(keep)
+        keep[rows[det_sign(lo[rows], hi[rows], q_lo[rows], q_hi[rows]) != 0]] = False
+        lo, hi, q_lo, q_hi, src = lo[keep], hi[keep], q_lo[keep], q_hi[keep], src[keep]
+        cL, cH, JL, JH = cL[keep], cH[keep], JL[keep], JH[keep]
+        if len(lo) == 0:
+            break
+        z, G, r, thick, score = _plates(cL, cH, JL, JH, (hi - lo) / 2, q_lo, q_hi, target)
+        done = thick <= 1.0
+        if it == rounds:   # the rest by its Q (a zonotope with axis generators)
+            q_c, q_h = (q_lo + q_hi) / 2, (q_hi - q_lo) / 2
+            out.append((q_c[~done], np.zeros((int((~done).sum()), n, n)), q_h[~done] * (1 + 1e-12) + 1e-12 * (1 + np.abs(q_c[~done])),
+                        lo[~done], hi[~done], src[~done]))
+        out.append((z[done], G[done], r[done], lo[done], hi[done], src[done]))
+        if it == rounds:
+            break
+        go = ~done
+        lo, hi, q_lo, q_hi, src = lo[go], hi[go], q_lo[go], q_hi[go], src[go]
+        # halve the axis of (X, q) that widens the slab most
+        b_lo, b_hi = halves(np.concatenate([lo, q_lo], axis=1), np.concatenate([hi, q_hi], axis=1),
+                            np.argmax(score[go], axis=1))
+        lo, hi, q_lo, q_hi = b_lo[:, :n], b_hi[:, :n], b_lo[:, n:], b_hi[:, n:]
+        src = np.concatenate([src, src])
+    if not out:
+        e = np.empty((0, n))
+        return e, np.empty((0, n, n)), e, e, e, np.empty(0, dtype=np.int64), evaluations
+    return (*(np.concatenate([o[i] for o in out]) for i in range(6)), evaluations)
+
+
+def _plates(cL, cH, JL, JH, h_X, q_lo, q_hi, target):
+    """The slab of each box (module docstring) as a zonotope: centres z (P, n), generators G
+    (P, n, n), remainders r (P, n); its half-width across, in units of ``target`` (P,); and each
+    axis of (X, q)'s share of t (P, 2n), which says where to split."""
+    P, n = h_X.shape
+    Jm, Jr = (JL + JH) / 2, (JH - JL) / 2 * (1 + 1e-12)
+    Am, Bm, Ar, Br = Jm[:, :, :n], Jm[:, :, n:], Jr[:, :, :n], Jr[:, :, n:]
+    w = np.linalg.svd(Am)[0][:, :, -1]                 # left singular vector of mid A's least value
+    aw = np.abs(w)
+    Fc, Fr = (cL + cH) / 2, (cH - cL) / 2
+    h_q = (q_hi - q_lo) / 2
+    q_c = (q_lo + q_hi) / 2
+    e = (w * Fc).sum(axis=1)
+    nu = np.einsum("pi,pij->pj", w, Bm)
+    wA = np.einsum("pi,pij->pj", w, Am)
+    # each axis's share: the first-order rest of A along w, the radii of A and B; and the rounding
+    # of the products above (a relative 1e-12 of their magnitudes: far above float's 2e-16 n)
+    share = np.concatenate([(np.abs(wA) + np.einsum("pi,pij->pj", aw, Ar)) * h_X,
+                            np.einsum("pi,pij->pj", aw, Br) * h_q], axis=1)
+    rounding = 1e-12 * ((aw * np.abs(Fc)).sum(axis=1) + np.einsum("pi,pij->p", aw, np.abs(Am)) * h_X.max(axis=1)
+                        + np.einsum("pi,pij->p", aw, np.abs(Bm)) * h_q.max(axis=1) + 1e-300)
+    t = (share.sum(axis=1) + (aw * Fr).sum(axis=1)) * (1 + 1e-9) + rounding
+    with np.errstate(divide="ignore", invalid="ignore"):
+        across = t[:, None] / np.abs(nu) / target         # the slab's half-width along each joint
+    across = np.where(np.isfinite(across), across, np.inf)
+    k = np.argmin(across, axis=1)
+    rows = np.arange(P)
+    nu_k = nu[rows, k]
+    safe = np.where(nu_k != 0, nu_k, 1.0)
+    z = q_c.copy()
+    z[rows, k] -= e / safe
+    G = np.zeros((P, n, n))
+    for j in range(n):   # column j: axis j over Q's half-width, and the slab's slope along k
+        G[:, j, j] = h_q[:, j]
+        G[rows, k, j] -= nu[:, j] / safe * h_q[:, j]
+    G[rows, :, k] = 0.0
+    r = np.zeros((P, n))
+    r[rows, k] = t / np.abs(safe)
+    r = r + 1e-12 * (1 + np.abs(z))
+    return z, G, r, across[rows, k], share
