@@ -10,10 +10,11 @@ regions, the uniqueness domains, the problems reported, and the mode's steps in 
 
 Targets: each library robot's default analysis within 60 s (issue 11; the spatial ``rps3``
 excepted: its time is stated) and each mode of the 3-RRR within 60 s (issue 10). ``rrr3`` and
-``delta`` are left out unless named (at the default preset a mode takes hours, or more than a
-quarter of an hour, here); ``--robots rrr3 --mode 0 --depth 5`` measures one mode at depth 5,
-``--robots delta --mode 0 --preset fast --joint-depth 8`` the Delta's first mode. Baseline: the README's figures at the stop of
-2026-12-18 for the same command; the ratio printed is baseline / now (above 1: faster). This
+``delta`` are left out unless named (at the default preset a mode takes minutes here, about 8
+for the 3-RRR's); ``--robots rrr3 --mode 0`` measures the 3-RRR's first mode, ``--robots delta
+--mode 0`` the Delta's. Baseline: the README's figures at the stop of 2026-12-18 for the same
+command (the 3-RRR's default mode 0: its first run, 2026-12-24, the test suite running beside
+it); the ratio printed is baseline / now (above 1: faster). This
 machine's speed varies by hour by up to half: the machine probe (`_speed.py`) is printed
 before each robot and at the end, so that a slow hour can be told from a slower code.
 """
@@ -30,11 +31,13 @@ from pathlib import Path
 
 from _speed import describe as describe_speed, probe
 
-# seconds, MB, for (robot, preset, depth, mode) as measured at the stop of 2026-12-18
+# seconds, MB, for (robot, preset, depth, mode) as measured at the stop of 2026-12-18 (the 3-RRR's default
+# mode 0 on 2026-12-24)
 BASELINE = {("rpr3", "default", None, None): (23.4, 1540.0), ("rpr2", "default", None, None): (4.2, 250.0),
             ("prr2", "default", None, None): (17.8, 260.0), ("fivebar", "default", None, None): (32.6, 260.0),
             ("prr3", "default", None, None): (641.0, 1730.0), ("upu3", "default", None, None): (5.9, 450.0),
-            ("rps3", "default", None, None): (16.6, 460.0), ("rrr3", "default", 5, 0): (222.0, 2200.0)}
+            ("rps3", "default", None, None): (16.6, 460.0), ("rrr3", "default", 5, 0): (222.0, 2200.0),
+            ("rrr3", "default", None, 0): (508.0, 5270.0)}
 TARGET_S = 60.0
 LIBRARY = ["rpr3", "rpr2", "prr2", "fivebar", "prr3", "upu3", "rps3"]
 EXEMPT = {"rps3": "the spatial robot: its time is stated, not held to the target"}

@@ -126,7 +126,7 @@ def test_lifted_pieces_of_a_periodic_robot_cover_s_across_the_window_edge():
     enclosures cross the windows' edges, and points of S in those leaves, their joints taken
     modulo 2 pi into the window, lie in the band."""
     kin, (jlo, jhi), (lo, hi) = _fivebar_across_its_windows()
-    n, fine = 2, 9
+    fine = 9
     cell = (jhi - jlo) / 2 ** fine
     pieces = singular_pieces(kin, lo, hi, 0.15 * cell, overhang=cell)
     boxes = _without_lifting(kin, lo, hi, 0.15 * cell, overhang=cell)
