@@ -5,6 +5,7 @@
     3.1   the reachable joint space Q: the band covering g(S), and the joint-space domains
     4     the characteristic surfaces S_c, with W refined around them   } in a thread, beside
     3.1   the aspects: components of W minus the singular surface     } the Q side's 5.1
+          (joined where a certified path in W - S runs between them, after 5.1's sheets)
     5.1   the DKM count of every domain, measured; necks where the band cut one domain in two,
           decided by certified paths; the sheets of solutions over each domain
           (Q side), their adjacency across g(S); the solutions placed in the aspects; the
@@ -31,7 +32,7 @@ from .numerics.ccompile import sharing_cores
 from .numerics.kinematics import compile_robot
 from .options import PRESETS, Options
 from .result import Analysis
-from .sets.aspects import find_aspects
+from .sets.aspects import find_aspects, join_aspects
 from .sets.characteristic import characteristic_surfaces
 from .sets.checks import check_domains
 from .sets.crossings import cross_band
@@ -40,7 +41,7 @@ from .sets.jointspace import build_domains
 from .sets.necks import find_necks, join_domains
 from .sets.raster_c import library as raster_library
 from .sets.sampling import dkm_solutions, measure_domains, place_in_aspects
-from .sets.sheets import carry_sheets, clean_cells, place_sheets
+from .sets.sheets import carry_sheets, clean_cells, place_sheets, sheet_paths
 from .sets.singular_image import mark_singular_image, singular_pieces
 from .sets.volumes_c import library as volumes_library
 from .sets.workspace import build_workspace
@@ -111,8 +112,14 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | str |
     beside.shutdown()
     log.timings.update(w_timings)
     image_domain = necks.relabel(image_domain)   # S_c was found before the join
+    with log.step("aspects joined across thin passages"):
+        # a sheet of solutions over a domain lies in W - S: found in two aspects, it shows a passage
+        # too thin for W's leaves, which certified segments along it decide
+        sheets = place_sheets(sheets, _aspect_of(ws, aspects), np.random.default_rng([o.seed, 2]))
+        points, edges = sheet_paths(sheets)
+        aspects, joins = join_aspects(kin, ws, aspects, points, edges, o.speck_fraction, mean_value=o.mean_value)
     with log.step("solutions in the aspects"):
-        aspect_of = lambda X: aspects.of_leaves(ws.tree.locate(X))
+        aspect_of = _aspect_of(ws, aspects)
         counts = place_in_aspects(counts, aspect_of, len(aspects.aspects))
         js = js.with_counts(counts)
         sheets = place_sheets(sheets, aspect_of, np.random.default_rng([o.seed, 2]))
@@ -121,7 +128,7 @@ def analyse(robot: Robot, options: Options | None = None, progress: bool | str |
     with log.step("checks"):
         checks = check_domains(kin, ws, js, domains, sheets, o.check_samples, rng, dkm_seed=o.dkm_seed)
     return Analysis(robot=robot, options=o, workspace=ws, aspects=aspects, joint_space=js,
-                    image_domain=image_domain, domains=domains, sheets_summary=sheets.summary(),
+                    image_domain=image_domain, domains=domains, sheets_summary={**sheets.summary(), "aspect_joins": joins},
                     checks=checks, timings=dict(log.timings), pieces=n_pieces, necks=necks.summary())
 
 
@@ -130,6 +137,11 @@ def analyse_modes(robot: Robot, options: Options | None = None, progress: bool |
     singular sets, aspects and domains per choice of IKM branch per joint), in mode order; one
     analysis for a robot with a single IKM."""
     return [analyse(robot.in_mode(m), options, progress) for m in range(len(robot.modes))]
+
+
+def _aspect_of(ws, aspects):
+    """The aspect of each pose (M, n) -> (M,), -1 in none."""
+    return lambda X: aspects.of_leaves(ws.tree.locate(X))
 
 
 def _beside(job, *args):

@@ -35,6 +35,11 @@ CONTRADICTIONS = ("regions_differ_from_dkm_count", "sheets_differ_from_dkm_count
                   "orbit_spans_aspects", "sheet_in_two_aspects")
 
 
+def _component_name(c: int) -> str:
+    """A component of W's leaves before a join: the aspect WA<c + 1> or the speck <-2 - c>."""
+    return f"WA{c + 1}" if c >= 0 else f"speck {-2 - c}"
+
+
 def _r(v: float) -> float:
     """Volumes rounded to 10 significant digits: the summary reads the same on every machine."""
     return float(f"{v:.10g}")
@@ -202,6 +207,12 @@ class Analysis:
         if self.aspects.specks:
             lines.append(f"  aspect specks (below {100 * o.speck_fraction:g} % of W, kept apart): "
                          f"{len(self.aspects.specks)}, volume {sum(a.volume for a in self.aspects.specks):.3g}")
+        joins = self.sheets_summary.get("aspect_joins")
+        if joins and joins["segments"]:
+            lines.append(f"  joined across passages too thin for W's leaves: {len(joins['joined'])} groups (ids before the join: "
+                         f"{'; '.join('+'.join(_component_name(c) for c in g) for g in joins['joined']) or 'none'}), "
+                         f"by {joins['certified']:,} of {joins['segments']:,} pose segments certified in W - S along the "
+                         "sheets found in two aspects")
         by_count: dict[int, list[float]] = {}
         for jd in d.joint_domains:
             by_count.setdefault(jd.solutions, []).append(jd.volume)

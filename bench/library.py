@@ -6,7 +6,7 @@ Each robot in a fresh process from a cold cache (a new, empty ANALYSER_CACHE: th
 runs), every working mode unless ``--mode`` picks one, figures and exports included: the wall
 time and peak memory (the child's maximum resident set), then per mode what it found, read
 back from its summary.json: vol W, the aspects, the joint-space domains by DKM count, the basic
-regions, the uniqueness domains, the problems reported, and the mode's steps in seconds.
+regions, the uniqueness domains, the problems reported (each printed), and the mode's steps in seconds.
 
 Targets: each library robot's default analysis within 60 s (issue 11; the spatial ``rps3``
 excepted: its time is stated) and each mode of the 3-RRR within 60 s (issue 10). ``rrr3`` and
@@ -96,6 +96,8 @@ def describe(robot: str, key: tuple, r: dict) -> bool:
         print(f"   mode {s['mode']}: vol W {s['workspace']['volume']:.4g}, aspects {len(s['aspects'])}, domains by DKM "
               f"count {dict(sorted(by_count.items()))}, basic regions {len(s['basic_regions'])}, uniqueness domains "
               f"{len(s['uniqueness_domains'])}, problems {len(s['problems'])}; steps {sum(s['timings'].values()):.1f} s")
+        for problem in s["problems"]:   # printed whole: the run's outputs are deleted
+            print(f"      ! {problem}")
     return "NOT met" not in verdict
 
 

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 
 from analyser import compile_robot, load_robot
-from analyser.sets.aspects import find_aspects
+from analyser.sets.aspects import find_aspects, join_aspects
 from analyser.sets.characteristic import characteristic_surfaces
 from analyser.sets.checks import check_domains
 from analyser.sets.crossings import cross_band
@@ -19,7 +19,7 @@ from analyser.sets.domains import find_domains, kept_domains
 from analyser.sets.jointspace import build_domains
 from analyser.sets.necks import find_necks, join_domains
 from analyser.sets.sampling import dkm_solutions, measure_domains, place_in_aspects
-from analyser.sets.sheets import carry_sheets, place_sheets
+from analyser.sets.sheets import carry_sheets, place_sheets, sheet_paths
 from analyser.sets.singular_image import mark_singular_image, singular_pieces
 from analyser.sets.workspace import build_workspace
 
@@ -50,6 +50,10 @@ image_domain = necks.relabel(image_domain)                            # S_c's do
 print(f"necks: {len(necks.necks)} joined by a certified path, of {necks.pairs} pairs tried")
 seeds = lambda q: [s.poses[s.owner == i] for s in [dkm_solutions(kin, q)] for i in range(len(q))]
 sheets = cross_band(kin, js, carry_sheets(kin, js, seeds, kept), rng=rng)
+aspect_of = lambda X: aspects.of_leaves(ws.tree.locate(X))              # a sheet found in two aspects
+sheets = place_sheets(sheets, aspect_of, rng)                           # crosses a passage too thin for
+aspects, joins = join_aspects(kin, ws, aspects, *sheet_paths(sheets))   # W's leaves: certified, joined
+print(f"aspects joined along sheets: {joins['joined']} ({joins['certified']} of {joins['segments']} segments)")
 aspect_of = lambda X: aspects.of_leaves(ws.tree.locate(X))              # the solutions in the aspects
 counts = place_in_aspects(counts, aspect_of, len(aspects.aspects))
 js = js.with_counts(counts)

@@ -126,3 +126,79 @@ def test_boundary_leaves_outside_w_link_an_aspect_without_joining_it():
     assert asp.aspects[0].volume == pytest.approx(tree.volumes()[inside].sum())
     strip = (cls == LIMIT) & ~inside
     assert np.all(asp.label[strip] == -1) and np.all(asp.label[inside] == 0)
+
+
+def test_aspects_cut_by_a_false_barrier_are_joined_by_certified_paths_and_never_across_s(rpr2):
+    """rpr2's aspects are W's halves y > 0 and y < 0 (S is y = 0). Leaves across a slab
+    2.6 < x < 3.4 marked singular (as leaves too coarse to certify det A's sign along a thin
+    passage) cut each half in two: four aspects. Pose segments between the neighbours of a grid
+    over the whole pose box are tried: those certified in W - S join each half's two parts again,
+    and none joins the halves (the vertical segments across y = 0 cross S), nor certifies a
+    segment that leaves W."""
+    from dataclasses import replace
+
+    from analyser.sets.aspects import certified_segments, join_aspects
+    from analyser.sets.workspace import SINGULAR
+
+    ws = build_workspace(rpr2, depth=7)
+    lo, hi = ws.tree.bounds()
+    slab = (lo[:, 0] < 3.4) & (hi[:, 0] > 2.6) & (ws.cls != OUTSIDE)
+    cut = replace(ws, cls=np.where(slab, SINGULAR, ws.cls).astype(np.int8), sign=np.where(slab, 0, ws.sign).astype(np.int8))
+    before = find_aspects(cut)
+    assert len(before.aspects) == 4 and len(find_aspects(ws).aspects) == 2
+
+    x, y = np.meshgrid(np.linspace(-11.9, 21.9, 69), np.linspace(-11.9, 11.9, 49), indexing="ij")
+    points = np.stack([x.ravel(), y.ravel()], axis=1)
+    index = np.arange(points.shape[0]).reshape(x.shape)
+    edges = np.concatenate([np.stack([index[:-1].ravel(), index[1:].ravel()], axis=1),
+                            np.stack([index[:, :-1].ravel(), index[:, 1:].ravel()], axis=1)])
+    sign = certified_segments(rpr2, cut, points[edges[:, 0]], points[edges[:, 1]])
+    a, b = points[edges[:, 0]], points[edges[:, 1]]
+    assert np.all(sign[(a[:, 1] < 0) != (b[:, 1] < 0)] == 0)            # across S: never
+    t = np.linspace(0, 1, 33)[:, None, None]
+    along = a + t * (b - a)                                               # (33, E, 2)
+    q = rpr2.g(along.reshape(-1, 2)).reshape(33, -1, 2)
+    in_w = np.all((q >= 4) & (q <= 12), axis=2).all(axis=0)
+    assert np.all(in_w[sign != 0])                                        # a certified segment stays in W
+    assert np.all(sign[sign != 0] == np.sign(a[sign != 0, 1]))           # with det A's sign: y's
+    assert (sign != 0).sum() > 0.5 * in_w.sum()
+
+    joined, report = join_aspects(rpr2, cut, before, points, edges)
+    assert report["segments"] == len(edges) and report["certified"] == int((sign != 0).sum())
+    assert len(joined.aspects) == 2 and {a.sign for a in joined.aspects} == {1, -1}
+    assert sorted(len(g) for g in joined.joined) == [2, 2]
+    c = ws.tree.centres()
+    for a_ in joined.aspects:
+        members = joined.label == a_.id
+        assert np.all(np.sign(c[members, 1]) == a_.sign)
+        assert a_.volume == pytest.approx(sum(b_.volume for b_ in before.aspects
+                                              if np.any(before.label[members] == b_.id)))
+    assert np.array_equal(joined.label >= 0, before.label >= 0)
+    # the same segments with those across the slab left out join nothing
+    keep = ~((np.minimum(a[:, 0], b[:, 0]) < 3.4) & (np.maximum(a[:, 0], b[:, 0]) > 2.6))
+    same, report = join_aspects(rpr2, cut, before, points, edges[keep])
+    assert len(same.aspects) == 4 and same.joined == () and report["joined"] == []
+
+
+def test_sheet_paths_join_a_mixed_sheets_poses_at_face_adjacent_cells_of_its_domain():
+    """`sheet_paths`: the poses of a sheet found in two aspects, at the reached cells of its
+    domain, paired where the cells share a face; other domains, other sheets and cells not
+    reached are left out."""
+    from analyser.sets.sheets import Sheets, sheet_paths
+    from analyser.sets.tree import tree_from_grid
+
+    grid = np.arange(16).reshape(4, 4)            # 16 distinct labels: 16 leaves of one cell
+    tree, _ = tree_from_grid(np.zeros(2), np.full(2, 4.0), [False, False], grid)
+    c = tree.centres()
+    dom = np.where(c[:, 0] < 2, 0, 1)             # domain 0: the left half, 8 cells
+    reached = ~((c[:, 0] == 0.5) & (c[:, 1] == 0.5))  # one cell of domain 0 not reached
+    solutions = np.stack([c, c + 100], axis=1)    # two sheets
+    sheets = Sheets(tree=tree, node_domain=dom, reached=reached, solutions=solutions, seeds={0: 1, 1: 8},
+                    sheet_aspect={}, orbit={}, loops={}, nontrivial=[], failures={}, unreached_volume={},
+                    mixed_aspects=[(0, 1, [0, 2])])
+    points, edges = sheet_paths(sheets)
+    cells = np.flatnonzero((dom == 0) & reached)
+    assert np.array_equal(points, c[cells] + 100)
+    a, b = points[edges[:, 0]] - 100, points[edges[:, 1]] - 100
+    assert np.allclose(np.abs(a - b).sum(axis=1), 1.0)   # face neighbours, one cell apart
+    assert len(edges) == 10 - 2                           # the left half's 10 inner faces, less the 2 of the cell left out

@@ -35,7 +35,7 @@ from ..numerics.kinematics import Kinematics
 from .jointspace import JointSpace
 from .tree import Tree
 
-__all__ = ["Sheets", "carry_sheets", "clean_cells", "place_sheets", "solution_slots", "MATCH_TOL"]
+__all__ = ["Sheets", "carry_sheets", "clean_cells", "place_sheets", "sheet_paths", "solution_slots", "MATCH_TOL"]
 
 MATCH_TOL = 1e-6     # two poses are one solution when they agree to this, relative to 1 + |X|
 LOOP_CHUNK = 200_000  # loops checked together
@@ -358,6 +358,29 @@ def place_sheets(sheets: Sheets, aspect_of_pose, rng: np.random.Generator) -> Sh
                 mixed_aspects.append((d, s_, values.tolist()))
         sheet_aspect[d] = np.array(found, dtype=np.int64)
     return replace(sheets, sheet_aspect=sheet_aspect, mixed_aspects=mixed_aspects)
+
+
+def sheet_paths(sheets: Sheets, mixed=None) -> tuple[np.ndarray, np.ndarray]:
+    """The poses of the sheets found in several aspects (``mixed``: (domain, sheet, ...) items,
+    default `Sheets.mixed_aspects`) at their domain's cells, and the pairs of them at
+    face-adjacent cells: points (P, n) and edges (E, 2), the pose segments along which a
+    sheet runs from one aspect to another (`analyser.sets.aspects.join_aspects` certifies them)."""
+    n = sheets.solutions.shape[2]
+    i, j, _ = sheets.tree.adjacency()
+    points, edges, base = [], [], 0
+    for d, s_, *_ in (sheets.mixed_aspects if mixed is None else mixed):
+        cells = np.flatnonzero((sheets.node_domain == d) & sheets.reached)
+        X = sheets.solutions[cells, s_]
+        cells = cells[np.isfinite(X).all(axis=1)]
+        where = np.full(len(sheets.node_domain), -1, dtype=np.int64)
+        where[cells] = np.arange(len(cells))
+        both = (where[i] >= 0) & (where[j] >= 0)
+        points.append(sheets.solutions[cells, s_])
+        edges.append(np.stack([where[i[both]], where[j[both]]], axis=1) + base)
+        base += len(cells)
+    if not points:
+        return np.empty((0, n)), np.empty((0, 2), dtype=np.int64)
+    return np.concatenate(points), np.concatenate(edges)
 
 
 def solution_slots(items: np.ndarray, counts: np.ndarray):
