@@ -163,6 +163,17 @@ def test_aspects_cut_by_a_false_barrier_are_joined_by_certified_paths_and_never_
     assert np.all(sign[sign != 0] == np.sign(a[sign != 0, 1]))           # with det A's sign: y's
     assert (sign != 0).sum() > 0.5 * in_w.sum()
 
+    # diagonal chords, four grid steps long: a box hull may leave W where the chord does not, and
+    # its halves' hulls do not: more certified with halvings than without, each in W with y's sign
+    far = np.concatenate([np.stack([index[:-4, :-4].ravel(), index[4:, 4:].ravel()], axis=1),
+                          np.stack([index[:-4, 4:].ravel(), index[4:, :-4].ravel()], axis=1)])
+    whole, halved = (certified_segments(rpr2, cut, points[far[:, 0]], points[far[:, 1]], halvings=k) for k in (0, 6))
+    assert np.all(whole[whole != 0] == halved[whole != 0]) and (halved != 0).sum() > (whole != 0).sum() + 20
+    a4, b4 = points[far[:, 0]], points[far[:, 1]]
+    q4 = rpr2.g((a4 + t * (b4 - a4)).reshape(-1, 2)).reshape(33, -1, 2)
+    assert np.all(np.all((q4 >= 4) & (q4 <= 12), axis=2).all(axis=0)[halved != 0])
+    assert np.all(halved[halved != 0] == np.sign(a4[halved != 0, 1]))
+
     joined, report = join_aspects(rpr2, cut, before, points, edges)
     assert report["segments"] == len(edges) and report["certified"] == int((sign != 0).sum())
     assert len(joined.aspects) == 2 and {a.sign for a in joined.aspects} == {1, -1}

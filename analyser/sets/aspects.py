@@ -127,21 +127,25 @@ def certified_segments(kinematics: Kinematics, ws: Workspace, start: np.ndarray,
     """(E,) the sign of det A certified on the whole pose segment [start, end] (E, n) inside W
     (+1 or -1), else 0. Each segment is covered by the box hulls of its parts, halved where W's
     classifier does not certify a box inside W with a sign of det A, at most ``halvings`` times
-    (2^halvings parts); periodic pose coordinates run the short way round."""
+    (2^halvings parts); a part that leaves the pose box fails (W is taken inside it); periodic
+    pose coordinates run the short way round."""
     start = np.asarray(start, dtype=float)
     d = np.asarray(end, dtype=float) - start
     for axis, period in enumerate(kinematics.robot.periods):
         if period is not None:
             d[:, axis] = (d[:, axis] + period / 2) % period - period / 2
     classify = workspace_classifier(kinematics, ws.tree.depth + 1, mean_value)
+    box_lo, box_hi = np.array(kinematics.robot.pose_bounds, dtype=float).T
+    bounded = np.array([p is None for p in kinematics.robot.periods])   # W lies inside the pose box there
     sign = np.zeros(len(start), dtype=np.int64)
     alive = np.ones(len(start), dtype=bool)
     seg = np.arange(len(start))
     t0, t1 = np.zeros(len(start)), np.ones(len(start))
     for k in range(halvings + 1):
         a, b = start[seg] + t0[:, None] * d[seg], start[seg] + t1[:, None] * d[seg]
-        labels, _ = classify(np.minimum(a, b), np.maximum(a, b), 0, False)
-        cls = labels["cls"]
+        lo, hi = np.nextafter(np.minimum(a, b), -np.inf), np.nextafter(np.maximum(a, b), np.inf)   # (the ends' rounding)
+        labels, _ = classify(lo, hi, 0, False)
+        cls = np.where(np.all(((lo >= box_lo) & (hi <= box_hi)) | ~bounded, axis=1), labels["cls"], OUTSIDE)
         s = np.where(cls == INSIDE_POS, 1, np.where(cls == INSIDE_NEG, -1, 0))
         pos, neg = np.zeros(len(start), dtype=bool), np.zeros(len(start), dtype=bool)
         pos[seg[s > 0]] = True
@@ -198,8 +202,13 @@ def join_aspects(kinematics: Kinematics, ws: Workspace, aspects: Aspects, points
                                    directed=False)
     groups = {}
     for u in range(A + S):
-        groups.setdefault(int(comp[u]), []).append(u if u < A else -2 - (u - A))
-    joined = tuple(tuple(g) for g in groups.values() if len(g) > 1)
+        groups.setdefault(int(comp[u]), []).append(u)
+    signs = [a.sign for a in aspects.aspects] + [a.sign for a in aspects.specks]
+    for g in groups.values():   # (of one sign always: a point of two certified boxes)
+        if len({signs[u] for u in g}) > 1:
+            raise AssertionError(f"certified segments joined components of both signs of det A: {g}")
+    name = lambda u: u if u < A else -2 - (u - A)
+    joined = tuple(tuple(name(u) for u in g) for g in groups.values() if len(g) > 1)
     report["joined"] = [list(g) for g in joined]
     if not joined:
         return aspects, report
