@@ -14,7 +14,7 @@ excepted: its time is stated) and each mode of the 3-RRR within 60 s (issue 10).
 for the 3-RRR's); ``--robots rrr3 --mode 0`` measures the 3-RRR's first mode, ``--robots delta
 --mode 0`` the Delta's. Baseline: the README's figures at the stop of 2026-12-18 for the same
 command (the 3-RRR's default mode 0: its first run, 2026-12-24, the test suite running beside
-it); the ratio printed is baseline / now (above 1: faster). This
+it; the Delta's mode 0: its first run to the end, 2026-12-25); the ratio printed is baseline / now (above 1: faster). This
 machine's speed varies by hour by up to half: the machine probe (`_speed.py`) is printed
 before each robot and at the end, so that a slow hour can be told from a slower code.
 """
@@ -32,12 +32,12 @@ from pathlib import Path
 from _speed import describe as describe_speed, probe
 
 # seconds, MB, for (robot, preset, depth, mode) as measured at the stop of 2026-12-18 (the 3-RRR's default
-# mode 0 on 2026-12-24)
+# mode 0 on 2026-12-24, the Delta's on 2026-12-25, its first run to the end)
 BASELINE = {("rpr3", "default", None, None): (23.4, 1540.0), ("rpr2", "default", None, None): (4.2, 250.0),
             ("prr2", "default", None, None): (17.8, 260.0), ("fivebar", "default", None, None): (32.6, 260.0),
             ("prr3", "default", None, None): (641.0, 1730.0), ("upu3", "default", None, None): (5.9, 450.0),
             ("rps3", "default", None, None): (16.6, 460.0), ("rrr3", "default", 5, 0): (222.0, 2200.0),
-            ("rrr3", "default", None, 0): (508.0, 5270.0)}
+            ("rrr3", "default", None, 0): (508.0, 5270.0), ("delta", "default", None, 0): (1107.0, 12900.0)}
 TARGET_S = 60.0
 LIBRARY = ["rpr3", "rpr2", "prr2", "fivebar", "prr3", "upu3", "rps3"]
 EXEMPT = {"rps3": "the spatial robot: its time is stated, not held to the target"}
