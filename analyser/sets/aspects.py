@@ -151,10 +151,10 @@ def certified_segments(kinematics: Kinematics, ws: Workspace, start: np.ndarray,
         pos[seg[s > 0]] = True
         neg[seg[s < 0]] = True
         # a segment fails where a part is certainly outside W, or two parts differ in sign
-        alive[seg[cls == OUTSIDE]] = False
+        fail = cls == OUTSIDE
+        alive[seg[fail]] = False
         alive &= ~((pos & neg) | (pos & (sign < 0)) | (neg & (sign > 0)))
         sign = np.where(pos, 1, np.where(neg, -1, sign))
-        fail = cls == OUTSIDE
         undecided = np.flatnonzero((s == 0) & ~fail)
         if k == halvings:
             alive[seg[undecided]] = False
@@ -190,11 +190,11 @@ def join_aspects(kinematics: Kinematics, ws: Workspace, aspects: Aspects, points
     report["certified"] = int(ok.sum())
     # nodes: the old components (aspects 0..A-1, specks A..A+S-1), then the points
     A, S, P = len(aspects.aspects), len(aspects.specks), len(points)
+    node = lambda label: np.where(label >= -1, label, A + (-2 - label))   # (-1, no component, stays)
     leaf = ws.tree.locate(points)
-    label = lookup(aspects.label, leaf, default=-1)
+    old = node(lookup(aspects.label, leaf, default=-1))
     whole = (leaf >= 0) & np.isin(lookup(ws.cls, leaf, default=0), (INSIDE_POS, INSIDE_NEG))
-    old = np.where(label >= 0, label, A + (-2 - label))
-    attach = np.flatnonzero(whole & (label != -1))
+    attach = np.flatnonzero(whole & (old >= 0))
     i = np.concatenate([A + S + edges[ok, 0], A + S + attach])
     j = np.concatenate([A + S + edges[ok, 1], old[attach]])
     N = A + S + P
@@ -213,6 +213,5 @@ def join_aspects(kinematics: Kinematics, ws: Workspace, aspects: Aspects, points
     if not joined:
         return aspects, report
     root = np.unique(comp[:A + S], return_inverse=True)[1]     # the new component of each old one
-    old_leaf = np.where(aspects.label >= 0, aspects.label, np.where(aspects.label == -1, -1, A + (-2 - aspects.label)))
-    new = _ranked(ws, lookup(root, old_leaf), int(root.max()) + 1, speck_fraction)
+    new = _ranked(ws, lookup(root, node(aspects.label)), int(root.max()) + 1, speck_fraction)
     return replace(new, joined=aspects.joined + joined), report
