@@ -5,10 +5,13 @@ images are."""
 
 import numpy as np
 import pytest
+import sympy as sp
 
 from analyser.model.loader import load_robot
 from analyser.numerics.kinematics import compile_robot
-from analyser.sets.lifted_pieces import lifted_pieces
+from analyser.numerics.enclosure import IntervalFunction
+from analyser.sets.image_cut import halves
+from analyser.sets.lifted_pieces import contract_joints, lifted_pieces
 from analyser.sets.singular_image import SingularPieces, mark_singular_image, wrap_copies, zonotope_tests
 from analyser.sets.tree import morton
 from analyser.sets.workspace import build_workspace
@@ -62,3 +65,80 @@ def test_points_of_s_near_the_edges_map_into_their_plates(name, mode, depth):
         assert inside.all(axis=2).any(axis=1).all(), f"a point of S in box {k} maps outside its plates"
         checked += len(q)
     assert checked > 1000
+
+
+def _near(q, centre, periods):
+    """q with each periodic joint moved by whole periods to lie within half a period of ``centre``
+    (the lifted branch's values, which need not lie in the joint window)."""
+    out = q.copy()
+    for j, p in enumerate(periods):
+        if p is not None:
+            out[:, j] = centre[j] + np.mod(q[:, j] - centre[j] + p / 2, p) - p / 2
+    return out
+
+
+@pytest.mark.parametrize("name, mode, depth", [("prr3", 2, 5), ("fivebar", 1, 6)])
+def test_joint_boxes_narrowed_by_fs_mean_value_form_keep_every_zero_of_f(name, mode, depth):
+    """`contract_joints` on boxes of (X, q) at the edges of g's domain, their joint boxes halved
+    twice along the widest joint as the cutting does: every (X, g(X)) with X sampled in the pose
+    box and g(X) in the joint box (a zero of F there) keeps g(X) in the narrowed joint box, and
+    some joint boxes narrow or empty (the 3-PRR's: 7.5 % narrowed, 1 % emptied; the five-bar's:
+    67 % narrowed, to 0.61 of their widths on average, 15 % emptied; measured)."""
+    kin = compile_robot(load_robot(name).in_mode(mode))
+    n, periods = kin.robot.n, kin.robot.joint_periods
+    lo, hi, q_lo, q_hi = edge_boxes(kin, depth)
+    q_lo, q_hi = np.maximum(q_lo, kin.stops[0]), np.minimum(q_hi, kin.stops[1])
+    ok = np.all(np.isfinite(q_lo) & np.isfinite(q_hi) & (q_lo <= q_hi), axis=1)
+    lo, hi, q_lo, q_hi = lo[ok], hi[ok], q_lo[ok], q_hi[ok]
+    for _ in range(2):
+        b_lo, b_hi = halves(np.hstack([lo, q_lo]), np.hstack([hi, q_hi]), n + np.argmax(q_hi - q_lo, axis=1))
+        lo, hi, q_lo, q_hi = b_lo[:, :n], b_hi[:, :n], b_lo[:, n:], b_hi[:, n:]
+    _, _, cL, cH, JL, JH = kin.lifted_f.derivatives(np.hstack([lo, q_lo]), np.hstack([hi, q_hi]))
+    c_lo, c_hi = contract_joints(cL, cH, JL, JH, lo, hi, q_lo, q_hi)
+    assert np.all((c_lo >= q_lo) & (c_hi <= q_hi))
+    narrowed = np.any((c_lo > q_lo) | (c_hi < q_hi), axis=1)
+    assert narrowed.mean() > 0.05 and np.any(c_lo > c_hi, axis=1).mean() > 0.005
+    rng = np.random.default_rng(6)
+    checked = 0
+    for k in rng.permutation(len(lo))[:1500]:
+        X = rng.uniform(lo[k], hi[k], size=(300, n))
+        q = kin.g(X)
+        real = np.isfinite(q).all(axis=1)
+        q = _near(q[real], (q_lo[k] + q_hi[k]) / 2, periods)
+        q = q[np.all((q >= q_lo[k]) & (q <= q_hi[k]), axis=1)]
+        tol = 1e-12 * (1 + np.abs(q))
+        assert np.all((q >= c_lo[k] - tol) & (q <= c_hi[k] + tol)), f"a zero of F in box {k} left its narrowed joints"
+        checked += len(q)
+    assert checked > 5000
+
+
+def test_g_jacobians_with_roots_as_inputs_hold_the_jacobian_and_are_bounded_where_the_natural_form_is_not():
+    """The 3-RRR's dg/dX over its leaves of S (`RootedJacobian`: each leg's sqrt(l1^2 d^2 - k^2)
+    from the radicand's centred form): point Jacobians at poses sampled in the boxes lie in the
+    enclosures; against the natural form of the same entries (the square roots evaluated in
+    place), every box bounded there is bounded here, and most of those unbounded there are
+    bounded here (46 % on these leaves of depth 7, 73 % on the default preset's of depth 9; measured)."""
+    kin = compile_robot(load_robot("rrr3").in_mode(0))
+    n = 3
+    ws = build_workspace(kin, 5, 2, True, singular_depth=7)
+    lo, hi = ws.tree.bounds(ws.may_meet_singular)
+    rooted = kin.g_jacobian_enclosure()
+    assert rooted.n_roots == 3
+    natural = IntervalFunction(list(sp.Matrix(kin.symbolic.g).jacobian(kin.robot.pose)), kin.robot.pose)
+    L, H = rooted(lo, hi)
+    nL, nH = natural(lo, hi)
+    bounded = np.isfinite(L).all(axis=1) & np.isfinite(H).all(axis=1)
+    was = np.isfinite(nL).all(axis=1) & np.isfinite(nH).all(axis=1)
+    assert np.all(bounded[was]) and (bounded & ~was).sum() > 0.3 * (~was).sum() > 100
+    both = bounded & was
+    assert np.median(((H - L)[both] / (nH - nL)[both]).max(axis=1)) < 1.0   # and narrower
+    rng = np.random.default_rng(7)
+    checked = 0
+    for k in rng.permutation(len(lo))[:500]:
+        X = rng.uniform(lo[k], hi[k], size=(50, n))
+        J = kin.g_jacobian(X).reshape(len(X), n * n)
+        J = J[np.isfinite(J).all(axis=1)]
+        tol = 1e-9 * (1 + np.abs(J))
+        assert np.all((J >= L[k] - tol) & (J <= H[k] + tol)), f"dg/dX at a pose of box {k} lies outside its enclosure"
+        checked += len(J)
+    assert checked > 5000

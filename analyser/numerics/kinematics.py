@@ -432,7 +432,7 @@ class Kinematics:
             self.__dict__[name] = pose_boxes.enclosure(self, centred)
         return self.__dict__[name]
 
-    def g_jacobian_enclosure(self) -> IntervalFunction:
+    def g_jacobian_enclosure(self) -> "pose_boxes.RootedJacobian":
         """Sound enclosures over pose boxes of dg/dX (n^2 outputs, row-major), natural interval form."""
         if "_g_jacobian" not in self.__dict__:
             self.__dict__["_g_jacobian"] = pose_boxes.g_jacobian_enclosure(self)

@@ -20,14 +20,16 @@ this module builds, once per robot, the interval functions over boxes of the pos
 
 from __future__ import annotations
 
+import numpy as np
 import sympy as sp
 
 from .enclosure import IntervalFunction
 from .expression_facts import domain_conditions
+from .interval import _half_integer
 from .regularity import MEAN_VALUE_MAX_N, SignEnclosure
 
 __all__ = ["DETERMINANT_OPS", "conditions", "domain_edges", "enclosure", "singular_enclosure", "lifted_a", "lifted_f",
-           "g_real", "sign_test", "g_jacobian_enclosure", "DomainEdge"]
+           "g_real", "sign_test", "g_jacobian_enclosure", "DomainEdge", "RootedJacobian"]
 
 DETERMINANT_OPS = 120   # operations in the entries of A and B up to which the symbolic determinant is formed
 
@@ -121,11 +123,51 @@ def g_real(kin) -> IntervalFunction:
     return IntervalFunction([*g, *kin.conditions], kin.robot.pose, mean_value=True, key=f"{kin.key}-g-real")
 
 
-def g_jacobian_enclosure(kin) -> IntervalFunction:
-    """Sound enclosures over pose boxes of dg/dX (n^2 outputs, row-major), natural interval form."""
+def g_jacobian_enclosure(kin):
+    """Sound enclosures over pose boxes of dg/dX (n^2 outputs, row-major), natural interval form,
+    with g's square roots taken from their radicands' centred form (`RootedJacobian`)."""
     g = kin.symbolic.require_ikm("the image of the singular surface")
-    J = sp.Matrix(g).jacobian(kin.robot.pose)
-    return IntervalFunction(list(J), kin.robot.pose, key=f"{kin.key}-dg")
+    return RootedJacobian(sp.Matrix(g).jacobian(kin.robot.pose), kin.robot.pose, kin.conditions, f"{kin.key}-dg")
+
+
+class RootedJacobian:
+    """Enclosures over pose boxes of a Jacobian whose entries hold powers c^(k/2) of radicands c
+    (g's conditions), with each sqrt(c) an input of its own: [sqrt(max(cL, 0)), sqrt(cH)] from the
+    centred form [cL, cH] of c over the box, then the entries in the natural form.
+
+    Why: the derivative of sqrt(c) is c' / (2 sqrt(c)), and the natural form of a radicand that is
+    a difference of large terms (the 3-RRR's l1^2 d^2 - k^2) reaches 0 on boxes far from the edge
+    of g's domain, where the centred form does not: on 100,000 of the 3-RRR's leaves of S, 38,500
+    Jacobians were unbounded with the natural form alone and 10,263 with the roots as inputs (those
+    that do reach an edge), and the bounded ones were narrower (median width x0.79). Sound: for X
+    in the box, sqrt(c(X)) lies in the root's input wherever g is real. Called as an
+    `IntervalFunction` (lo, hi) -> (lo, hi) (N, n^2)."""
+
+    def __init__(self, J: sp.Matrix, pose, conditions, key: str):
+        roots = []
+        for c in conditions:
+            root = sp.Dummy(f"root{len(roots)}", nonnegative=True)
+            odd = lambda a, c=c: a.is_Pow and a.base == c and (k := _half_integer(a.exp)) is not None and k % 2
+            replaced = J.replace(odd, lambda a, r=root: r ** int(2 * a.exp))
+            if replaced != J:
+                roots.append(c)
+                J = replaced
+                pose = (*pose, root)
+        self.n_roots = len(roots)
+        self.radicands = IntervalFunction(roots, pose[:len(pose) - len(roots)], mean_value=True,
+                                          key=f"{key}-radicands") if roots else None
+        self.entries = IntervalFunction(list(J), pose, key=f"{key}-rooted" if roots else key)
+        self.backend = self.entries.backend
+
+    def __call__(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self.radicands is None:
+            return self.entries(lo, hi)
+        cL, cH = self.radicands(lo, hi)
+        with np.errstate(invalid="ignore"):   # a NaN bound (no real point) is kept: unbounded below
+            rL = np.nextafter(np.sqrt(np.maximum(cL, 0.0)), 0.0)
+            rH = np.nextafter(np.sqrt(np.maximum(cH, 0.0)), np.inf)
+        rL, rH = np.where(np.isnan(rL), 0.0, rL), np.where(np.isnan(rH), np.inf, rH)
+        return self.entries(np.concatenate([lo, rL], axis=1), np.concatenate([hi, rH], axis=1))
 
 
 class DomainEdge:
@@ -153,5 +195,5 @@ class DomainEdge:
         """d(g on the edge)/dX, n^2 outputs row-major, natural interval form."""
         if "jacobian" not in self._built:
             J = sp.Matrix(self.g).jacobian(self.pose)
-            self._built["jacobian"] = IntervalFunction(list(J), self.pose, key=f"{self.key}-dg")
+            self._built["jacobian"] = RootedJacobian(J, self.pose, self.others, f"{self.key}-dg")
         return self._built["jacobian"]

@@ -28,7 +28,11 @@ the pose side, and nothing in it is unbounded where g is.
 
 Boxes are dropped where F certainly misses 0, where det A(X, q) keeps its sign over the box
 (`analyser.numerics.regularity.lifted_det_sign`), where Q misses the joint box, or where g is
-certainly not real; each round Q is intersected with the enclosure of the mode's g over P.
+certainly not real; each round Q is intersected with the enclosure of the mode's g over P, and
+the boxes still too thick are narrowed along q by the same mean-value form, each equation solved
+for each joint whose column of [B] excludes 0 (`contract_joints`: every zero keeps its q), before
+one of their axes is halved. On 100,000 of the 3-RRR's default leaves of S (mode 0), the 10,263
+cut in (X, q): 1,151,000 -> 408,000 evaluations, 155,000 -> 81,000 pieces, 10.5 -> 4.5 s.
 Sound: a point X of S in P gives (X, g(X)) in some box kept, whose plate holds g(X).
 
 On 10,000 of the default preset's leaves of S (mode 0 of the 3-RRR; the 3-PRR's mode 2; the
@@ -43,9 +47,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..numerics.interval import _add, _down, _mul, _recip, _up
 from .image_cut import halves
 
-__all__ = ["LIFTED_SPLITS", "lifted_pieces"]
+__all__ = ["LIFTED_SPLITS", "lifted_pieces", "contract_joints"]
 
 LIFTED_SPLITS = 24   # rounds of halving a box of (X, q) at most; the rest is taken by its Q
 # (the Delta's mode 0: 33 of 3,804 input boxes' descendants reached it; none on the 3-PRR, 3-RRR)
@@ -89,11 +94,18 @@ def lifted_pieces(kinematics, lo: np.ndarray, hi: np.ndarray, q_lo: np.ndarray, 
         out.append((z[done], G[done], r[done], lo[done], hi[done], src[done]))
         if it == rounds:
             break
-        go = ~done
-        lo, hi, q_lo, q_hi, src = lo[go], hi[go], q_lo[go], q_hi[go], src[go]
-        # halve the axis of (X, q) that widens the slab most
+        go = np.flatnonzero(~done)
+        # Q narrowed by F's mean-value form over this box (each equation solved for each joint),
+        # then the axis of (X, q) that widens the slab most halved
+        c_lo, c_hi = contract_joints(cL[go], cH[go], JL[go], JH[go], lo[go], hi[go], q_lo[go], q_hi[go])
+        score = score[go]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            score[:, n:] *= np.nan_to_num((c_hi - c_lo) / (q_hi[go] - q_lo[go]), nan=1.0, posinf=1.0)
+        left = np.all(c_lo <= c_hi, axis=1)   # an empty Q: F has no zero in the box
+        go, c_lo, c_hi, score = go[left], c_lo[left], c_hi[left], score[left]
+        lo, hi, q_lo, q_hi, src = lo[go], hi[go], c_lo, c_hi, src[go]
         b_lo, b_hi = halves(np.concatenate([lo, q_lo], axis=1), np.concatenate([hi, q_hi], axis=1),
-                            np.argmax(score[go], axis=1))
+                            np.argmax(score, axis=1))
         lo, hi, q_lo, q_hi = b_lo[:, :n], b_hi[:, :n], b_lo[:, n:], b_hi[:, n:]
         src = np.concatenate([src, src])
     if not out:
@@ -142,3 +154,34 @@ def _plates(cL, cH, JL, JH, h_X, q_lo, q_hi, target):
     r[rows, k] = t / np.abs(safe)
     r = r + 1e-12 * (1 + np.abs(z))
     return z, G, r, across[rows, k], share
+
+
+def contract_joints(cL, cH, JL, JH, lo, hi, q_lo, q_hi):
+    """Q narrowed to where F(X, q) = 0 may hold for some X in [lo, hi] (N, n): by the mean-value
+    form over the box, every zero has 0 in F_i(c) + [A_i] (X - X_c) + [B_i] (q - q_c), so that
+    wherever [B_ik] excludes 0, q_k - q_ck lies in -(the other terms) / [B_ik]. ``cL, cH`` (N, n):
+    F at the box's centre; ``JL, JH`` (N, n, 2n): [A B] over the box (`IntervalFunction.derivatives`
+    of F on (X, q)). Returns the narrowed (q_lo, q_hi); lo > hi on some axis: no zero in the box."""
+    N, n = lo.shape
+    c_x, c_q = (lo + hi) / 2, (q_lo + q_hi) / 2
+    d = [(_down(lo - c_x), _up(hi - c_x)), (_down(q_lo - c_q), _up(q_hi - c_q))]
+    offset = lambda j: (d[j >= n][0][:, j % n], d[j >= n][1][:, j % n])
+    new_lo, new_hi = q_lo.copy(), q_hi.copy()
+    with np.errstate(invalid="ignore", over="ignore"):
+        for i in range(n):
+            terms = [_mul((JL[:, i, j], JH[:, i, j]), offset(j)) for j in range(2 * n)]
+            for k in range(n):
+                b = (JL[:, i, n + k], JH[:, i, n + k])
+                rows = np.flatnonzero((b[0] > 0) | (b[1] < 0))
+                if len(rows) == 0:
+                    continue
+                rest = (cL[rows, i], cH[rows, i])
+                for j in range(2 * n):
+                    if j != n + k:
+                        rest = _add(rest, (terms[j][0][rows], terms[j][1][rows]))
+                step = _mul((-rest[1], -rest[0]), _recip((b[0][rows], b[1][rows])))
+                ok = np.isfinite(step[0]) & np.isfinite(step[1])
+                rows, step = rows[ok], (step[0][ok], step[1][ok])
+                new_lo[rows, k] = np.maximum(new_lo[rows, k], _down(c_q[rows, k] + step[0]))
+                new_hi[rows, k] = np.minimum(new_hi[rows, k], _up(c_q[rows, k] + step[1]))
+    return new_lo, new_hi
