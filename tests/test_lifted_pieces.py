@@ -132,6 +132,9 @@ def test_g_jacobians_with_roots_as_inputs_hold_the_jacobian_and_are_bounded_wher
     assert np.all(bounded[was]) and (bounded & ~was).sum() > 0.3 * (~was).sum() > 100
     both = bounded & was
     assert np.median(((H - L)[both] / (nH - nL)[both]).max(axis=1)) < 1.0   # and narrower
+    # the radicands given by the caller (as the pieces of S give those of their own enclosure)
+    gL, gH = kin.g_real(lo, hi)
+    L2, H2 = rooted(lo, hi, (gL[:, n:], gH[:, n:]))
     rng = np.random.default_rng(7)
     checked = 0
     for k in rng.permutation(len(lo))[:500]:
@@ -139,6 +142,7 @@ def test_g_jacobians_with_roots_as_inputs_hold_the_jacobian_and_are_bounded_wher
         J = kin.g_jacobian(X).reshape(len(X), n * n)
         J = J[np.isfinite(J).all(axis=1)]
         tol = 1e-9 * (1 + np.abs(J))
-        assert np.all((J >= L[k] - tol) & (J <= H[k] + tol)), f"dg/dX at a pose of box {k} lies outside its enclosure"
+        for a, b in ((L, H), (L2, H2)):
+            assert np.all((J >= a[k] - tol) & (J <= b[k] + tol)), f"dg/dX at a pose of box {k} lies outside its enclosure"
         checked += len(J)
     assert checked > 5000

@@ -144,13 +144,14 @@ class RootedJacobian:
     `IntervalFunction` (lo, hi) -> (lo, hi) (N, n^2)."""
 
     def __init__(self, J: sp.Matrix, pose, conditions, key: str):
-        roots = []
-        for c in conditions:
+        roots, self.of = [], []
+        for index, c in enumerate(conditions):
             root = sp.Dummy(f"root{len(roots)}", nonnegative=True)
             odd = lambda a, c=c: a.is_Pow and a.base == c and (k := _half_integer(a.exp)) is not None and k % 2
             replaced = J.replace(odd, lambda a, r=root: r ** int(2 * a.exp))
             if replaced != J:
                 roots.append(c)
+                self.of.append(index)
                 J = replaced
                 pose = (*pose, root)
         self.n_roots = len(roots)
@@ -159,10 +160,16 @@ class RootedJacobian:
         self.entries = IntervalFunction(list(J), pose, key=f"{key}-rooted" if roots else key)
         self.backend = self.entries.backend
 
-    def __call__(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, lo: np.ndarray, hi: np.ndarray, conditions=None) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi) (N, n^2) over the boxes; ``conditions``: enclosures (lo, hi) (N, m) of all the
+        conditions it was built with over the same boxes, where the caller has them (the pieces
+        of S: in their outputs), else the radicands' own centred form is evaluated."""
         if self.radicands is None:
             return self.entries(lo, hi)
-        cL, cH = self.radicands(lo, hi)
+        if conditions is None:
+            cL, cH = self.radicands(lo, hi)
+        else:
+            cL, cH = conditions[0][:, self.of], conditions[1][:, self.of]
         with np.errstate(invalid="ignore"):   # a NaN bound (no real point) is kept: unbounded below
             rL = np.nextafter(np.sqrt(np.maximum(cL, 0.0)), 0.0)
             rH = np.nextafter(np.sqrt(np.maximum(cH, 0.0)), np.inf)
