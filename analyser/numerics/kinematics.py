@@ -433,7 +433,8 @@ class Kinematics:
         return self.__dict__[name]
 
     def g_jacobian_enclosure(self) -> "pose_boxes.RootedJacobian":
-        """Sound enclosures over pose boxes of dg/dX (n^2 outputs, row-major), natural interval form."""
+        """Sound enclosures over pose boxes of dg/dX (n^2 outputs, row-major), natural interval form
+        with g's square roots from their radicands' centred form (`pose_boxes.RootedJacobian`)."""
         if "_g_jacobian" not in self.__dict__:
             self.__dict__["_g_jacobian"] = pose_boxes.g_jacobian_enclosure(self)
         return self.__dict__["_g_jacobian"]
