@@ -10,6 +10,8 @@ import sympy as sp
 from analyser.model.loader import load_robot
 from analyser.numerics.kinematics import compile_robot
 from analyser.numerics.enclosure import IntervalFunction
+from analyser.numerics.expression_facts import domain_conditions
+from analyser.numerics.pose_boxes import RootedJacobian
 from analyser.sets.image_cut import halves
 from analyser.sets.lifted_pieces import contract_joints, lifted_pieces
 from analyser.sets.singular_image import SingularPieces, mark_singular_image, wrap_copies, zonotope_tests
@@ -146,3 +148,36 @@ def test_g_jacobians_with_roots_as_inputs_hold_the_jacobian_and_are_bounded_wher
             assert np.all((J >= a[k] - tol) & (J <= b[k] + tol)), f"dg/dX at a pose of box {k} lies outside its enclosure"
         checked += len(J)
     assert checked > 5000
+
+
+def test_rooted_jacobians_take_nested_and_acos_roots_and_hold_the_jacobian():
+    """A radicand holding another's root (sqrt(x - sqrt(y)), as the 3-RPS's do) and an acos's
+    1 - u^2: every odd half-power of a condition becomes a root input, the enclosures hold the
+    Jacobian at sampled points (radicands computed, or given as the pieces give them), and
+    conditions of the wrong number are refused."""
+    x, y = sp.symbols("x y", real=True)
+    g = (sp.sqrt(x - sp.sqrt(y)) + y, sp.acos(y / 4) * x)
+    conditions = domain_conditions(g)
+    J = sp.Matrix(g).jacobian((x, y))
+    rooted = RootedJacobian(J, (x, y), conditions, f"test-nested-{abs(hash(sp.srepr(J))):x}")
+    assert rooted.n_roots == 3
+    for order in (conditions[::-1], conditions[1:] + conditions[:1]):   # matched whatever the order
+        assert RootedJacobian(J, (x, y), order, f"test-nested-{abs(hash(sp.srepr(order))):x}").n_roots == 3
+    left = [a for e in rooted.entries.exprs for a in e.atoms(sp.Pow) if a.base in conditions]
+    assert left == [], left
+    point = sp.lambdify((x, y), J, "numpy")
+    rng = np.random.default_rng(8)
+    c = rng.uniform([1.5, 0.1], [3.0, 1.5], size=(300, 2))
+    w = rng.uniform(0.001, 0.3, size=(300, 2))
+    lo, hi = c - w, c + w
+    cL, cH = IntervalFunction(list(conditions), (x, y), mean_value=True)(lo, hi)
+    for L, H in (rooted(lo, hi), rooted(lo, hi, (cL, cH))):
+        assert np.isfinite(L).all(axis=1).mean() > 0.5
+        for k in range(len(lo)):
+            X = rng.uniform(lo[k], hi[k], size=(40, 2))
+            X = X[(X[:, 1] >= 0) & (X[:, 0] > np.sqrt(np.abs(X[:, 1])))]
+            Jp = np.array([np.array(point(*p), dtype=float).ravel() for p in X]).reshape(-1, 4)
+            tol = 1e-9 * (1 + np.abs(Jp))
+            assert np.all((Jp >= L[k] - tol) & (Jp <= H[k] + tol)), f"the Jacobian at a point of box {k} lies outside"
+    with pytest.raises(ValueError):
+        rooted(lo, hi, (cL[:, :2], cH[:, :2]))

@@ -141,36 +141,40 @@ class RootedJacobian:
     Jacobians were unbounded with the natural form alone and 10,263 with the roots as inputs (those
     that do reach an edge), and the bounded ones were narrower (median width x0.79). Sound: for X
     in the box, sqrt(c(X)) lies in the root's input wherever g is real. Called as an
-    `IntervalFunction` (lo, hi) -> (lo, hi) (N, n^2)."""
+    `IntervalFunction` is, (lo, hi) -> (lo, hi) (N, n^2) (no derivatives)."""
 
     def __init__(self, J: sp.Matrix, pose, conditions, key: str):
-        roots, self.of = [], []
-        for index, c in enumerate(conditions):
-            root = sp.Dummy(f"root{len(roots)}", nonnegative=True)
-            odd = lambda a, c=c: a.is_Pow and a.base == c and (k := _half_integer(a.exp)) is not None and k % 2
-            replaced = J.replace(odd, lambda a, r=root: r ** int(2 * a.exp))
-            if replaced != J:
-                roots.append(c)
-                self.of.append(index)
-                J = replaced
-                pose = (*pose, root)
-        self.n_roots = len(roots)
-        self.radicands = IntervalFunction(roots, pose[:len(pose) - len(roots)], mean_value=True,
-                                          key=f"{key}-radicands") if roots else None
-        self.entries = IntervalFunction(list(J), pose, key=f"{key}-rooted" if roots else key)
+        self.n_conditions = len(conditions)
+        # every odd power c^(k/2) of a condition c in J, replaced at once and from the top, so that
+        # a radicand holding another's root (sqrt(x - sqrt(y))) is matched as written
+        index = {c: i for i, c in enumerate(conditions)}
+        powers = [a for a in J.atoms(sp.Pow) if a.base in index and (k := _half_integer(a.exp)) is not None and k % 2]
+        self.radicand_columns = sorted({index[a.base] for a in powers})   # which conditions have roots in J
+        roots = {i: sp.Dummy(f"root{i}", nonnegative=True) for i in self.radicand_columns}
+        J = J.xreplace({a: roots[index[a.base]] ** int(2 * a.exp) for a in powers})
+        radicands = [conditions[i] for i in self.radicand_columns]
+        self.radicands = IntervalFunction(radicands, pose, mean_value=True, key=f"{key}-radicands") if radicands else None
+        self.entries = IntervalFunction(list(J), (*pose, *roots.values()), key=f"{key}-rooted" if radicands else key)
         self.backend = self.entries.backend
+
+    @property
+    def n_roots(self) -> int:
+        return len(self.radicand_columns)
 
     def __call__(self, lo: np.ndarray, hi: np.ndarray, conditions=None) -> tuple[np.ndarray, np.ndarray]:
         """(lo, hi) (N, n^2) over the boxes; ``conditions``: enclosures (lo, hi) (N, m) of all the
-        conditions it was built with over the same boxes, where the caller has them (the pieces
-        of S: in their outputs), else the radicands' own centred form is evaluated."""
+        conditions it was built with, in their order, over the same boxes, where the caller has them
+        (the pieces of S and of the edges: among their outputs), else the radicands' own centred
+        form is evaluated."""
         if self.radicands is None:
             return self.entries(lo, hi)
         if conditions is None:
             cL, cH = self.radicands(lo, hi)
+        elif conditions[0].shape[1] != self.n_conditions:
+            raise ValueError(f"{conditions[0].shape[1]} conditions given, the Jacobian was built with {self.n_conditions}")
         else:
-            cL, cH = conditions[0][:, self.of], conditions[1][:, self.of]
-        with np.errstate(invalid="ignore"):   # a NaN bound (no real point) is kept: unbounded below
+            cL, cH = conditions[0][:, self.radicand_columns], conditions[1][:, self.radicand_columns]
+        with np.errstate(invalid="ignore"):   # a NaN bound (no real point known) gives [0, inf]
             rL = np.nextafter(np.sqrt(np.maximum(cL, 0.0)), 0.0)
             rH = np.nextafter(np.sqrt(np.maximum(cH, 0.0)), np.inf)
         rL, rH = np.where(np.isnan(rL), 0.0, rL), np.where(np.isnan(rH), np.inf, rH)
@@ -185,7 +189,7 @@ class DomainEdge:
     def __init__(self, kin, condition: sp.Expr, g: tuple[sp.Expr, ...], others, index: int):
         self.condition, self.g, self.others = condition, g, tuple(others)
         self.pose, self.key = kin.robot.pose, f"{kin.key}-edge{index}"
-        self._built: dict[str, IntervalFunction] = {}
+        self._built: dict[str, object] = {}
 
     # built on first use (`analyser.analysis` builds them beside the others, one job each: no
     # cached_property, whose lock in Python 3.11 is one for all the instances of a class)
@@ -198,8 +202,9 @@ class DomainEdge:
         return self._built["enclosure"]
 
     @property
-    def jacobian(self) -> IntervalFunction:
-        """d(g on the edge)/dX, n^2 outputs row-major, natural interval form."""
+    def jacobian(self) -> "RootedJacobian":
+        """d(g on the edge)/dX, n^2 outputs row-major, natural interval form with the other
+        conditions' square roots as inputs (`RootedJacobian`)."""
         if "jacobian" not in self._built:
             J = sp.Matrix(self.g).jacobian(self.pose)
             self._built["jacobian"] = RootedJacobian(J, self.pose, self.others, f"{self.key}-dg")

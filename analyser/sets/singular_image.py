@@ -270,7 +270,8 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
         keep = (L[:, n] <= 0) & (H[:, n] >= 0) & np.all((H[:, :n] >= qlo) & (L[:, :n] <= qhi), axis=1) \
             & np.all(H[:, real_from:] >= 0, axis=1)
         lo, hi, L, H, src = lo[keep], hi[keep], L[keep], H[keep], src[keep]
-        JL, JH = jac(lo, hi, (L[:, real_from:], H[:, real_from:]))   # (its radicands: among the conditions)
+        # its radicands among the conditions, where those have the centred form
+        JL, JH = jac(lo, hi, (L[:, real_from:], H[:, real_from:]) if mean_value or surface else None)
         JL, JH = JL.reshape(-1, n, n), JH.reshape(-1, n, n)
         h = (hi - lo) / 2
         with np.errstate(invalid="ignore"):
