@@ -25,7 +25,7 @@ import sympy as sp
 
 from .enclosure import IntervalFunction
 from .expression_facts import domain_conditions
-from .interval import _half_integer
+from .interval import _half_integer, _sqrt
 from .regularity import MEAN_VALUE_MAX_N, SignEnclosure
 
 __all__ = ["DETERMINANT_OPS", "conditions", "domain_edges", "enclosure", "singular_enclosure", "lifted_a", "lifted_f",
@@ -155,7 +155,6 @@ class RootedJacobian:
         radicands = [conditions[i] for i in self.radicand_columns]
         self.radicands = IntervalFunction(radicands, pose, mean_value=True, key=f"{key}-radicands") if radicands else None
         self.entries = IntervalFunction(list(J), (*pose, *roots.values()), key=f"{key}-rooted" if radicands else key)
-        self.backend = self.entries.backend
 
     @property
     def n_roots(self) -> int:
@@ -175,8 +174,7 @@ class RootedJacobian:
         else:
             cL, cH = conditions[0][:, self.radicand_columns], conditions[1][:, self.radicand_columns]
         with np.errstate(invalid="ignore"):   # a NaN bound (no real point known) gives [0, inf]
-            rL = np.nextafter(np.sqrt(np.maximum(cL, 0.0)), 0.0)
-            rH = np.nextafter(np.sqrt(np.maximum(cH, 0.0)), np.inf)
+            rL, rH = _sqrt((cL, cH))
         rL, rH = np.where(np.isnan(rL), 0.0, rL), np.where(np.isnan(rH), np.inf, rH)
         return self.entries(np.concatenate([lo, rL], axis=1), np.concatenate([hi, rH], axis=1))
 
