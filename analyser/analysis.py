@@ -168,10 +168,9 @@ def _build(kin, o: Options) -> None:
     built in that step, they took the 3-PRR's mode 0 at depth 5 from 9.5 to 4.1 s of it from
     a cold cache, on one core."""
     _ = kin.sign_test, kin.edges    # (symbolic, quick: once, before the threads that read them)
-    jobs = [lambda: kin.start_system(o.dkm_seed), lambda: kin.enclosure(centred=False),
+    jobs = [lambda: kin.start_system(o.dkm_seed), lambda: kin.enclosure(centred=o.mean_value),   # (W's cells)
             kin.g_jacobian_enclosure, raster_library, volumes_library]
     if o.mean_value:
-        jobs[2:2] = [lambda: kin.enclosure(centred=True)]
         jobs += [lambda: kin.lifted_f, lambda: kin.g_real] if kin.conditions else []   # (lifted_f builds lifted_a)
     for edge in kin.edges:
         jobs += [lambda e=edge: e.enclosure, lambda e=edge: e.jacobian]

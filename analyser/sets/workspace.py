@@ -122,19 +122,15 @@ def workspace_classifier(kinematics: Kinematics, depth: int, mean_value: bool = 
     """
     robot = kinematics.robot
     n = robot.n
-    natural = kinematics.enclosure(centred=False)
-    centred = kinematics.enclosure(centred=True) if mean_value else None
+    # the centred form is intersected with the natural one inside it: one call a cell (the natural
+    # form first, then the centred where it did not decide, evaluated both on 91 % of the 3-PRR's
+    # cells: 11.4 -> 9.0 s of its workspace tree)
+    enclose = kinematics.enclosure(centred=mean_value)
     qlo, qhi = kinematics.stops
     m = len(kinematics.conditions)  # outputs n + 2.. : where g is real (each >= 0)
 
     def classify(lo, hi, level, final):
-        L, H = natural(lo, hi)
-        if centred is not None:  # the centred form where the natural enclosure does not decide
-            sa, sb = _sign(L[:, n], H[:, n]), _sign(L[:, n + 1], H[:, n + 1])
-            retry = np.flatnonzero((sa == 0) | (sb == 0))
-            if retry.size:
-                L2, H2 = centred(lo[retry], hi[retry])
-                L[retry], H[retry] = np.maximum(L[retry], L2), np.minimum(H[retry], H2)
+        L, H = enclose(lo, hi)
         gl, gh = L[:, :n], H[:, :n]
         outside = np.any((gh < qlo) | (gl > qhi), axis=1)
         inside = np.all((gl >= qlo) & (gh <= qhi), axis=1)
