@@ -149,10 +149,27 @@ def singular_pieces(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray, targ
     of each round of splits."""
     say = (lambda what: None) if progress is None else (lambda what: lambda *a: progress(what, *a))
     parts = [_pieces(kinematics, 0, lo, hi, target, max_splits, mean_value, say("S"), overhang)]
-    for k in range(len(kinematics.edges) if edge_boxes is not None else 0):
-        parts.append(_pieces(kinematics, k + 1, *edge_boxes, target, max_splits, mean_value,
-                             say(f"edge {k + 1} of g's domain"), overhang))
+    if edge_boxes is not None and kinematics.edges:
+        e_lo, e_hi = (np.asarray(b, dtype=float) for b in edge_boxes)
+        for k, rows in enumerate(_edge_rows(kinematics, e_lo, e_hi)):
+            part = _pieces(kinematics, k + 1, e_lo[rows], e_hi[rows], target, max_splits, mean_value,
+                           say(f"edge {k + 1} of g's domain"), overhang)
+            parts.append(replace(part, source=rows[part.source]))
     return _concatenate(parts)
+
+
+def _edge_rows(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
+    """For each edge {c = 0} of g's domain, the boxes [lo, hi] whose enclosure of c holds 0: one
+    evaluation of the conditions (`Kinematics.g_real`) for all the edges, where each edge's own
+    enclosure (g on it, all the conditions, with the centred form) would be evaluated on every box
+    first. Sound: a box where c is certainly of one sign holds no point of the edge."""
+    L, H = kinematics.g_real(lo, hi)
+    n = kinematics.robot.n
+    out = []
+    for edge in kinematics.edges:
+        j = n + kinematics.conditions.index(edge.condition)
+        out.append(np.flatnonzero(~((L[:, j] > 0) | (H[:, j] < 0))))   # (a NaN bound keeps its box)
+    return out
 
 
 def cut_again(kinematics: Kinematics, lo: np.ndarray, hi: np.ndarray, surface: np.ndarray, target: np.ndarray,
