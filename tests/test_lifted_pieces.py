@@ -13,7 +13,7 @@ from analyser.numerics.enclosure import IntervalFunction
 from analyser.numerics.expression_facts import domain_conditions
 from analyser.numerics.pose_boxes import RootedJacobian
 from analyser.sets.image_cut import halves
-from analyser.sets.lifted_pieces import contract_joints, lifted_pieces
+from analyser.sets.lifted_pieces import contract_joints, left_null, lifted_pieces
 from analyser.sets.singular_image import SingularPieces, mark_singular_image, wrap_copies, zonotope_tests
 from analyser.sets.tree import morton
 from analyser.sets.workspace import build_workspace
@@ -181,3 +181,22 @@ def test_rooted_jacobians_take_nested_and_acos_roots_and_hold_the_jacobian():
             assert np.all((Jp >= L[k] - tol) & (Jp <= H[k] + tol)), f"the Jacobian at a point of box {k} lies outside"
     with pytest.raises(ValueError):
         rooted(lo, hi, (cL[:, :2], cH[:, :2]))
+
+
+@pytest.mark.parametrize("n", [2, 3, 4])
+def test_left_null_vectors_are_as_good_as_the_svds(n):
+    """The plates' row combination w (`left_null`, cofactors and a power step for n <= 3): a unit
+    vector whose |w^T A| is within 1 % of the least singular value, on matrices near singular (the
+    pieces of S), exactly singular, and of rank n - 2 (where the cofactors vanish: the SVD)."""
+    rng = np.random.default_rng(n)
+    U, S, Vt = np.linalg.svd(rng.normal(size=(20000, n, n)))
+    S[:, -1] *= rng.uniform(0, 0.3, len(S))
+    S[:100, -1] = 0.0
+    S[100:110, -2:] = 0.0
+    A = np.einsum("pij,pj,pjk->pik", U, S, Vt)
+    w = left_null(A)
+    assert np.allclose(np.linalg.norm(w, axis=1), 1.0, atol=1e-12)
+    residual = np.linalg.norm(np.einsum("pi,pij->pj", w, A), axis=1)
+    least = np.linalg.svd(A, compute_uv=False)[:, -1]
+    assert np.all(residual <= 1.01 * least + 1e-12 * np.abs(A).max(axis=(1, 2)))
+    assert np.median(residual / np.maximum(least, 1e-300)) < 1.001

@@ -50,7 +50,7 @@ import numpy as np
 from ..numerics.interval import _add, _down, _mul, _recip, _up
 from .image_cut import halves
 
-__all__ = ["LIFTED_SPLITS", "lifted_pieces", "contract_joints"]
+__all__ = ["LIFTED_SPLITS", "lifted_pieces", "contract_joints", "left_null"]
 
 LIFTED_SPLITS = 24   # rounds of halving a box of (X, q) at most; the rest is taken by its Q
 # (the Delta's mode 0: 33 of 3,804 input boxes' descendants reached it; none on the 3-PRR, 3-RRR)
@@ -121,7 +121,7 @@ def _plates(cL, cH, JL, JH, h_X, q_lo, q_hi, target):
     P, n = h_X.shape
     Jm, Jr = (JL + JH) / 2, (JH - JL) / 2 * (1 + 1e-12)
     Am, Bm, Ar, Br = Jm[:, :, :n], Jm[:, :, n:], Jr[:, :, :n], Jr[:, :, n:]
-    w = np.linalg.svd(Am)[0][:, :, -1]                 # left singular vector of mid A's least value
+    w = left_null(Am)                                  # mid A's left singular vector of its least value
     aw = np.abs(w)
     Fc, Fr = (cL + cH) / 2, (cH - cL) / 2
     h_q = (q_hi - q_lo) / 2
@@ -154,6 +154,36 @@ def _plates(cL, cH, JL, JH, h_X, q_lo, q_hi, target):
     r[rows, k] = t / np.abs(safe)
     r = r + 1e-12 * (1 + np.abs(z))
     return z, G, r, across[rows, k], share
+
+
+def left_null(A: np.ndarray) -> np.ndarray:
+    """(P, n) unit vectors w, each about the left singular vector of the matrix A (P, n, n) for its
+    least singular value: for n = 2 and 3, the largest column of A's cofactor matrix C after one
+    step of the power iteration w <- C C^T w (C = det A U S^-1 V^T, whose largest singular value is
+    1 / s_min, along that vector; C^T A = det A I), a few products instead of a LAPACK call a
+    matrix (np.linalg.svd, 0.8 of the 3-RRR's 5.3 s in this module on a sample); elsewhere, and
+    where C vanishes, by the SVD. Any w gives a sound slab: only its thickness depends on it."""
+    P, n = A.shape[:2]
+    if n == 2:
+        C = np.stack([np.stack([A[:, 1, 1], -A[:, 1, 0]], axis=1), np.stack([-A[:, 0, 1], A[:, 0, 0]], axis=1)], axis=1)
+    elif n == 3:
+        C = np.empty_like(A)   # (cyclic indices: the cofactors' signs come with them)
+        for i, j in np.ndindex(3, 3):
+            a, b, c, d = (i + 1) % 3, (i + 2) % 3, (j + 1) % 3, (j + 2) % 3
+            C[:, i, j] = A[:, a, c] * A[:, b, d] - A[:, a, d] * A[:, b, c]
+    else:
+        return np.linalg.svd(A)[0][:, :, -1]
+    columns = (C * C).sum(axis=1)
+    best = np.argmax(columns, axis=1)
+    w = C[np.arange(P), :, best]
+    w = np.einsum("pij,pj->pi", C, np.einsum("pji,pj->pi", C, w))   # C (C^T w)
+    norm = np.sqrt((w * w).sum(axis=1))
+    # rank n - 2 or below: the cofactors are rounding (of A's size squared), the SVD decides
+    bad = ~(np.sqrt(columns.max(axis=1)) > 1e-10 * np.abs(A).max(axis=(1, 2)) ** 2) | ~(norm > 0) | ~np.isfinite(norm)
+    w = w / np.where(bad, 1.0, norm)[:, None]
+    if bad.any():
+        w[bad] = np.linalg.svd(A[bad])[0][:, :, -1]
+    return w
 
 
 def contract_joints(cL, cH, JL, JH, lo, hi, q_lo, q_hi):
