@@ -178,3 +178,46 @@ def test_boxed_pieces_images_are_cut_soundly_near_the_edges():
         assert np.isin(morton(cells, 8), band).all(), f"a point of S in leaf {k} maps outside the band"
         checked += len(q)
     assert checked > 1000
+
+
+@pytest.mark.parametrize("name, mode, depth, fine", [("prr3", 2, 5, 7), ("fivebar", 1, 6, 8)])
+def test_images_of_the_edges_of_gs_domain_lie_in_the_band(name, mode, depth, fine):
+    """Where a leg is stretched or folded (a radicand c of g vanishes: an edge of g's domain, whose
+    image bounds Q inside the joint box), the edges' pieces cover its image: points of each edge,
+    found by bisecting c between sampled poses of W's boundary leaves, where g is real and within
+    the joint limits, map into cells their band marks. Each edge is cut only from the leaves where
+    its condition may vanish (`singular_image._edge_rows`): a leaf wrongly dropped loses its points."""
+    kin = compile_robot(load_robot(name).in_mode(mode))
+    n = kin.robot.n
+    assert kin.edges
+    ws = build_workspace(kin, depth, 2, True, singular_depth=depth + 2)
+    blo, bhi = ws.tree.bounds(ws.boundary)
+    jlo, jhi = np.array(kin.robot.joint_limits, dtype=float).T
+    cell = (jhi - jlo) / 2 ** fine
+    pieces = singular_pieces(kin, blo[:0], bhi[:0], 0.15 * cell, edge_boxes=(blo, bhi), overhang=cell)
+    assert len(pieces) and (pieces.surface > 0).all()
+    band = mark_singular_image(pieces, jlo, jhi, fine)
+    rng = np.random.default_rng(5)
+    boxes = rng.permutation(len(blo))[:2000]
+    a = rng.uniform(blo[boxes], bhi[boxes], size=(40, len(boxes), n)).reshape(-1, n)   # pairs in one box
+    z = rng.uniform(blo[boxes], bhi[boxes], size=(40, len(boxes), n)).reshape(-1, n)
+    checked = 0
+    for k, edge in enumerate(kin.edges):
+        j = kin.conditions.index(edge.condition)
+        on_edge = lambda X: kin.g_real(X, X)[0][:, n + j]   # c at points (degenerate boxes)
+        ca, cz = on_edge(a), on_edge(z)
+        pos, neg = np.where((ca > 0)[:, None], a, z), np.where((ca > 0)[:, None], z, a)
+        keep = (ca > 0) != (cz > 0)
+        pos, neg = pos[keep], neg[keep]
+        for _ in range(50):
+            mid = (pos + neg) / 2
+            up = on_edge(mid) > 0
+            pos, neg = np.where(up[:, None], mid, pos), np.where(up[:, None], neg, mid)
+        X = (pos + neg) / 2
+        L, H = edge.enclosure(X, X)   # g on the edge, its condition, the other conditions
+        q = (L[:, :n] + H[:, :n]) / 2
+        ok = np.isfinite(q).all(axis=1) & np.all((q >= jlo) & (q <= jhi), axis=1) & np.all(L[:, n + 1:] > 0, axis=1)
+        cells = np.minimum(np.floor((q[ok] - jlo) / cell).astype(np.int64), 2 ** fine - 1)
+        assert np.isin(morton(cells, fine), band).all(), f"edge {k}: a point's image is not in the band"
+        checked += int(ok.sum())
+    assert checked > 2000
