@@ -124,7 +124,7 @@ def workspace_classifier(kinematics: Kinematics, depth: int, mean_value: bool = 
     n = robot.n
     # the centred form is intersected with the natural one inside it: one call a cell (the natural
     # form first, then the centred where it did not decide, evaluated both on 91 % of the 3-PRR's
-    # cells: 11.4 -> 9.0 s of its workspace tree)
+    # cells: mode 1's tree 11.4 -> 9.1 s)
     enclose = kinematics.enclosure(centred=mean_value)
     qlo, qhi = kinematics.stops
     m = len(kinematics.conditions)  # outputs n + 2.. : where g is real (each >= 0)
