@@ -27,11 +27,6 @@ domains, thin ones included. It is built in two steps:
    (`analyser.sets.raster_c`). Whatever the sampling, every point of g(S) lies in a
    marked cell.
 
-An edge of g's domain (its pieces bound Q inside the joint box) is cut likewise with g on it,
-whose Jacobian is not singular there: a piece is also thin when the plate across the edge's
-slab in it is (`analyser.sets.edge_plates`), the image of the box's part where the edge's
-condition may vanish instead of the whole box's.
-
 A periodic joint's values are taken modulo its period: each enclosure is moved into the
 window, with a copy one period over where it crosses the window's edge (`wrap_copies`).
 
@@ -54,7 +49,6 @@ import numpy as np
 
 from ..numerics.kinematics import Kinematics
 from ..numerics.regularity import SignEnclosure
-from .edge_plates import across_edge
 from .image_cut import IMAGE_CELLS, cut_images, halves
 from .lifted_pieces import lifted_pieces
 from .raster_c import mark_zonotopes, separating_axes
@@ -263,17 +257,6 @@ def thin_across(M: np.ndarray, h: np.ndarray, r: np.ndarray, target: np.ndarray)
     return best <= 1.0
 
 
-def _thin(M, h, r, finite, target, overhang) -> np.ndarray:
-    """(P,) bool: the affine enclosures (M, half-widths h, remainders r) thin enough for the band:
-    every r_i within the target, or, with an ``overhang``, across a plane within it (`thin_across`)
-    with r within the overhang along it."""
-    done = finite & np.all(r <= target, axis=1)
-    if overhang is not None:   # (across a plane, at least min_i r_i / target_i: one joint within its target)
-        along = np.flatnonzero(finite & ~done & np.all(r <= overhang, axis=1) & np.any(r <= target, axis=1))
-        done[along[thin_across(M[along], h[along], r[along], target)]] = True
-    return done
-
-
 def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, mean_value,
             progress=None, overhang=None) -> SingularPieces:
     """Pieces of ``surface`` (`_surface`), the zero set of output n of its enclosure (det A, or
@@ -292,8 +275,6 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
     lift = surface == 0 and mean_value and kinematics.lifted_f is not None
     early = 0 if lift else UNBOUNDED_SPLITS * n
     qlo, qhi = kinematics.stops
-    # an edge's pieces as plates across its slab, where its condition has the centred form
-    slab = surface > 0 and mean_value and enclose.centred[n]
     lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
     src = np.arange(len(lo))
     out_c, out_h, out_M, out_R, out_lo, out_hi, out_src = [], [], [], [], [], [], []
@@ -301,12 +282,7 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
     for it in range(max_splits + 1):
         if len(lo) == 0:
             break
-        if slab:   # the condition's value at the centres and its gradient over the boxes too
-            L, H, cL, cH, gL, gH = enclose.derivatives(lo, hi)
-            row = int(np.sum(enclose.centred[:n]))   # the condition's row among the centred outputs
-            centre, slope = (cL[:, row], cH[:, row]), (gL[:, row], gH[:, row])
-        else:
-            L, H = enclose(lo, hi)
+        L, H = enclose(lo, hi)
         evaluations += len(lo)
         keep = (L[:, n] <= 0) & (H[:, n] >= 0) & np.all((H[:, :n] >= qlo) & (L[:, :n] <= qhi), axis=1) \
             & np.all(H[:, real_from:] >= 0, axis=1)
@@ -321,15 +297,10 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
             contrib = R * h[:, None, :]                     # (P, i, j): rad Jg_ij h_j
         r = contrib.sum(axis=2)
         finite = np.isfinite(r).all(axis=1) & np.isfinite(M).all(axis=(1, 2))
-        done = _thin(M, h, r, finite, target, overhang)
-        shift = None
-        if slab:   # a piece thin as the plate across its slab is taken so (`edge_plates`)
-            plate, r_plate, shift, holds = across_edge(M, r, h, (centre[0][keep], centre[1][keep]),
-                                                       (slope[0][keep], slope[1][keep]))
-            flat = _thin(plate, h, r_plate, finite & holds, target, overhang)
-            done |= flat
-            M, r = np.where(flat[:, None, None], plate, M), np.where(flat[:, None], r_plate, r)
-            shift = np.where(flat[:, None], shift, 0.0)
+        done = finite & np.all(r <= target, axis=1)
+        if overhang is not None:   # (across a plane, at least min_i r_i / target_i: one joint within its target)
+            along = np.flatnonzero(finite & ~done & np.all(r <= overhang, axis=1) & np.any(r <= target, axis=1))
+            done[along[thin_across(M[along], h[along], r[along], target)]] = True
         # by its plain interval box (a zonotope with axis generators): the rest at max_splits, and
         # early a piece whose Jacobian stays unbounded (g not Lipschitz: the edge of its domain),
         # which is cut in (X, q) where it can be
@@ -357,7 +328,7 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
             out_lo.append(lo[rows]), out_hi.append(hi[rows]), out_src.append(src[rows])
         out_lo.append(lo[done]), out_hi.append(hi[done]), out_src.append(src[done])
         c = (lo[done] + hi[done]) / 2
-        out_c.append((point(c) if shift is None else point(c) + shift[done]) if len(c) else np.empty((0, n)))
+        out_c.append(point(c) if len(c) else np.empty((0, n)))
         out_h.append(h[done])
         out_M.append(M[done])
         out_R.append(r[done] + 1e-12 * (1 + np.abs(out_c[-1])))   # the rounding of g(c)
