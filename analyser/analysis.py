@@ -170,8 +170,10 @@ def _build(kin, o: Options) -> None:
     _ = kin.sign_test, kin.edges    # (symbolic, quick: once, before the threads that read them)
     jobs = [lambda: kin.start_system(o.dkm_seed), lambda: kin.enclosure(centred=o.mean_value),   # (W's cells)
             kin.g_jacobian_enclosure, raster_library, volumes_library]
-    if o.mean_value:
-        jobs += [lambda: kin.lifted_f, lambda: kin.g_real] if kin.conditions else []   # (lifted_f builds lifted_a)
+    if o.mean_value and kin.conditions:
+        jobs += [lambda: kin.lifted_f]   # (builds lifted_a)
+    if kin.conditions and (o.mean_value or kin.edges):
+        jobs += [lambda: kin.g_real]     # (where each edge may lie, and the cut in (X, q))
     for edge in kin.edges:
         jobs += [lambda e=edge: e.enclosure, lambda e=edge: e.jacobian]
     with ThreadPoolExecutor(2) as pool:

@@ -31,7 +31,7 @@ class Options:
         plate; along it, at most one fine cell).
     characteristic_depth : the depth to which leaves straddling S_c are refined (None: depth).
     min_depth : levels subdivided before any classification.
-    mean_value : add the centred interval form where the natural one does not decide.
+    mean_value : the centred interval form, intersected with the natural one (W's cells, the pieces of S).
     speck_fraction : aspects below this fraction of vol W, and joint-space domains below this
         fraction of vol Q, are specks: reported apart.
     count_samples : joint vectors solved per joint-space domain to measure its DKM count.

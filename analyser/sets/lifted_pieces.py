@@ -160,7 +160,7 @@ def left_null(A: np.ndarray) -> np.ndarray:
     """(P, n) unit vectors w, each about the left singular vector of the matrix A (P, n, n) for its
     least singular value: for n = 2 and 3, the largest column of A's cofactor matrix C after one
     step of the power iteration w <- C C^T w (C = det A U S^-1 V^T, whose largest singular value is
-    1 / s_min, along that vector; C^T A = det A I), a few products instead of a LAPACK call a
+    |det A| / s_min, along that vector; C^T A = det A I), a few products instead of a LAPACK call a
     matrix (np.linalg.svd, 0.8 of the 3-RRR's 5.3 s in this module on a sample); elsewhere, and
     where C vanishes, by the SVD. Any w gives a sound slab: only its thickness depends on it."""
     P, n = A.shape[:2]
@@ -178,8 +178,8 @@ def left_null(A: np.ndarray) -> np.ndarray:
     w = C[np.arange(P), :, best]
     w = np.einsum("pij,pj->pi", C, np.einsum("pji,pj->pi", C, w))   # C (C^T w)
     norm = np.sqrt((w * w).sum(axis=1))
-    # rank n - 2 or below: the cofactors are rounding (of A's size squared), the SVD decides
-    bad = ~(np.sqrt(columns.max(axis=1)) > 1e-10 * np.abs(A).max(axis=(1, 2)) ** 2) | ~(norm > 0) | ~np.isfinite(norm)
+    # rank n - 2 or below: the cofactors are rounding (of A's size to the n - 1), the SVD decides
+    bad = ~(np.sqrt(columns.max(axis=1)) > 1e-10 * np.abs(A).max(axis=(1, 2)) ** (n - 1)) | ~(norm > 0) | ~np.isfinite(norm)
     w = w / np.where(bad, 1.0, norm)[:, None]
     if bad.any():
         w[bad] = np.linalg.svd(A[bad])[0][:, :, -1]
