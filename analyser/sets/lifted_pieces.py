@@ -48,6 +48,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..numerics.interval import _add, _down, _mul, _recip, _up
+from ..numerics.regularity import _float_cofactors
 from .image_cut import halves
 
 __all__ = ["LIFTED_SPLITS", "lifted_pieces", "contract_joints", "left_null"]
@@ -158,21 +159,16 @@ def _plates(cL, cH, JL, JH, h_X, q_lo, q_hi, target):
 
 def left_null(A: np.ndarray) -> np.ndarray:
     """(P, n) unit vectors w, each about the left singular vector of the matrix A (P, n, n) for its
-    least singular value: for n = 2 and 3, the largest column of A's cofactor matrix C after one
-    step of the power iteration w <- C C^T w (C = det A U S^-1 V^T, whose largest singular value is
-    |det A| / s_min, along that vector; C^T A = det A I), a few products instead of a LAPACK call a
+    least singular value: for n = 2 and 3, the largest column of A's cofactor matrix C
+    (`regularity._float_cofactors`) after one step of the power iteration w <- C C^T w (C = det A
+    U S^-1 V^T, whose largest singular value is |det A| / s_min, along that vector; C^T A = det A
+    I), a few products instead of a LAPACK call a
     matrix (np.linalg.svd, 0.8 of the 3-RRR's 5.3 s in this module on a sample); elsewhere, and
     where C vanishes, by the SVD. Any w gives a sound slab: only its thickness depends on it."""
     P, n = A.shape[:2]
-    if n == 2:
-        C = np.stack([np.stack([A[:, 1, 1], -A[:, 1, 0]], axis=1), np.stack([-A[:, 0, 1], A[:, 0, 0]], axis=1)], axis=1)
-    elif n == 3:
-        C = np.empty_like(A)   # (cyclic indices: the cofactors' signs come with them)
-        for i, j in np.ndindex(3, 3):
-            a, b, c, d = (i + 1) % 3, (i + 2) % 3, (j + 1) % 3, (j + 2) % 3
-            C[:, i, j] = A[:, a, c] * A[:, b, d] - A[:, a, d] * A[:, b, c]
-    else:
+    if n not in (2, 3):
         return np.linalg.svd(A)[0][:, :, -1]
+    C = _float_cofactors(A)
     columns = (C * C).sum(axis=1)
     best = np.argmax(columns, axis=1)
     w = C[np.arange(P), :, best]
