@@ -87,7 +87,7 @@ _section = check_section
 def _systems(kinematics, fixed: dict[int, float]):
     """In the unknowns Z = (X, q): the curve system (F = 0, det A = 0, fixed joints) and, for
     each i, the cusp system whose last equation is component i of grad_X det A . adj(A); and
-    that whole row vector."""
+    that whole row vector. Each as functions of the rows of an array (`_rows`)."""
     robot = kinematics.robot
     kinematics.symbolic.require_ikm("the cusp points")
     Z = [*robot.pose, *robot.joints]
@@ -99,8 +99,25 @@ def _systems(kinematics, fixed: dict[int, float]):
     # spurious root, rejected below by requiring the whole vector to vanish)
     tangency = list(sp.Matrix([det_A]).jacobian(robot.pose) * A.adjugate())
     curve = [*F, det_A] + [robot.joints[j] - c for j, c in fixed.items()]
-    lam = lambda exprs: (sp.lambdify([Z], exprs, "numpy"), sp.lambdify([Z], sp.Matrix(exprs).jacobian(Z), "numpy"))
-    return lam(curve), [lam(curve + [t]) for t in tangency], sp.lambdify([Z], tangency, "numpy")
+    lam = lambda exprs: (_rows(exprs, Z), _rows(list(sp.Matrix(exprs).jacobian(Z)), Z, (len(exprs), len(Z))))
+    return lam(curve), [lam(curve + [t]) for t in tangency], _rows(tangency, Z)
+
+
+def _rows(exprs, Z, shape=None):
+    """``exprs`` in the unknowns Z as a function of the rows of an array (M, len(Z)) -> (M, len(exprs)),
+    or (M, *shape): one numpy evaluation of each expression over all the rows (a constant entry
+    broadcast), NaN where an expression is not real."""
+    f = sp.lambdify([Z], exprs, "numpy")
+    shape = (len(exprs),) if shape is None else shape
+
+    def call(rows: np.ndarray) -> np.ndarray:
+        rows = np.asarray(rows, dtype=float)
+        out = np.empty((len(rows), len(exprs)))
+        with np.errstate(all="ignore"):
+            for j, v in enumerate(f(rows.T)):   # (the generated code unpacks the columns, one per unknown)
+                out[:, j] = v
+        return out.reshape(len(rows), *shape)
+    return call
 
 
 def _in_mode(kinematics, Z: np.ndarray):
@@ -117,46 +134,53 @@ def _isolated(J, Z: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     (the five-bar with its elbows together: a whole circle of poses, det A = 0 all along) is
     not a cusp, and its Jacobian is singular along it."""
     out = np.zeros(len(Z), dtype=bool)
-    for i, z in enumerate(Z):
-        Jz = np.array(J(z), dtype=float)
-        Jz = Jz / np.maximum(np.linalg.norm(Jz, axis=1, keepdims=True), 1e-300)   # equations of any size
-        s = np.linalg.svd(Jz, compute_uv=False) if np.isfinite(Jz).all() else np.zeros(1)
-        out[i] = s[-1] > tol * s[0]
+    Jz = J(Z)
+    Jz = Jz / np.maximum(np.linalg.norm(Jz, axis=2, keepdims=True), 1e-300)   # equations of any size
+    finite = np.flatnonzero(np.isfinite(Jz).all(axis=(1, 2)))
+    if len(finite):
+        s = np.linalg.svd(Jz[finite], compute_uv=False)
+        out[finite] = s[:, -1] > tol * s[:, 0]
     return out
 
 
 def _newton(f, J, X, steps=30, tol=1e-12):
-    """Newton (least-norm steps for under-determined systems) from each row of X."""
+    """Newton from each row of X, all rows at once (least-norm steps for under-determined
+    systems: the pseudo-inverse, cut off as `numpy.linalg.lstsq` cuts); a row stops when its
+    step is below ``tol`` relative to it, or where f or J is not finite. Returns the rows and
+    their residuals max |f|."""
     X = X.copy()
     ok = np.zeros(len(X), dtype=bool)
     for _ in range(steps):
-        for i in np.flatnonzero(~ok):
-            r = np.array(f(X[i]), dtype=float).ravel()
-            Jm = np.array(J(X[i]), dtype=float)
-            if not np.all(np.isfinite(r)) or not np.all(np.isfinite(Jm)):
-                continue
-            dx = np.linalg.lstsq(Jm, -r, rcond=None)[0]
-            X[i] += dx
-            if np.abs(dx).max() < tol * (1 + np.abs(X[i]).max()):
-                ok[i] = True
-    res = np.array([np.abs(np.array(f(x), dtype=float)).max() for x in X])
-    return X, res
+        rows = np.flatnonzero(~ok)
+        r, Jm = f(X[rows]), J(X[rows])
+        finite = np.isfinite(r).all(axis=1) & np.isfinite(Jm).all(axis=(1, 2))
+        rows, r, Jm = rows[finite], r[finite], Jm[finite]
+        if len(rows) == 0:
+            break
+        dx = -np.matmul(np.linalg.pinv(Jm, rcond=np.finfo(float).eps * max(Jm.shape[1:])), r[:, :, None])[:, :, 0]
+        X[rows] += dx
+        ok[rows] = np.abs(dx).max(axis=1) < tol * (1 + np.abs(X[rows]).max(axis=1))
+    return X, np.abs(f(X)).max(axis=1) if len(X) else np.empty(0)
 
 
 def section_curve(analysis, kinematics, section: dict | None = None,
                   max_points: int = 4000) -> tuple[np.ndarray, np.ndarray]:
     """Points of the curve C = S and the section's preimage (C = S for n = 2, no section), and
     their images: (poses, q)."""
+    fixed = _section(analysis.robot, section)
+    curve, _, _ = _systems(kinematics, fixed)
+    return _curve_points(analysis, kinematics, curve, max_points)
+
+
+def _curve_points(analysis, kinematics, curve, max_points: int):
     robot, ws = analysis.robot, analysis.workspace
-    fixed = _section(robot, section)
-    (cf, cJ), _, _ = _systems(kinematics, fixed)
     seeds = ws.tree.centres(ws.singular)
     if len(seeds) > max_points:
         seeds = seeds[np.random.default_rng(analysis.options.seed).choice(len(seeds), max_points, replace=False)]
     with np.errstate(invalid="ignore"):
         seeds = np.hstack([seeds, kinematics.g(seeds)])
     seeds = seeds[np.isfinite(seeds).all(axis=1)]
-    Z, res = _newton(cf, cJ, seeds, steps=12, tol=1e-10)
+    Z, res = _newton(*curve, seeds, steps=12, tol=1e-10)
     X, q, mine = _in_mode(kinematics, Z[res < 1e-8])
     X, q = X[mine], q[mine]
     lo, hi = np.array(robot.joint_limits).T
@@ -169,15 +193,15 @@ def cusp_points(analysis, kinematics, section: dict | None = None, max_seeds: in
     section; see the module docstring)."""
     robot = analysis.robot
     fixed = _section(robot, section)
-    _, systems, tangency = _systems(kinematics, fixed)
-    curve = np.hstack(section_curve(analysis, kinematics, section, max_points=max_seeds))
+    curve_system, systems, tangency = _systems(kinematics, fixed)
+    curve = np.hstack(_curve_points(analysis, kinematics, curve_system, max_seeds))
     found, resid = [], []
     for f, J in systems:
         Z, res = _newton(f, J, curve, steps=40)
         Z, res = Z[res < 1e-9], res[res < 1e-9]
         if len(Z):  # the whole tangency vector must vanish, relative to its size on the curve
-            t = np.array([np.abs(np.array(tangency(z), dtype=float)).max() for z in Z])
-            scale = np.median([np.abs(np.array(tangency(z), dtype=float)).max() for z in curve[:200]]) or 1.0
+            t = np.abs(tangency(Z)).max(axis=1)
+            scale = np.median(np.abs(tangency(curve[:200])).max(axis=1)) or 1.0
             keep = (t <= 1e-8 * scale) & _isolated(J, Z)
             found.append(Z[keep])
             resid.append(res[keep])

@@ -154,15 +154,17 @@ def test_an_unwritable_cache_still_leaves_the_analysis_in_the_output_folder(tmp_
     assert len(Analysis.load(out).aspects.aspects) == 2
 
 
-def test_figures_drawn_in_a_forked_process_are_the_serial_ones(tmp_path, rpr3_fast, monkeypatch):
+def test_figures_drawn_in_a_forked_process_are_the_serial_ones(tmp_path, rpr2, monkeypatch):
     """The command line draws the domains' figures in a forked process: the same files, byte for
-    byte, as drawn in one; and if that process fails, this one draws them."""
+    byte, as drawn in one; and if that process fails, this one draws them. (On the 2-RPR at depth
+    5: its 14 figures are the 3-RPR's kinds, drawn in 1.8 s instead of 3.2 s a set.)"""
     import os
 
     from analyser.io import forked as forking, plot
 
-    serial = plot.figures(rpr3_fast, tmp_path / "serial")
-    forked = plot.figures(rpr3_fast, tmp_path / "forked", fork=True)
+    small = analyse(rpr2.robot, Options(depth=5, check_samples=200), progress=False)
+    serial = plot.figures(small, tmp_path / "serial")
+    forked = plot.figures(small, tmp_path / "forked", fork=True)
     assert [p.name for p in forked] == [p.name for p in serial] and len(serial) > 10
     for a, b in zip(serial, forked):
         assert a.read_bytes() == b.read_bytes(), a.name
@@ -174,7 +176,7 @@ def test_figures_drawn_in_a_forked_process_are_the_serial_ones(tmp_path, rpr3_fa
         return draw(*args)
 
     monkeypatch.setattr(plot, "domain_figures", fails_in_the_child)
-    again = plot.figures(rpr3_fast, tmp_path / "again", fork=True)
+    again = plot.figures(small, tmp_path / "again", fork=True)
     assert [p.name for p in again] == [p.name for p in serial] and all(p.stat().st_size > 0 for p in again)
     # a child that hangs is killed after the timeout; one that cannot be forked is not needed
     def hangs_in_the_child(*args):
@@ -185,14 +187,14 @@ def test_figures_drawn_in_a_forked_process_are_the_serial_ones(tmp_path, rpr3_fa
 
     monkeypatch.setattr(plot, "domain_figures", hangs_in_the_child)
     monkeypatch.setattr(forking, "FORKED_TIMEOUT", 0.5)
-    hung = plot.figures(rpr3_fast, tmp_path / "hung", fork=True)
+    hung = plot.figures(small, tmp_path / "hung", fork=True)
     assert [p.name for p in hung] == [p.name for p in serial]
 
     def no_fork():
         raise OSError("Resource temporarily unavailable")
 
     monkeypatch.setattr(forking.os, "fork", no_fork)
-    unforked = plot.figures(rpr3_fast, tmp_path / "unforked", fork=True)
+    unforked = plot.figures(small, tmp_path / "unforked", fork=True)
     assert [p.name for p in unforked] == [p.name for p in serial]
 
 

@@ -3,6 +3,7 @@
 constants on both backends (compiled C and numpy), and for the robots' g, det A and det B,
 natural and centred."""
 
+import functools
 import itertools
 import math
 
@@ -51,11 +52,17 @@ def _real(v):
     return v if isinstance(v, mpmath.mpf) else v.real if v.imag == 0 else mpmath.nan
 
 
-def _samples(exprs, symbols, lo, hi, count=300, seed=0):
+@functools.lru_cache(maxsize=None)
+def _mpmath_function(exprs, symbols):
+    return sp.lambdify([symbols], list(exprs), "mpmath")
+
+
+def _samples(exprs, symbols, lo, hi, count=120, seed=0):
     """Values at random points, at the corners and on the axes through 0 inside the box, in 40-digit
     arithmetic (a float evaluation has rounding errors of its own), rounded down and up to floats;
-    NaN where an expression is not real."""
-    f = sp.lambdify([symbols], exprs, "mpmath")
+    NaN where an expression is not real. (120 random points, not 300: the same boxes, 2.5 times
+    fewer 40-digit evaluations, which were most of the property test's time.)"""
+    f = _mpmath_function(tuple(exprs), tuple(symbols))
     rng = np.random.default_rng(seed)
     inner = lo + rng.random((count, len(lo))) * (hi - lo)
     on_axes = [np.where(np.arange(len(lo)) == i, 0.0, inner[:20]) for i in range(len(lo)) if lo[i] <= 0 <= hi[i]]
