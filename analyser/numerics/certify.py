@@ -89,7 +89,7 @@ class Krawczyk:
         self._args = (poly.system, poly.unknowns, kinematics.robot.joints)
         version = code_version(certify_c, interval, interval_c)
         lib = compile_c(lambda: krawczyk_source(*self._args), f"krawczyk_{self.robot.name.replace('-', '_')}",
-                        key=f"{kinematics.key}-krawczyk-{version}", optimise=GENERATED)
+                        key=f"{kinematics.equations_key}-krawczyk-{version}", optimise=GENERATED)
         self._c = None
         if lib is not None:
             self._c = lib.krawczyk

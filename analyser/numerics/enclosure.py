@@ -21,6 +21,8 @@ Examples
 
 from __future__ import annotations
 
+import hashlib
+import re
 from functools import cached_property
 
 import numpy as np
@@ -41,8 +43,10 @@ class IntervalFunction:
     ``backend`` says which evaluates ("c" or "numpy"); ``compiled=False`` forces numpy.
     ``mean_value`` is dropped for the expressions that may jump (`expression_facts.centred_form_applies`):
     ``centred[j]`` says whether output j has it.
-    ``key`` (the robot's fingerprint, the expressions' role, the generator's version) lets
-    a cached compiled library be loaded without the symbolic work of writing its source.
+    ``key`` (the generator's version, the expressions' role), with a hash of the expressions
+    themselves (`content_key`), lets a cached compiled library be loaded without the symbolic
+    work of writing its source, and be shared by whatever builds the same expressions (a
+    robot's working modes, where their functions coincide).
     """
 
     CHUNK = 8192  # boxes per numpy pass: the temporaries stay in cache
@@ -55,8 +59,15 @@ class IntervalFunction:
         # at a switch jump): those that may jump keep the natural form alone, the others gain it
         self.centred = centred_form_applies(self.exprs) if mean_value else (False,) * len(self.exprs)
         self.mean_value = any(self.centred)
-        self._c = compile_intervals(self, key) if compiled else None
+        self._c = compile_intervals(self, None if key is None else f"{key}-{self.content_key()}") if compiled else None
         self.backend = "numpy" if self._c is None else "c"
+
+    def content_key(self) -> str:
+        """A hash of what the compiled code computes: the expressions, the inputs in their order and
+        which outputs have the centred form (a Dummy's process-dependent index left out: its name
+        and assumptions stay)."""
+        text = re.sub(r", dummy_index=\d+", "", sp.srepr((self.exprs, self.symbols)))
+        return hashlib.sha256(f"{text} {self.centred}".encode()).hexdigest()[:20]
 
     @property
     def n_out(self) -> int:

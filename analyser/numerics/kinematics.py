@@ -90,6 +90,10 @@ class Kinematics:
         self.symbolic = SymbolicModel(robot)
         version = generator_version()
         self.key = f"{robot.fingerprint()}-{version}"
+        # the interval functions over pose boxes are keyed by the generator's version and their
+        # own expressions (`IntervalFunction`): the working modes share those that are the same
+        # (F of (X, q), an edge's g where the branches that differ meet, the radicands)
+        self.version = version
         # what depends on F alone (the compiled F, A, B, ..., the DKM's start system) is shared by
         # the working modes of a robot
         self.equations_key = f"{robot.fingerprint(with_ikm=False)}-{version}"

@@ -76,9 +76,9 @@ def enclosure(kin, centred: bool):
     g = sym.require_ikm("the workspace tree")
     if kin.sign_test == "determinant":
         exprs = [*g, sym.det_A, sym.det_B, *kin.conditions]
-        return IntervalFunction(exprs, kin.robot.pose, mean_value=centred, key=f"{kin.key}-pose-{int(centred)}")
+        return IntervalFunction(exprs, kin.robot.pose, mean_value=centred, key=f"{kin.version}-pose")
     exprs = [*g, *sym.A, *sym.B, *kin.conditions]
-    entries = IntervalFunction(exprs, kin.robot.pose, mean_value=centred, key=f"{kin.key}-entries-{int(centred)}")
+    entries = IntervalFunction(exprs, kin.robot.pose, mean_value=centred, key=f"{kin.version}-entries")
     return SignEnclosure(entries, kin.robot.n, len(kin.conditions))
 
 
@@ -102,7 +102,7 @@ def lifted_a(kin) -> IntervalFunction | None:
     if not kin.conditions or robot.n > MEAN_VALUE_MAX_N:
         return None
     A = sp.Matrix(robot.equations).jacobian(robot.pose)
-    lifted = IntervalFunction(list(A), (*robot.pose, *robot.joints), mean_value=True, key=f"{kin.key}-lifted-A")
+    lifted = IntervalFunction(list(A), (*robot.pose, *robot.joints), mean_value=True, key=f"{kin.version}-lifted-A")
     return lifted if all(lifted.centred) else None
 
 
@@ -112,7 +112,7 @@ def lifted_f(kin) -> IntervalFunction | None:
     robot = kin.robot
     if kin.lifted_a is None:
         return None
-    F = IntervalFunction(list(robot.equations), (*robot.pose, *robot.joints), mean_value=True, key=f"{kin.key}-lifted-F")
+    F = IntervalFunction(list(robot.equations), (*robot.pose, *robot.joints), mean_value=True, key=f"{kin.version}-lifted-F")
     return F if all(F.centred) else None
 
 
@@ -120,14 +120,14 @@ def g_real(kin) -> IntervalFunction:
     """(g_1..g_n, conditions) over pose boxes, centred form: where the mode's branch lies over a box
     and whether g is real on part of it, for the pieces of S cut in (X, q)."""
     g = kin.symbolic.require_ikm("the image of the singular surface")
-    return IntervalFunction([*g, *kin.conditions], kin.robot.pose, mean_value=True, key=f"{kin.key}-g-real")
+    return IntervalFunction([*g, *kin.conditions], kin.robot.pose, mean_value=True, key=f"{kin.version}-g-real")
 
 
 def g_jacobian_enclosure(kin):
     """Sound enclosures over pose boxes of dg/dX (n^2 outputs, row-major), natural interval form,
     with g's square roots taken from their radicands' centred form (`RootedJacobian`)."""
     g = kin.symbolic.require_ikm("the image of the singular surface")
-    return RootedJacobian(sp.Matrix(g).jacobian(kin.robot.pose), kin.robot.pose, kin.conditions, f"{kin.key}-dg")
+    return RootedJacobian(sp.Matrix(g).jacobian(kin.robot.pose), kin.robot.pose, kin.conditions, f"{kin.version}-dg")
 
 
 class RootedJacobian:
@@ -186,7 +186,7 @@ class DomainEdge:
 
     def __init__(self, kin, condition: sp.Expr, g: tuple[sp.Expr, ...], others, index: int):
         self.condition, self.g, self.others = condition, g, tuple(others)
-        self.pose, self.key = kin.robot.pose, f"{kin.key}-edge{index}"
+        self.pose, self.key = kin.robot.pose, f"{kin.version}-edge"
         self._built: dict[str, object] = {}
 
     # built on first use (`analyser.analysis` builds them beside the others, one job each: no
