@@ -237,3 +237,40 @@ def test_a_centre_where_the_expression_is_not_real_leaves_the_natural_bound():
         L, H = f(np.array([[-2.0, 0.0]]), np.array([[1.0, 0.0]]))
         assert L[0, 0] == 0 and H[0, 0] == pytest.approx(1), compiled
 
+
+
+def test_a_compiled_function_is_keyed_by_its_own_expressions(tmp_path, monkeypatch):
+    """Callers key interval functions by the generator's version and a role only: the expressions
+    themselves are hashed into the key, so that two functions given the same key but different
+    expressions each run their own (a cache keyed by the key alone would load the first for both),
+    the same expressions built again load the same library, and a Dummy input (a rooted
+    Jacobian's) hashes the same in every process."""
+    monkeypatch.setenv("ANALYSER_CACHE", str(tmp_path))
+    lo, hi = np.array([[1.0, 2.0]]), np.array([[1.5, 3.0]])
+    f = IntervalFunction([x * y], [x, y], key="same-role")
+    g = IntervalFunction([x + y], [x, y], key="same-role")
+    assert f.backend == g.backend == "c"
+    np.testing.assert_allclose(np.hstack(f(lo, hi)), [[2.0, 4.5]], rtol=1e-12)
+    np.testing.assert_allclose(np.hstack(g(lo, hi)), [[3.0, 4.5]], rtol=1e-12)
+    libraries = sorted((tmp_path / "lib").iterdir())
+    assert len(libraries) == 2
+    assert IntervalFunction([x * y], [x, y], key="same-role").content_key() == f.content_key()
+    assert sorted((tmp_path / "lib").iterdir()) == libraries      # loaded, not compiled again
+    r1, r2 = sp.Dummy("root0", nonnegative=True), sp.Dummy("root0", nonnegative=True)
+    assert IntervalFunction([x * r1], [x, r1]).content_key() == IntervalFunction([x * r2], [x, r2]).content_key()
+    assert IntervalFunction([x * y], [y, x]).content_key() != f.content_key()   # the inputs' order too
+
+
+def test_working_modes_share_the_functions_that_coincide():
+    """The 2-PRR's modes 0 and 1 differ in leg 2's branch only: F and A of (X, q), the radicands
+    and the edge where leg 2 is stretched (its two branches meet) are the same functions, keyed
+    alike; g with its conditions is not."""
+    from analyser import compile_robot
+    k0, k1 = (compile_robot(load_robot("prr2").in_mode(m)) for m in (0, 1))
+    assert k0.key != k1.key
+    for a, b in ((k0.lifted_f, k1.lifted_f), (k0.lifted_a, k1.lifted_a),
+                 (k0.g_jacobian_enclosure().radicands, k1.g_jacobian_enclosure().radicands)):
+        assert a.content_key() == b.content_key()
+    same = [e0.enclosure.content_key() == e1.enclosure.content_key() for e0, e1 in zip(k0.edges, k1.edges)]
+    assert sum(same) == 1, same
+    assert k0.g_real.content_key() != k1.g_real.content_key()
