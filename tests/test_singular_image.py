@@ -221,3 +221,31 @@ def test_images_of_the_edges_of_gs_domain_lie_in_the_band(name, mode, depth, fin
         assert np.isin(morton(cells, fine), band).all(), f"edge {k}: a point's image is not in the band"
         checked += int(ok.sum())
     assert checked > 1000, checked
+
+
+def test_without_the_centred_form_the_band_still_covers_g_of_s():
+    """With ``mean_value=False`` (the natural interval form alone: no pieces cut in (X, q), no image
+    cut) the pieces of S near the five-bar's edges are taken by their boxes after a few splits:
+    points of S in its leaves, within the joint limits, still map into cells the band marks, and
+    so do the edges' pieces cut beside them."""
+    kin = compile_robot(load_robot("fivebar").in_mode(1))
+    n, fine = kin.robot.n, 8
+    ws = build_workspace(kin, 5, 2, False, singular_depth=7)
+    lo, hi = ws.tree.bounds(ws.may_meet_singular)
+    jlo, jhi = np.array(kin.robot.joint_limits, dtype=float).T
+    cell = (jhi - jlo) / 2 ** fine
+    pieces = singular_pieces(kin, lo, hi, 0.15 * cell, mean_value=False, edge_boxes=ws.tree.bounds(ws.boundary),
+                             overhang=cell)
+    assert (pieces.surface == 0).any() and (pieces.surface > 0).any()
+    assert (~pieces.G[pieces.surface == 0].any(axis=(1, 2))).any()   # some pieces of S taken by their boxes
+    band = mark_singular_image(pieces, jlo, jhi, fine)
+    rng = np.random.default_rng(8)
+    checked = 0
+    for k in rng.permutation(len(lo))[:500]:
+        q = kin.g(poses_on_s(kin, lo[k], hi[k], rng))
+        q = kin.wrap_joints(q[np.isfinite(q).all(axis=1)])
+        q = q[np.all((q >= jlo) & (q <= jhi), axis=1)]
+        cells = np.minimum(np.floor((q - jlo) / cell).astype(np.int64), 2 ** fine - 1)
+        assert np.isin(morton(cells, fine), band).all(), f"a point of S in leaf {k} maps outside the band"
+        checked += len(q)
+    assert checked > 1000, checked
