@@ -229,7 +229,7 @@ def test_without_the_centred_form_the_band_still_covers_g_of_s():
     points of S in its leaves, within the joint limits, still map into cells the band marks, and
     so do the edges' pieces cut beside them."""
     kin = compile_robot(load_robot("fivebar").in_mode(1))
-    n, fine = kin.robot.n, 8
+    fine = 8
     ws = build_workspace(kin, 5, 2, False, singular_depth=7)
     lo, hi = ws.tree.bounds(ws.may_meet_singular)
     jlo, jhi = np.array(kin.robot.joint_limits, dtype=float).T
