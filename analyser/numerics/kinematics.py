@@ -15,31 +15,28 @@ from __future__ import annotations
 import sys
 from functools import cached_property
 
-import casadi as ca
 import numpy as np
-import sympy as sp
 
 from ..model.errors import InputError
 from ..model.robot import Robot
 from ..model.symbolic import SymbolicModel
-from . import ccompile, codegen, enclosure, expression_facts, homotopy, interval, interval_c, lifting, monodromy, \
+from . import casadi_functions, ccompile, codegen, enclosure, expression_facts, homotopy, interval, interval_c, lifting, monodromy, \
     pose_boxes, regularity, tolerances, tracker, tracker_c, tracker_vm, translate
 from .codegen import BatchFunction, build_library
 from .conditioning import condition_numbers
 from .enclosure import IntervalFunction
 from .homotopy import DEFAULT_START_SEED, Homotopy
 from .regularity import lifted_det_sign
-from .tolerances import CONTRACTION, IKM_MATCH, LAST_STEP_TOL, RESIDUAL
-from .translate import to_casadi, to_casadi_magnitude
+from .tolerances import IKM_MATCH, RESIDUAL
 
 __all__ = ["Kinematics", "compile_robot", "as_points", "wrap_pose"]
 
 
 def generator_version() -> str:
     """Changes whenever the code that writes compiled functions changes (a cache key part)."""
-    return ccompile.code_version(codegen, translate, interval, interval_c, enclosure, expression_facts, pose_boxes,
-                                 regularity, homotopy, lifting, monodromy, tolerances, tracker, tracker_c, tracker_vm,
-                                 sys.modules[__name__])
+    return ccompile.code_version(casadi_functions, codegen, translate, interval, interval_c, enclosure,
+                                 expression_facts, pose_boxes, regularity, homotopy, lifting, monodromy, tolerances,
+                                 tracker, tracker_c, tracker_vm, sys.modules[__name__])
 
 
 def as_points(value, n: int, what: str) -> tuple[np.ndarray, bool]:
@@ -98,40 +95,8 @@ class Kinematics:
         # the working modes of a robot
         self.equations_key = f"{robot.fingerprint(with_ikm=False)}-{version}"
         self._homotopies: dict[int, Homotopy] = {}
-        n = robot.n
-        q = ca.SX.sym("q", n)
-        X = ca.SX.sym("X", n)
-        env = {**dict(zip(robot.joints, ca.vertsplit(q))), **dict(zip(robot.pose, ca.vertsplit(X)))}
-        F = ca.vertcat(*[to_casadi(e, env) for e in robot.equations])
-        A = ca.jacobian(F, X)
-        B = ca.jacobian(F, q)
-
-        def flat(M):  # row-major flattening of a dense matrix
-            return ca.reshape(ca.densify(M).T, -1, 1)
-
-        functions = [
-            ca.Function("F", [q, X], [ca.densify(F)], ["q", "X"], ["F"]),
-            ca.Function("A", [q, X], [flat(A)], ["q", "X"], ["A"]),
-            ca.Function("B", [q, X], [flat(B)], ["q", "X"], ["B"]),
-            ca.Function("det_A", [q, X], [ca.densify(ca.det(A))], ["q", "X"], ["det_A"]),
-            ca.Function("det_B", [q, X], [ca.densify(ca.det(B))], ["q", "X"], ["det_B"]),
-            # one Newton step on F(q, .) = 0 from X, and on F(., X) = 0 from q
-            ca.Function("newton_X", [q, X], [ca.densify(X - ca.solve(A, F)), ca.densify(F)],
-                        ["q", "X"], ["X_next", "F"]),
-            ca.Function("newton_q", [q, X], [ca.densify(q - ca.solve(B, F))], ["q", "X"], ["q_next"]),
-            self._corrector(q, X, F, A),
-            *self._scales(q, X, env),
-        ]
-        functions.append(self._polish_function(functions, q, X))
-        ikm_functions = []
-        ikm = self.symbolic.g
-        if ikm is not None:
-            g = ca.vertcat(*[to_casadi(e, env) for e in ikm])
-            ikm_functions.append(ca.Function("g", [X], [ca.densify(g)], ["X"], ["q"]))
-            ikm_functions.append(ca.Function("g_jacobian", [X], [flat(ca.jacobian(g, X))], ["X"], ["dg"]))
-        if len(robot.modes) > 1:  # every branch of every joint, to attribute poses to working modes
-            every = [to_casadi(e, env) for b in robot.branches for e in b]
-            ikm_functions.append(ca.Function("g_branches", [X], [ca.densify(ca.vertcat(*every))], ["X"], ["q"]))
+        functions = casadi_functions.equation_functions(robot)
+        ikm_functions = casadi_functions.ikm_functions(robot, self.symbolic.g)
         name = robot.name.replace('-', '_')
         lib = build_library(functions, f"kin_{name}", key=self.equations_key)
         self._f = {f.name(): BatchFunction(f, lib) for f in functions}
@@ -140,67 +105,6 @@ class Kinematics:
             lib_g = build_library(ikm_functions, f"ikm_{name}", key=self.key)
             self._f.update({f.name(): BatchFunction(f, lib_g) for f in ikm_functions})
             self.compiled &= lib_g is not None
-
-    @staticmethod
-    def _corrector(q, X, F, A, substeps: int = 1, newton: int = 3) -> ca.Function:
-        """Continuation from a solution X of F(q0, .) = 0 to q1 in one call: ``substeps`` equal steps,
-        each a tangent predictor X - A^-1 B dq and ``newton`` Newton steps. Returns the pose at q1,
-        ``bad`` (at most 1 where every step converged: its last Newton step below LAST_STEP_TOL
-        relative to 1 + |X| and below a tenth of its first), and det A at the start and at the end."""
-        B = ca.jacobian(F, q)
-        f = ca.Function("FAB", [q, X], [F, A, B])
-        q1 = ca.SX.sym("q1", q.size1())
-        dq = (q1 - q) / substeps
-        Xk, bad = X, ca.SX(0)
-        for k in range(substeps):
-            qa = q + k * dq
-            _, Aa, Ba = f(qa, Xk)
-            Xk = Xk - ca.solve(Aa, Ba @ dq)
-            first = last = None
-            for _ in range(newton):
-                Fk, Ak, _ = f(qa + dq, Xk)
-                dX = ca.solve(Ak, Fk)
-                Xk = Xk - dX
-                size = ca.norm_inf(dX)
-                first = size if first is None else first
-                last = size
-            scale = 1 + ca.norm_inf(Xk)
-            bad = ca.fmax(bad, ca.fmax(last / (LAST_STEP_TOL * scale), last / (CONTRACTION * first + 1e-15 * scale)))
-        det0 = ca.det(A)
-        det1 = ca.substitute(ca.substitute(det0, X, Xk), q, q1)
-        return ca.Function("corrector", [q, q1, X], [ca.densify(Xk), ca.densify(bad), ca.densify(det0),
-                                                     ca.densify(det1)],
-                           ["q0", "q1", "X"], ["X_next", "bad", "det_A_start", "det_A_end"])
-
-    @staticmethod
-    def _polish_function(functions, q, X) -> ca.Function:
-        """Two Newton steps on F(q, .) = 0 from X, and at the point reached: F, the equations'
-        magnitudes, the pose axes' length scales and A (row-major): one pass for solve_dkm."""
-        f = {fn.name(): fn for fn in functions}
-        X2 = f["newton_X"](q, f["newton_X"](q, X)[0])[0]
-        return ca.Function("polish", [q, X], [X2, f["F"](q, X2), f["F_magnitude"](q, X2), f["X_scale"](q, X2),
-                                              f["A"](q, X2)], ["q", "X"], ["X_polished", "F", "F_mag", "L", "A"])
-
-    def _scales(self, q, X, env) -> list[ca.Function]:
-        """The magnitude of each equation and the length scale of each pose axis
-        (`analyser.numerics.tolerances`), as casadi Functions of (q, X)."""
-        robot = self.robot
-        absolute = {s: ca.fabs(v) for s, v in env.items()}
-
-        def abs_value(node):
-            return ca.fabs(to_casadi(node, env))
-
-        mags = [to_casadi_magnitude(e, absolute, abs_value) for e in robot.equations]
-        scales = []
-        for s in robot.pose:
-            L = ca.SX(np.inf)
-            for e, mag in zip(robot.equations, mags):
-                d = sp.diff(e, s)
-                if d != 0:
-                    L = ca.fmin(L, mag / to_casadi_magnitude(d, absolute, abs_value))
-            scales.append(L)
-        return [ca.Function("F_magnitude", [q, X], [ca.densify(ca.vertcat(*mags))], ["q", "X"], ["F_mag"]),
-                ca.Function("X_scale", [q, X], [ca.densify(ca.vertcat(*scales))], ["q", "X"], ["L"])]
 
     def __repr__(self) -> str:
         return f"Kinematics({self.robot.name!r}, {'compiled C' if self.compiled else 'casadi VM'})"
