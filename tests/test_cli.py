@@ -293,3 +293,18 @@ def test_section_planes_are_checked_and_periodic_values_wrapped():
         section_axes(robot.pose, {"x": 99.0}, bounds, periods, 2)
     with pytest.raises(InputError, match="fix 1 of"):
         section_axes(robot.pose, {"x": 0.0, "y": 0.0}, bounds, periods, 2)
+
+
+def test_an_allocation_the_machine_refuses_is_said_plainly(tmp_path, capsys, monkeypatch):
+    """numpy's MemoryError (an array larger than the machine gives) ends `analyse` with exit code 4
+    and a message that says what to change, not a traceback."""
+    from analyser.io import commands
+
+    def refused(robot, args):
+        raise MemoryError("Unable to allocate 41.2 GiB for an array with shape (5529600000,) and data type int64")
+
+    monkeypatch.setattr(commands, "_cached_analysis", refused)
+    assert main(["analyse", "rpr2", "--no-figures", "--out", str(tmp_path / "out")]) == 4
+    err = capsys.readouterr().err
+    assert err.startswith("analyser: error: out of memory (Unable to allocate 41.2 GiB") and "--preset fast" in err
+    assert "Traceback" not in err

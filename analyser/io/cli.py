@@ -142,6 +142,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("analyser: interrupted", file=sys.stderr)
         return 130
+    except MemoryError as exc:
+        # numpy refuses an allocation larger than the machine can give (a finer preset than it
+        # holds); the memory grown little by little is the kernel's to end, without a message
+        detail = f" ({exc})" if str(exc) else ""
+        print(f"analyser: error: out of memory{detail}: a coarser preset (--preset fast) or a smaller "
+              "--depth or --joint-depth needs less (the README gives each library robot's peak memory)",
+              file=sys.stderr)
+        return 4
     except BrokenPipeError:
         # the reader (head, say) has gone: stop quietly, and keep Python from complaining at exit
         try:
