@@ -274,3 +274,40 @@ def test_working_modes_share_the_functions_that_coincide():
     same = [e0.enclosure.content_key() == e1.enclosure.content_key() for e0, e1 in zip(k0.edges, k1.edges)]
     assert sum(same) == 1, same
     assert k0.g_real.content_key() != k1.g_real.content_key()
+
+
+def test_the_c_runtimes_rounding_steps_are_nextafters_and_its_min_max_are_c99s():
+    """The compiled enclosures' DN and UP (one step of the bit pattern, branch-free on the sign)
+    are nextafter(a, -inf) and nextafter(a, +inf) on every kind of double (zeros of both signs
+    to the smallest subnormal, infinities, NaN kept, subnormals, powers of two, the largest
+    finite), and FMAX, FMIN are C99's fmax and fmin (a NaN operand gives the other): checked
+    against numpy on the same values, compiled from the runtime's own text."""
+    import ctypes
+
+    from analyser.numerics.ccompile import GENERATED, compile_c
+    from analyser.numerics.interval_c import RUNTIME
+
+    lib = compile_c(RUNTIME + """
+void steps(const double* a, const double* b, double* out, long long n) {
+  for (long long i = 0; i < n; ++i) {
+    out[4 * i] = DN(a[i]); out[4 * i + 1] = UP(a[i]);
+    out[4 * i + 2] = FMAX(a[i], b[i]); out[4 * i + 3] = FMIN(a[i], b[i]);
+  }
+}""", "test_runtime", optimise=GENERATED)
+    tiny, big = 5e-324, np.finfo(float).max
+    special = [0.0, -0.0, tiny, -tiny, 2.2250738585072014e-308, -2.2250738585072014e-308, 1.0, -1.0, 0.5, -2.0,
+               big, -big, np.inf, -np.inf, np.nan, 3.0, -7.25, 1e300, -1e-300]
+    rng = np.random.default_rng(0)
+    a = np.concatenate([special, rng.standard_normal(2000) * 10.0 ** rng.integers(-300, 300, 2000)])
+    b = np.concatenate([np.roll(a, 1)[:len(special)], rng.permutation(a[len(special):])])
+    b[::7] = np.nan
+    out = np.empty((len(a), 4))
+    lib.steps.argtypes = [ctypes.c_void_p] * 3 + [ctypes.c_longlong]
+    lib.steps(a.ctypes.data, b.ctypes.data, out.ctypes.data, len(a))
+    with np.errstate(over="ignore"):   # (the largest finite steps up to inf)
+        down, up = np.nextafter(a, -np.inf), np.nextafter(a, np.inf)
+    same = lambda x, y: np.array_equal(x, y, equal_nan=True) and np.array_equal(np.signbit(x[x == 0]), np.signbit(y[y == 0]))
+    assert same(out[:, 0], down) and same(out[:, 1], up), (a[out[:, 0] != down], a[out[:, 1] != up])
+    assert np.isnan(out[np.isnan(a), :2]).all() and np.isfinite(a).sum() > 2000
+    assert np.array_equal(out[:, 2], np.fmax(a, b), equal_nan=True)
+    assert np.array_equal(out[:, 3], np.fmin(a, b), equal_nan=True)

@@ -247,8 +247,8 @@ def _function(name: str, exprs, unknowns, parameters) -> str:
 # Rounding a zero outward to the smallest subnormal is sound but makes every later operation on
 # it take the processor's slow path (measured: 10 against 2 microseconds a box); the smallest
 # normal number is as sound.
-_RUNTIME = (RUNTIME.replace("if (a == 0.0) return -4.9406564584124654e-324;", "if (a == 0.0) return -2.2250738585072014e-308;")
-            .replace("if (a == 0.0) return 4.9406564584124654e-324;", "if (a == 0.0) return 2.2250738585072014e-308;"))
+_RUNTIME = (RUNTIME.replace("a == 0.0 ? -4.9406564584124654e-324 :", "a == 0.0 ? -2.2250738585072014e-308 :")
+            .replace("a == 0.0 ? 4.9406564584124654e-324 :", "a == 0.0 ? 2.2250738585072014e-308 :"))
 assert _RUNTIME.count("2.2250738585072014e-308") == 2
 
 

@@ -24,22 +24,28 @@ typedef struct { double l, h; } I;
 static inline I iv(double l, double h) { I r; r.l = l; r.h = h; return r; }
 #include <stdint.h>
 #include <string.h>
-/* nextafter(a, -inf) and nextafter(a, +inf), inlined: one step of the bit pattern */
+/* nextafter(a, -inf) and nextafter(a, +inf), inlined: one step of the bit pattern, down (up)
+   whatever the sign (i >> 63 is -1 for a negative a, 0 else: no branch on the sign); zeros,
+   infinities and NaNs apart, in a branch rarely taken */
 static inline double DN(double a) {
-  if (a != a || a == -INFINITY) return a;
-  if (a == 0.0) return -4.9406564584124654e-324;
-  int64_t i; memcpy(&i, &a, 8); i += (a > 0) ? -1 : 1; memcpy(&a, &i, 8); return a;
+  if (__builtin_expect(!(fabs(a) < INFINITY) || a == 0.0, 0))
+    return a == 0.0 ? -4.9406564584124654e-324 : a == INFINITY ? 1.7976931348623157e308 : a;
+  int64_t i; memcpy(&i, &a, 8); i += -1 - 2 * (i >> 63); memcpy(&a, &i, 8); return a;
 }
 static inline double UP(double a) {
-  if (a != a || a == INFINITY) return a;
-  if (a == 0.0) return 4.9406564584124654e-324;
-  int64_t i; memcpy(&i, &a, 8); i += (a > 0) ? 1 : -1; memcpy(&a, &i, 8); return a;
+  if (__builtin_expect(!(fabs(a) < INFINITY) || a == 0.0, 0))
+    return a == 0.0 ? 4.9406564584124654e-324 : a == -INFINITY ? -1.7976931348623157e308 : a;
+  int64_t i; memcpy(&i, &a, 8); i += 1 + 2 * (i >> 63); memcpy(&a, &i, 8); return a;
 }
+/* fmax and fmin as C99 has them (a NaN operand gives the other), inlined: at -O1 and -O2 gcc
+   calls libm's through the PLT, a quarter of an enclosure's time (measured) */
+static inline double FMAX(double a, double b) { return a != a ? b : b != b ? a : a > b ? a : b; }
+static inline double FMIN(double a, double b) { return a != a ? b : b != b ? a : a < b ? a : b; }
 static inline double DNk(double a, int k) { while (k-- > 0) a = DN(a); return a; }
 static inline double UPk(double a, int k) { while (k-- > 0) a = UP(a); return a; }
 /* signs first, as the numpy evaluator: operands whose signs fix the result's keep it */
 static inline I signed_iv(double l, double h, int nonneg, int nonpos) {
-  return iv(nonneg ? fmax(l, 0.0) : l, nonpos ? fmin(h, 0.0) : h);
+  return iv(nonneg ? FMAX(l, 0.0) : l, nonpos ? FMIN(h, 0.0) : h);
 }
 static inline I I_add(I a, I b) {
   return signed_iv(DN(a.l + b.l), UP(a.h + b.h), a.l >= 0 && b.l >= 0, a.h <= 0 && b.h <= 0);
@@ -69,34 +75,34 @@ static inline I I_pow(I a, int k) {
   if (k < 0) return I_pow(I_recip(a), -k);
   double lo = ipow(a.l, k), hi = ipow(a.h, k);
   if (k % 2) return signed_iv(DNk(lo, k), UPk(hi, k), a.l >= 0, a.h <= 0);
-  double low = (a.l <= 0 && a.h >= 0) ? 0.0 : fmin(lo, hi);
-  return iv(fmax(DNk(low, k), 0.0), UPk(fmax(lo, hi), k));
+  double low = (a.l <= 0 && a.h >= 0) ? 0.0 : FMIN(lo, hi);
+  return iv(FMAX(DNk(low, k), 0.0), UPk(FMAX(lo, hi), k));
 }
-static inline I I_sqrt(I a) { return iv(fmax(DN(sqrt(fmax(a.l, 0.0))), 0.0), UP(sqrt(fmax(a.h, 0.0)))); }
+static inline I I_sqrt(I a) { return iv(FMAX(DN(sqrt(FMAX(a.l, 0.0))), 0.0), UP(sqrt(FMAX(a.h, 0.0)))); }
 static inline int contains(I a, double p, double period) {
   double k = ceil((a.l - p) / period - 1e-12);
   return p + k * period <= a.h + 1e-12 * (1 + fabs(a.h));
 }
 static inline I I_sin(I a) {
   if (!(a.h - a.l < 2 * M_PI)) return iv(-1.0, 1.0);
-  double s1 = sin(a.l), s2 = sin(a.h), lo = fmin(s1, s2), hi = fmax(s1, s2);
+  double s1 = sin(a.l), s2 = sin(a.h), lo = FMIN(s1, s2), hi = FMAX(s1, s2);
   if (contains(a, M_PI / 2, 2 * M_PI)) hi = 1.0;
   if (contains(a, -M_PI / 2, 2 * M_PI)) lo = -1.0;
-  return iv(fmax(DNk(lo, 4), -1.0), fmin(UPk(hi, 4), 1.0));
+  return iv(FMAX(DNk(lo, 4), -1.0), FMIN(UPk(hi, 4), 1.0));
 }
 static inline I I_cos(I a) {
   if (!(a.h - a.l < 2 * M_PI)) return iv(-1.0, 1.0);
-  double s1 = cos(a.l), s2 = cos(a.h), lo = fmin(s1, s2), hi = fmax(s1, s2);
+  double s1 = cos(a.l), s2 = cos(a.h), lo = FMIN(s1, s2), hi = FMAX(s1, s2);
   if (contains(a, 0.0, 2 * M_PI)) hi = 1.0;
   if (contains(a, M_PI, 2 * M_PI)) lo = -1.0;
-  return iv(fmax(DNk(lo, 4), -1.0), fmin(UPk(hi, 4), 1.0));
+  return iv(FMAX(DNk(lo, 4), -1.0), FMIN(UPk(hi, 4), 1.0));
 }
 static inline I I_exp(I a) { double l = DNk(exp(a.l), 4); return iv(l < 0 ? 0.0 : l, UPk(exp(a.h), 4)); }
-static inline I I_log(I a) { return iv(DNk(log(fmax(a.l, 0.0)), 4), UPk(log(fmax(a.h, 0.0)), 4)); }
+static inline I I_log(I a) { return iv(DNk(log(FMAX(a.l, 0.0)), 4), UPk(log(FMAX(a.h, 0.0)), 4)); }
 static inline I I_atan(I a) { return iv(DNk(atan(a.l), 4), UPk(atan(a.h), 4)); }
 /* min, max and a clamp that keep a NaN, as numpy's minimum, maximum and clip do */
-static inline double NMIN(double a, double b) { return (a != a || b != b) ? NAN : fmin(a, b); }
-static inline double NMAX(double a, double b) { return (a != a || b != b) ? NAN : fmax(a, b); }
+static inline double NMIN(double a, double b) { return (a != a || b != b) ? NAN : FMIN(a, b); }
+static inline double NMAX(double a, double b) { return (a != a || b != b) ? NAN : FMAX(a, b); }
 static inline double CLAMP1(double a) { return a < -1.0 ? -1.0 : a > 1.0 ? 1.0 : a; }
 static inline I I_tan(I a) {
   if (!(a.h - a.l < M_PI) || contains(a, M_PI / 2, M_PI)) return iv(-INFINITY, INFINITY);
@@ -148,7 +154,7 @@ static inline PW PW_start(void) { PW p; p.v = iv(INFINITY, -INFINITY); p.open = 
 static inline PW PW_add(PW p, I v, int c) {
   if (p.open && c != 0) {
     if (v.l != v.l || v.h != v.h) v = iv(-INFINITY, INFINITY);
-    p.v = iv(fmin(p.v.l, v.l), fmax(p.v.h, v.h));
+    p.v = iv(FMIN(p.v.l, v.l), FMAX(p.v.h, v.h));
   }
   if (c == 2) p.open = 0;
   return p;
@@ -285,8 +291,8 @@ def source(f) -> str:
                 acc = ops.add(acc, ops.mul(grads[row * k + i], f"d{i}"))
                 at = f"(r * {mc} + {row}) * {k} + {i}"
                 derivatives.append(f"      glo[{at}] = {grads[row * k + i]}.l; ghi[{at}] = {grads[row * k + i]}.h;")
-            tail.append(f"    olo[r * {m} + {j}] = fmax({outs[j]}.l, {acc}.l);"
-                        f" ohi[r * {m} + {j}] = fmin({outs[j]}.h, {acc}.h);")
+            tail.append(f"    olo[r * {m} + {j}] = FMAX({outs[j]}.l, {acc}.l);"
+                        f" ohi[r * {m} + {j}] = FMIN({outs[j]}.h, {acc}.h);")
         tail += ["    if (clo) {", *derivatives, "    }"]
     else:
         tail = [f"    olo[r * {m} + {j}] = {outs[j]}.l; ohi[r * {m} + {j}] = {outs[j]}.h;" for j in range(m)]
