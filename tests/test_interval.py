@@ -244,7 +244,7 @@ def test_a_compiled_function_is_keyed_by_its_own_expressions(tmp_path, monkeypat
     themselves are hashed into the key, so that two functions given the same key but different
     expressions each run their own (a cache keyed by the key alone would load the first for both),
     the same expressions built again load the same library, and a Dummy input (a rooted
-    Jacobian's) hashes the same in every process."""
+    Jacobian's) hashes by its place, the same in every process."""
     monkeypatch.setenv("ANALYSER_CACHE", str(tmp_path))
     lo, hi = np.array([[1.0, 2.0]]), np.array([[1.5, 3.0]])
     f = IntervalFunction([x * y], [x, y], key="same-role")
@@ -258,7 +258,12 @@ def test_a_compiled_function_is_keyed_by_its_own_expressions(tmp_path, monkeypat
     assert sorted((tmp_path / "lib").iterdir()) == libraries      # loaded, not compiled again
     r1, r2 = sp.Dummy("root0", nonnegative=True), sp.Dummy("root0", nonnegative=True)
     assert IntervalFunction([x * r1], [x, r1]).content_key() == IntervalFunction([x * r2], [x, r2]).content_key()
-    assert IntervalFunction([x * y], [y, x]).content_key() != f.content_key()   # the inputs' order too
+    # two inputs of one name told apart by their places, not by their process-dependent indices
+    assert IntervalFunction([x * r1], [x, r1, r2]).content_key() != IntervalFunction([x * r2], [x, r1, r2]).content_key()
+    minus = IntervalFunction([x - y], [x, y], compiled=False)
+    assert IntervalFunction([x - y], [y, x], compiled=False).content_key() != minus.content_key()   # the inputs' order
+    a, b = sp.symbols("a b", real=True)
+    assert IntervalFunction([a - b], [a, b], compiled=False).content_key() == minus.content_key()   # not their names
 
 
 def test_working_modes_share_the_functions_that_coincide():

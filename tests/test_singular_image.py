@@ -226,8 +226,8 @@ def test_images_of_the_edges_of_gs_domain_lie_in_the_band(name, mode, depth, fin
 def test_without_the_centred_form_the_band_still_covers_g_of_s():
     """With ``mean_value=False`` (the natural interval form alone: no pieces cut in (X, q), no image
     cut) the pieces of S near the five-bar's edges are taken by their boxes after a few splits:
-    points of S in its leaves, within the joint limits, still map into cells the band marks, and
-    so do the edges' pieces cut beside them."""
+    points of S in its leaves, within the joint limits, still map into cells the band marks (the
+    edges' pieces cut beside them, as the analysis cuts them)."""
     kin = compile_robot(load_robot("fivebar").in_mode(1))
     fine = 8
     ws = build_workspace(kin, 5, 2, False, singular_depth=7)

@@ -10,7 +10,8 @@
     analyser report DIR                               the HTML page of an analysis or a sweep folder
 
 Errors in the input (a malformed robot file, a wrong number of joints, NaN) print one
-line on stderr and exit with code 2; an analysis that contradicts itself exits with code 3.
+line on stderr and exit with code 2; an analysis that contradicts itself exits with code 3; an
+allocation the machine refuses (MemoryError) with code 4.
 The commands themselves are in `analyser.io.commands`.
 """
 

@@ -47,7 +47,7 @@ def equation_functions(robot) -> list[ca.Function]:
                     ["q", "X"], ["X_next", "F"]),
         ca.Function("newton_q", [q, X], [ca.densify(q - ca.solve(B, F))], ["q", "X"], ["q_next"]),
         corrector(q, X, F, A),
-        *scales(robot, q, X, env),
+        *scale_functions(robot, q, X, env),
     ]
     functions.append(polish_function(functions, q, X))
     return functions
@@ -98,6 +98,7 @@ def corrector(q, X, F, A, substeps: int = 1, newton: int = 3) -> ca.Function:
                                                  ca.densify(det1)],
                        ["q0", "q1", "X"], ["X_next", "bad", "det_A_start", "det_A_end"])
 
+
 def polish_function(functions, q, X) -> ca.Function:
     """Two Newton steps on F(q, .) = 0 from X, and at the point reached: F, the equations'
     magnitudes, the pose axes' length scales and A (row-major): one pass for solve_dkm."""
@@ -106,7 +107,8 @@ def polish_function(functions, q, X) -> ca.Function:
     return ca.Function("polish", [q, X], [X2, f["F"](q, X2), f["F_magnitude"](q, X2), f["X_scale"](q, X2),
                                           f["A"](q, X2)], ["q", "X"], ["X_polished", "F", "F_mag", "L", "A"])
 
-def scales(robot, q, X, env) -> list[ca.Function]:
+
+def scale_functions(robot, q, X, env) -> list[ca.Function]:
     """The magnitude of each equation and the length scale of each pose axis
     (`analyser.numerics.tolerances`), as casadi Functions of (q, X)."""
     absolute = {s: ca.fabs(v) for s, v in env.items()}

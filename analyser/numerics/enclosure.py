@@ -22,7 +22,6 @@ Examples
 from __future__ import annotations
 
 import hashlib
-import re
 from functools import cached_property
 
 import numpy as np
@@ -63,11 +62,14 @@ class IntervalFunction:
         self.backend = "numpy" if self._c is None else "c"
 
     def content_key(self) -> str:
-        """A hash of what the compiled code computes: the expressions, the inputs in their order and
-        which outputs have the centred form (a Dummy's process-dependent index left out: its name
-        and assumptions stay)."""
-        text = re.sub(r", dummy_index=\d+", "", sp.srepr((self.exprs, self.symbols)))
-        return hashlib.sha256(f"{text} {self.centred}".encode()).hexdigest()[:20]
+        """A hash of what the compiled code computes: the expressions with each input replaced by a
+        placeholder named after its position (with its assumptions: a Dummy input's
+        process-dependent index does not enter, and two inputs of one name stay apart), and which
+        outputs have the centred form. (Every free symbol is an input: a function with another
+        is refused when its code is written.)"""
+        inputs = {s: sp.Symbol(f"_input{k}", **s.assumptions0) for k, s in enumerate(self.symbols)}
+        exprs = tuple(e.xreplace(inputs) for e in self.exprs)
+        return hashlib.sha256(f"{sp.srepr(exprs)} {self.centred}".encode()).hexdigest()[:20]
 
     @property
     def n_out(self) -> int:

@@ -25,17 +25,17 @@ static inline I iv(double l, double h) { I r; r.l = l; r.h = h; return r; }
 #include <stdint.h>
 #include <string.h>
 /* nextafter(a, -inf) and nextafter(a, +inf), inlined: one step of the bit pattern, down (up)
-   whatever the sign (i >> 63 is -1 for a negative a, 0 else: no branch on the sign); zeros,
+   whatever the sign (the sign bit, 1 for a negative a, 0 else: no branch on the sign); zeros,
    infinities and NaNs apart, in a branch rarely taken */
 static inline double DN(double a) {
   if (__builtin_expect(!(fabs(a) < INFINITY) || a == 0.0, 0))
     return a == 0.0 ? -4.9406564584124654e-324 : a == INFINITY ? 1.7976931348623157e308 : a;
-  int64_t i; memcpy(&i, &a, 8); i += -1 - 2 * (i >> 63); memcpy(&a, &i, 8); return a;
+  int64_t i; memcpy(&i, &a, 8); i += 2 * (int64_t)((uint64_t)i >> 63) - 1; memcpy(&a, &i, 8); return a;
 }
 static inline double UP(double a) {
   if (__builtin_expect(!(fabs(a) < INFINITY) || a == 0.0, 0))
     return a == 0.0 ? 4.9406564584124654e-324 : a == -INFINITY ? -1.7976931348623157e308 : a;
-  int64_t i; memcpy(&i, &a, 8); i += 1 + 2 * (i >> 63); memcpy(&a, &i, 8); return a;
+  int64_t i; memcpy(&i, &a, 8); i += 1 - 2 * (int64_t)((uint64_t)i >> 63); memcpy(&a, &i, 8); return a;
 }
 /* fmax and fmin as C99 has them (a NaN operand gives the other), inlined: at -O1 and -O2 gcc
    calls libm's through the PLT, a quarter of an enclosure's time (measured) */
