@@ -28,3 +28,17 @@ def poses_on_s(kin, box_lo: np.ndarray, box_hi: np.ndarray, rng, samples: int = 
         ok = np.isfinite(dm)
         a, b = np.where((dm > 0)[:, None], mid, a)[ok], np.where((dm < 0)[:, None], mid, b)[ok]
     return (a + b) / 2
+
+
+def images_of_s(kin, box_lo: np.ndarray, box_hi: np.ndarray, rng, joint_lo: np.ndarray, joint_hi: np.ndarray):
+    """g at poses of S in the box (`poses_on_s`), wrapped into the joint window, within the limits."""
+    q = kin.g(poses_on_s(kin, box_lo, box_hi, rng))
+    q = kin.wrap_joints(q[np.isfinite(q).all(axis=1)])
+    return q[np.all((q >= joint_lo) & (q <= joint_hi), axis=1)]
+
+
+def in_band(q: np.ndarray, joint_lo: np.ndarray, cell: np.ndarray, fine: int, band: np.ndarray) -> np.ndarray:
+    """(M,) bool: the fine cell of each joint vector is one of the band's (sorted Morton indices)."""
+    from analyser.sets.tree import morton
+    cells = np.minimum(np.floor((q - joint_lo) / cell).astype(np.int64), 2 ** fine - 1)
+    return np.isin(morton(cells, fine), band)

@@ -15,9 +15,8 @@ from analyser.numerics.pose_boxes import RootedJacobian
 from analyser.sets.image_cut import halves
 from analyser.sets.lifted_pieces import contract_joints, left_null, lifted_pieces
 from analyser.sets.singular_image import SingularPieces, mark_singular_image, wrap_copies, zonotope_tests
-from analyser.sets.tree import morton
 from analyser.sets.workspace import build_workspace
-from singular_points import poses_on_s
+from singular_points import images_of_s, in_band
 
 FINE = 8   # the plates' target: 0.15 of a cell of this grid
 
@@ -56,11 +55,8 @@ def test_points_of_s_near_the_edges_map_into_their_plates(name, mode, depth):
     rng = np.random.default_rng(4)
     checked = 0
     for k in rng.permutation(len(lo))[:800]:
-        q = kin.g(poses_on_s(kin, lo[k], hi[k], rng))
-        q = kin.wrap_joints(q[np.isfinite(q).all(axis=1)])
-        q = q[np.all((q >= jlo) & (q <= jhi), axis=1)]
-        cells = np.minimum(np.floor((q - jlo) / cell).astype(np.int64), 2 ** FINE - 1)
-        assert np.isin(morton(cells, FINE), band).all(), f"a point of S in box {k} maps outside the band"
+        q = images_of_s(kin, lo[k], hi[k], rng, jlo, jhi)
+        assert in_band(q, jlo, cell, FINE, band).all(), f"a point of S in box {k} maps outside the band"
         mine = np.flatnonzero(pieces.source == k)   # and inside a plate cut from its own box (plates a
         inside = np.abs(np.einsum("pan,mn->mpa", axes[mine], q) - np.einsum("pan,pn->pa", axes[mine], z[mine])) \
             <= radii[mine] * (1 + 1e-9) + 1e-9                  # tenth as thick fail)

@@ -8,7 +8,7 @@ import pytest
 from analyser.model.loader import load_robot
 from analyser.numerics.kinematics import compile_robot
 from analyser.sets.workspace import build_workspace
-from singular_points import poses_on_s
+from singular_points import images_of_s, in_band, poses_on_s
 from analyser.sets.raster_c import mark_numpy, separating_axes, start_cells
 from analyser.sets.tree import morton
 from analyser.sets.singular_image import (affine_enclosure, mark_singular_image, singular_pieces, thin_across,
@@ -242,10 +242,7 @@ def test_without_the_centred_form_the_band_still_covers_g_of_s():
     rng = np.random.default_rng(8)
     checked = 0
     for k in rng.permutation(len(lo))[:500]:
-        q = kin.g(poses_on_s(kin, lo[k], hi[k], rng))
-        q = kin.wrap_joints(q[np.isfinite(q).all(axis=1)])
-        q = q[np.all((q >= jlo) & (q <= jhi), axis=1)]
-        cells = np.minimum(np.floor((q - jlo) / cell).astype(np.int64), 2 ** fine - 1)
-        assert np.isin(morton(cells, fine), band).all(), f"a point of S in leaf {k} maps outside the band"
+        q = images_of_s(kin, lo[k], hi[k], rng, jlo, jhi)
+        assert in_band(q, jlo, cell, fine, band).all(), f"a point of S in leaf {k} maps outside the band"
         checked += len(q)
     assert checked > 1000, checked
