@@ -125,3 +125,19 @@ def test_compiled_loops_share_the_cores_while_several_threads_run_them():
                 raise RuntimeError
         assert ccompile.threads() == full
     assert ccompile.threads() == full and ccompile._SHARING[0] == 0
+
+
+def test_the_generators_version_holds_sympys_and_casadis(monkeypatch):
+    """sympy (its cse) and casadi (its code generator) write the compiled code too: another version of
+    either is another cache key."""
+    import importlib.metadata
+
+    from analyser.numerics import ccompile, enclosure
+
+    before = ccompile.code_version(enclosure)
+    real = importlib.metadata.version
+    for package in ("sympy", "casadi"):
+        monkeypatch.setattr(importlib.metadata, "version", lambda name, p=package: "0.0" if name == p else real(name))
+        assert ccompile.code_version(enclosure) != before, package
+    monkeypatch.setattr(importlib.metadata, "version", real)
+    assert ccompile.code_version(enclosure) == before

@@ -64,8 +64,12 @@ def sharing_cores():
 
 
 def code_version(*modules) -> str:
-    """A hash of the source files of ``modules``: a cache key part that changes with the generator's code."""
-    h = hashlib.sha256(CODEGEN_VERSION.encode())
+    """A hash of the source files of ``modules`` and of the versions of sympy and casadi, which
+    write the code too (cse, casadi's code generator): a cache key part that changes with the
+    generator's code."""
+    from importlib.metadata import version
+
+    h = hashlib.sha256(f"{CODEGEN_VERSION} sympy {version('sympy')} casadi {version('casadi')}".encode())
     for m in modules:
         h.update(Path(m.__file__).read_bytes())
     return h.hexdigest()[:12]
