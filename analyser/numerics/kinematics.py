@@ -20,8 +20,8 @@ import numpy as np
 from ..model.errors import InputError
 from ..model.robot import Robot
 from ..model.symbolic import SymbolicModel
-from . import casadi_functions, ccompile, codegen, enclosure, expression_facts, homotopy, interval, interval_c, lifting, monodromy, \
-    pose_boxes, regularity, tolerances, tracker, tracker_c, tracker_vm, translate
+from . import casadi_functions, ccompile, codegen, enclosure, expression_facts, homotopy, interval, interval_c, \
+    lifting, monodromy, pose_boxes, regularity, tolerances, tracker, tracker_c, tracker_vm, translate
 from .codegen import BatchFunction, build_library
 from .conditioning import condition_numbers
 from .enclosure import IntervalFunction

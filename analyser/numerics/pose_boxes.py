@@ -53,7 +53,7 @@ def domain_edges(kin) -> tuple["DomainEdge", ...]:
             continue   # not (only) a plain square root of c (an acos's argument's 1 - u^2, where g
             #            keeps acos(+-1), not Lipschitz): such an edge is cut by boxes alone
         others = [o for o in kin.conditions if o != c]
-        out.append(DomainEdge(kin, c, tuple(on_edge), others, len(out)))
+        out.append(DomainEdge(kin, c, tuple(on_edge), others))
     return tuple(out)
 
 
@@ -112,7 +112,8 @@ def lifted_f(kin) -> IntervalFunction | None:
     robot = kin.robot
     if kin.lifted_a is None:
         return None
-    F = IntervalFunction(list(robot.equations), (*robot.pose, *robot.joints), mean_value=True, key=f"{kin.version}-lifted-F")
+    F = IntervalFunction(list(robot.equations), (*robot.pose, *robot.joints), mean_value=True,
+                         key=f"{kin.version}-lifted-F")
     return F if all(F.centred) else None
 
 
@@ -184,7 +185,7 @@ class DomainEdge:
     along the edge, where g itself is not Lipschitz, so that the image of the edge, part of the
     boundary of Q inside the joint box, is enclosed as thinly as g(S) is."""
 
-    def __init__(self, kin, condition: sp.Expr, g: tuple[sp.Expr, ...], others, index: int):
+    def __init__(self, kin, condition: sp.Expr, g: tuple[sp.Expr, ...], others):
         self.condition, self.g, self.others = condition, g, tuple(others)
         self.pose, self.key = kin.robot.pose, f"{kin.version}-edge"
         self._built: dict[str, object] = {}
