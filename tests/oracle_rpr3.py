@@ -50,16 +50,9 @@ def _xy(q, phi, th, g):
     return xn, yn, D, r1s
 
 
-def solve(q, mirrored=False, g=GEOMETRY, circle_tol=1e-6, ambiguous_tol=1e-3):
-    """All real solutions of an (N, 3) array of joint vectors.
-
-    Returns
-    -------
-    solutions : list of N arrays (k_i, 3) of poses (x, y, phi), phi in [-pi, pi), sorted by phi.
-    ambiguous : (N,) bool, a root lies near but not on the unit circle (a near-singular q).
-    """
-    q = np.asarray(q, dtype=float)
-    th = _theta(g, mirrored)
+def _roots(q, th, g, circle_tol, ambiguous_tol):
+    """The roots w (N, 6) of the sextic, which of them lie on the unit circle, and whether a
+    root lies near but not on it."""
     N = len(q)
     phis = np.arange(16) * (2 * np.pi / 16)
     xn, yn, D, r1s = _xy(q[:, None, :], phis[None, :], th, g)
@@ -73,8 +66,35 @@ def solve(q, mirrored=False, g=GEOMETRY, circle_tol=1e-6, ambiguous_tol=1e-3):
     comp[:, np.arange(1, 6), np.arange(5)] = 1.0
     w = np.linalg.eigvals(comp)                                  # (N, 6)
     off = np.abs(np.abs(w) - 1)
-    on = off < circle_tol
-    ambiguous = ((off >= circle_tol) & (off < ambiguous_tol)).any(axis=1)
+    return w, off < circle_tol, ((off >= circle_tol) & (off < ambiguous_tol)).any(axis=1)
+
+
+def count_solutions(q, mirrored=False, g=GEOMETRY, chunk=100_000):
+    """The number of real solutions (N,) of an (N, 3) array of joint vectors and whether each is
+    ambiguous (`solve`), in chunks, for large grids."""
+    q = np.asarray(q, dtype=float)
+    counts, ambiguous = np.empty(len(q), dtype=np.int64), np.empty(len(q), dtype=bool)
+    for s in range(0, len(q), chunk):
+        solutions, ambiguous[s:s + chunk] = solve(q[s:s + chunk], mirrored, g)
+        counts[s:s + chunk] = [len(x) for x in solutions]
+    return counts, ambiguous
+
+
+def solve(q, mirrored=False, g=GEOMETRY, circle_tol=1e-6, ambiguous_tol=1e-3):
+    """All real solutions of an (N, 3) array of joint vectors.
+
+    Returns
+    -------
+    solutions : list of N arrays (k_i, 3) of poses (x, y, phi), phi in [-pi, pi), sorted by phi.
+    ambiguous : (N,) bool, a root lies near but not on the unit circle (a near-singular q), or a
+        root on it does not polish into a pose of the legs' lengths (a near-double root that is
+        in fact a complex pair, or one where the linear system in x and y is singular), or two
+        polish into one pose: such a root is dropped.
+    """
+    q = np.asarray(q, dtype=float)
+    th = _theta(g, mirrored)
+    N = len(q)
+    w, on, ambiguous = _roots(q, th, g, circle_tol, ambiguous_tol)
     owner, col = np.nonzero(on)
     phi = np.angle(w[owner, col])
     xn, yn, D, _ = _xy(q[owner], phi, th, g)
@@ -83,7 +103,16 @@ def solve(q, mirrored=False, g=GEOMETRY, circle_tol=1e-6, ambiguous_tol=1e-3):
     for _ in range(5):
         f, J = legs(X, mirrored, g)
         X = X - np.linalg.solve(J, (f - target)[..., None])[..., 0]
+    f, _ = legs(X, mirrored, g)
+    real = np.all(np.abs(f - target) <= 1e-8 * target, axis=1)
+    ambiguous = ambiguous.copy()
+    ambiguous[owner[~real]] = True
+    X, owner = X[real], owner[real]
     X[:, 2] = (X[:, 2] + np.pi) % (2 * np.pi) - np.pi
     order = np.lexsort((X[:, 2], owner))
-    out = np.split(X[order], np.cumsum(np.bincount(owner, minlength=N))[:-1])
+    X, owner = X[order], owner[order]
+    twice = np.flatnonzero((owner[1:] == owner[:-1]) & np.all(np.abs(X[1:] - X[:-1]) < 1e-7, axis=1)) + 1
+    ambiguous[owner[twice]] = True               # two roots polished into one pose
+    X, owner = np.delete(X, twice, axis=0), np.delete(owner, twice)
+    out = np.split(X, np.cumsum(np.bincount(owner, minlength=N))[:-1])
     return out, ambiguous

@@ -224,6 +224,28 @@ def test_rpr3_sampled_checks(rpr3_default):
     assert c["q_side_labelled"] > 20_000
 
 
+def test_rpr3_domains_hold_the_oracles_counts_on_a_grid(rpr3_default):
+    """Every node of a 64^3 grid of the joint box (262,144 joint vectors) that lies in a
+    joint-space domain has that domain's count by the elimination oracle (tests/oracle_rpr3.py,
+    not analyser's DKM); the few the oracle itself cannot decide (a root near the unit circle)
+    apart. A band with a gap, where a domain leaks across g(S), or a count measured wrong would
+    fail here: on the 128^3 grid (2 million joint vectors) no node disagrees either."""
+    import oracle_rpr3
+    a = rpr3_default
+    lo, hi = np.array(a.robot.joint_limits, dtype=float).T
+    axis = (np.arange(64) + 0.5) / 64
+    q = lo + np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), axis=-1).reshape(-1, 3) * (hi - lo)
+    counts, ambiguous = oracle_rpr3.count_solutions(q)
+    where = a.joint_space.locate(q)
+    count_of = {j.id: j.solutions for j in a.domains.joint_domains}
+    in_domain = np.isin(where, list(count_of))
+    expected = np.array([count_of.get(int(d), -1) for d in where])
+    assert in_domain.mean() > 0.98 and ambiguous.mean() < 1e-3
+    assert set(where[in_domain]) == set(count_of)                 # every domain holds grid nodes
+    wrong = in_domain & ~ambiguous & (counts != expected)
+    assert wrong.sum() == 0, q[wrong][:5]
+
+
 def test_rpr3_w_side_agrees_with_q_side(rpr3_default):
     """Every region of the sheets has W fragments, no fragment holds two regions, no loop
     permutes the sheets, and the region adjacency is the same on both sides."""
