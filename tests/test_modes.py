@@ -104,6 +104,44 @@ def test_domain_counts_in_one_mode_count_only_that_modes_solutions(analyses):
         assert a.checks["count_mismatch"] == 0
 
 
+def closed_form_counts(q: np.ndarray, mode) -> np.ndarray:
+    """(N,) the number of DKM solutions of joint vectors q (N, 2) in ``mode``: the points where
+    the circles about (rho1, 0) and (0, rho2) meet, each in the mode of its sides of the sliders
+    as `closed_form_ikm` gives them (rho1 = x + s1 sqrt(.): rho1 - x has the sign of s1)."""
+    c1 = np.stack([q[:, 0], np.zeros(len(q))], axis=1)
+    c2 = np.stack([np.zeros(len(q)), q[:, 1]], axis=1)
+    d = np.linalg.norm(c2 - c1, axis=1)
+    a = (L1**2 - L2**2 + d**2) / (2 * d)
+    with np.errstate(invalid="ignore"):
+        h = np.sqrt(L1**2 - a**2)                       # NaN where the circles do not meet
+    u = (c2 - c1) / d[:, None]
+    s1, s2 = (-1, 1)[mode[0]], (-1, 1)[mode[1]]
+    count = np.zeros(len(q), dtype=np.int64)
+    for side in (-1, 1):
+        P = c1 + a[:, None] * u + side * h[:, None] * np.stack([-u[:, 1], u[:, 0]], axis=1)
+        count += (np.sign(q[:, 0] - P[:, 0]) == s1) & (np.sign(q[:, 1] - P[:, 1]) == s2)
+    return count
+
+
+def test_each_modes_domains_hold_the_closed_form_counts_on_a_grid(analyses):
+    """Every node of a 256^2 grid of the joint box that lies in a joint-space domain of a mode
+    has that domain's count of solutions in that mode by the closed form (`closed_form_counts`),
+    and every domain holds nodes: a domain whose count was measured wrong, or a band with a gap
+    through which a domain leaks across g(S) or an edge of the legs' reach, fails here."""
+    axis = LO + (np.arange(256) + 0.5) / 256 * (HI - LO)
+    q = np.stack(np.meshgrid(axis, axis, indexing="ij"), axis=-1).reshape(-1, 2)
+    for a in analyses:
+        expected = closed_form_counts(q, a.robot.modes[a.robot.mode])
+        assert set(np.unique(expected)) >= {0, 1}
+        where = a.joint_space.locate(q)
+        count_of = {j.id: j.solutions for j in a.domains.joint_domains}
+        in_domain = np.isin(where, list(count_of))
+        assert in_domain.mean() > 0.9 and set(where[in_domain]) == set(count_of)
+        found = np.array([count_of.get(int(d), -1) for d in where])
+        wrong = in_domain & (found != expected)
+        assert not wrong.any(), (a.robot.mode, q[wrong][:5], found[wrong][:5], expected[wrong][:5])
+
+
 def test_analyse_runs_every_mode_side_by_side(tmp_path, capsys):
     out = tmp_path / "out"
     code = main(["analyse", "prr2", "--preset", "fast", "--out", str(out), "--no-figures"])
