@@ -175,7 +175,8 @@ def _build(kin, o: Options) -> None:
     if kin.conditions and (o.mean_value or kin.edges):
         jobs += [lambda: kin.g_real]     # (where each edge may lie, and the cut in (X, q))
     for edge in kin.edges:
-        jobs += [lambda e=edge: e.enclosure, lambda e=edge: e.jacobian]
+        jobs += [lambda e=edge: e.enclosure, lambda e=edge: e.jacobian, lambda e=edge: e.condition_gradient,
+                 lambda e=edge: e.condition_value]
     with ThreadPoolExecutor(2) as pool:
         for job in [pool.submit(j) for j in jobs]:
             job.result()

@@ -11,6 +11,7 @@ from analyser.sets.workspace import build_workspace
 from singular_points import images_of_s, in_band, poses_on_s
 from analyser.sets.raster_c import mark_numpy, separating_axes, start_cells
 from analyser.sets.tree import morton
+from analyser.sets import singular_image
 from analyser.sets.singular_image import (affine_enclosure, mark_singular_image, singular_pieces, thin_across,
                                          zonotope_tests)
 
@@ -221,6 +222,93 @@ def test_images_of_the_edges_of_gs_domain_lie_in_the_band(name, mode, depth, fin
         assert np.isin(morton(cells, fine), band).all(), f"edge {k}: a point's image is not in the band"
         checked += int(ok.sum())
     assert checked > 1000, checked
+
+
+def test_an_edges_plate_holds_its_curved_stretch():
+    """g = identity (M = I, no remainder of its own) and the edge the unit circle: in boxes it
+    crosses, the circle's arc bulges off the plate's chord by about h^2 / 2, which only the
+    plate's remainder from the gradient's width covers (dropped, the arc leaves the plate), and
+    the plate is far thinner across than the box."""
+    from analyser.sets.singular_image import flatten_on_edge
+    rng = np.random.default_rng(2)
+    t = rng.uniform(0.1, 1.4, 300)
+    h = np.full((300, 2), 0.05)
+    m = np.stack([np.cos(t), np.sin(t)], axis=1) * rng.uniform(0.98, 1.02, (300, 1))   # centres near the circle
+    d_lo, d_hi = 2 * (m - h), 2 * (m + h)                       # dc/dX = 2X over the box (X > 0 here)
+    c = (m ** 2).sum(axis=1) - 1
+    c_lo, c_hi = c - 1e-15, c + 1e-15
+    M = np.broadcast_to(np.eye(2), (300, 2, 2)).copy()
+    shift, G, r, ok = flatten_on_edge(M, h, np.zeros((300, 2)), d_lo, d_hi, c_lo, c_hi)
+    assert ok.all() and (np.abs(G).sum(axis=1).min(axis=1) == 0).all()
+    assert thin_across(G, np.ones((300, 2)), r, np.full(2, 0.02)).all()     # the box is 0.1 wide
+    z = m + shift
+    for dropped in (False, True):
+        rr = np.zeros_like(r) + 1e-12 if dropped else r
+        axes = separating_axes(G)
+        zrad = np.abs(np.einsum("pak,pkj->paj", axes, G)).sum(axis=2) + np.einsum("pak,pk->pa", np.abs(axes), rr)
+        inside = np.ones(300, dtype=bool)
+        for s in np.linspace(0, 1, 41):   # points of the arc within each box
+            a = np.arctan2(m[:, 1], m[:, 0]) + (s - 0.5) * 0.2
+            X = np.stack([np.cos(a), np.sin(a)], axis=1)
+            within = np.all(np.abs(X - m) <= h, axis=1)
+            d = np.einsum("pak,pk->pa", axes, X - z)
+            inside &= ~within | np.all(np.abs(d) <= zrad * (1 + 1e-9) + 1e-12, axis=1)
+        assert inside.all() != dropped
+
+
+@pytest.mark.parametrize("name, mode, depth", [("prr3", 0, 4), ("fivebar", 1, 5)])
+def test_each_edge_piece_holds_the_images_of_its_points_of_the_edge(name, mode, depth, monkeypatch):
+    """An edge's pieces are plates of n - 1 generators in the tangent plane of the edge's image
+    (`flatten_on_edge`), not the images of whole boxes: points of the edge {c = 0} in a piece's
+    box (bisection of c between sampled poses of the box) map into that piece's own enclosure,
+    by the exact separating-axis test of test_affine_enclosure_holds_the_images, and the band of
+    the plates is thinner than that of the images of the boxes."""
+    kin = compile_robot(load_robot(name).in_mode(mode))
+    n = kin.robot.n
+    ws = build_workspace(kin, depth, 2, True, singular_depth=depth + 2)
+    blo, bhi = ws.tree.bounds(ws.boundary)
+    jlo, jhi = np.array(kin.robot.joint_limits, dtype=float).T
+    target = 0.15 * (jhi - jlo) / 2 ** (depth + 3)
+    pieces = singular_pieces(kin, blo[:0], bhi[:0], target, edge_boxes=(blo, bhi), overhang=target / 0.15)
+    plate = np.abs(pieces.G).sum(axis=1).min(axis=1) == 0          # a zero generator: flattened
+    assert plate.mean() > 0.5
+    rng = np.random.default_rng(8)
+    checked = 0
+    for k, edge in enumerate(kin.edges):
+        rows = rng.permutation(np.flatnonzero(pieces.surface == k + 1))[:400]
+        lo, hi = pieces.lo[rows], pieces.hi[rows]
+        c = lambda X: edge.condition_value(X, X)[0][:, 0]
+        a, b = rng.uniform(lo, hi, size=(16,) + lo.shape), rng.uniform(lo, hi, size=(16,) + lo.shape)
+        a, b = a.reshape(-1, n), b.reshape(-1, n)
+        owner = np.tile(rows, 16)
+        ca, cb = c(a), c(b)
+        keep = (ca > 0) != (cb > 0)
+        pos, neg, owner = np.where((ca > 0)[:, None], a, b)[keep], np.where((ca > 0)[:, None], b, a)[keep], owner[keep]
+        for _ in range(50):
+            mid = (pos + neg) / 2
+            up = c(mid) > 0
+            pos, neg = np.where(up[:, None], mid, pos), np.where(up[:, None], neg, mid)
+        X = (pos + neg) / 2
+        L, H = edge.enclosure(X, X)
+        q = (L[:, :n] + H[:, :n]) / 2
+        ok = np.isfinite(q).all(axis=1)
+        q, owner = q[ok], owner[ok]
+        z, G, r = pieces.z[owner], pieces.G[owner], pieces.r[owner]
+        axes = separating_axes(G)
+        zrad = np.abs(np.einsum("pak,pkj->paj", axes, G)).sum(axis=2) + np.einsum("pak,pk->pa", np.abs(axes), r)
+        diff = q - z
+        for j, period in enumerate(kin.robot.joint_periods):   # (a periodic joint's centres lie in its window)
+            if period is not None:
+                diff[:, j] -= period * np.round(diff[:, j] / period)
+        d = np.einsum("pak,pk->pa", axes, diff)
+        assert np.all(np.abs(d) <= zrad * (1 + 1e-9) + 1e-12), f"edge {k}: a point maps outside its piece"
+        checked += len(q)
+    assert checked > 2000, checked
+    # thinner than the images of the boxes: the band of the same boxes cut without the plates
+    monkeypatch.setattr(singular_image, "_edge_plates", lambda edge: None)
+    boxes = singular_pieces(kin, blo[:0], bhi[:0], target, edge_boxes=(blo, bhi), overhang=target / 0.15)
+    fine = depth + 3
+    assert len(mark_singular_image(pieces, jlo, jhi, fine)) < 0.85 * len(mark_singular_image(boxes, jlo, jhi, fine))
 
 
 def test_without_the_centred_form_the_band_still_covers_g_of_s():

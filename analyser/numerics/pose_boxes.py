@@ -208,3 +208,19 @@ class DomainEdge:
             J = sp.Matrix(self.g).jacobian(self.pose)
             self._built["jacobian"] = RootedJacobian(J, self.pose, self.others, f"{self.key}-dg")
         return self._built["jacobian"]
+
+    @property
+    def condition_gradient(self) -> IntervalFunction:
+        """dc/dX (n outputs), natural interval form: with c's value at a box's centre, it confines
+        the edge within the box to a slab (`analyser.sets.singular_image.flatten_on_edge`)."""
+        if "gradient" not in self._built:
+            self._built["gradient"] = IntervalFunction([sp.diff(self.condition, x) for x in self.pose], self.pose,
+                                                       key=f"{self.key}-dc")
+        return self._built["gradient"]
+
+    @property
+    def condition_value(self) -> IntervalFunction:
+        """c alone (one output), for its value at points (degenerate boxes)."""
+        if "value" not in self._built:
+            self._built["value"] = IntervalFunction([self.condition], self.pose, key=f"{self.key}-c")
+        return self._built["value"]

@@ -54,7 +54,7 @@ from .lifted_pieces import lifted_pieces
 from .raster_c import mark_zonotopes, separating_axes
 
 __all__ = ["SingularPieces", "singular_pieces", "cut_again", "mark_singular_image", "zonotope_tests",
-           "affine_enclosure", "wrap_copies", "thin_across"]
+           "affine_enclosure", "wrap_copies", "thin_across", "flatten_on_edge"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -215,6 +215,63 @@ def _surface(kinematics: Kinematics, surface: int, mean_value: bool):
     return edge.enclosure, edge.jacobian, _point_value(edge.enclosure, n), n + 1, None
 
 
+def _edge_plates(edge):
+    """The plates of an edge's pieces (`flatten_on_edge`): c's interval gradient over each box and
+    its value at the box's centre, evaluated here."""
+    def plates(lo, hi, M, h, r):
+        dL, dH = edge.condition_gradient(lo, hi)
+        m = (lo + hi) / 2
+        cL, cH = edge.condition_value(m, m)
+        return flatten_on_edge(M, h, r, dL, dH, cL[:, 0], cH[:, 0])
+    return plates
+
+
+def flatten_on_edge(M: np.ndarray, h: np.ndarray, r: np.ndarray, d_lo: np.ndarray, d_hi: np.ndarray,
+                    c_lo: np.ndarray, c_hi: np.ndarray):
+    """The image of an edge {c = 0} of g's domain within boxes P of centres m and half-widths h
+    (P, n), as plates: g's affine enclosure g(m) + M u ⊕ [-r, r] (u = X - m) is the image of
+    the whole box, a parallelepiped as thick as the box, but on the edge c(m) + d . u = 0 for
+    some d in the interval gradient [d_lo, d_hi] of c over P (mean-value theorem; [c_lo, c_hi]
+    encloses c(m)). Where d_k keeps its sign, u_k = -γ - sum_{j != k} ρ_j u_j with γ = c(m) / d_k
+    and ρ_j = d_j / d_k, so that
+
+        g(X)  ∈  g(m) - M_k mid γ + sum_{j != k} (M_j - M_k mid ρ_j) u_j  ⊕  [-r', r'],
+        r' = r + |M_k| (rad γ + sum_{j != k} rad ρ_j h_j),
+
+    a plate of n - 1 generators in the edge image's tangent plane (u_k's own bound |u_k| <= h_k
+    dropped: the plate may reach past the box's image along that plane). k is the axis with the
+    largest mig(d_k) h_k. Returns the centre's shift -M_k mid γ (P, n), the generators (P, n, n)
+    (column j: (M_j - M_k mid ρ_j) h_j, column k zero), r' (P, n) and where d_k keeps its sign
+    and all is finite (P,) bool."""
+    P, n = h.shape
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        mig = np.where((d_lo > 0) | (d_hi < 0), np.fmin(np.abs(d_lo), np.abs(d_hi)), 0.0)
+        k = np.argmax(np.nan_to_num(mig * h), axis=1)
+        rows = np.arange(P)
+        bl, bh = d_lo[rows, k], d_hi[rows, k]
+        ok = mig[rows, k] > 0
+
+        def ratio(al, ah):   # [al, ah] / [bl, bh], 0 outside [bl, bh]: midpoint, outward radius
+            q = np.stack([al / bl, al / bh, ah / bl, ah / bh])
+            lo, hi = q.min(axis=0), q.max(axis=0)
+            return (lo + hi) / 2, (hi - lo) / 2 + 1e-12 * (np.abs(lo) + np.abs(hi))
+
+        gm, gr = ratio(c_lo, c_hi)
+        Mk = M[rows, :, k]                                    # (P, n): column k of M
+        G = M * h[:, None, :]
+        extra = np.abs(Mk) * gr[:, None]
+        for j in range(n):
+            rm, rr = ratio(d_lo[:, j], d_hi[:, j])
+            other = (k != j)[:, None]
+            G[:, :, j] = np.where(other, G[:, :, j] - Mk * (rm * h[:, j])[:, None], 0.0)
+            extra += np.where(other, np.abs(Mk) * (rr * h[:, j])[:, None], 0.0)
+        shift = -Mk * gm[:, None]
+        # (the rounding of the generators and of the shift, far below the remainders)
+        r2 = (r + extra) * (1 + 1e-12) + 1e-12 * (np.abs(shift) + np.abs(G).sum(axis=2))
+        ok &= np.isfinite(r2).all(axis=1) & np.isfinite(G).all(axis=(1, 2)) & np.isfinite(shift).all(axis=1)
+    return shift, G, r2, ok
+
+
 def _point_value(enclosure, n: int):
     """The value of the first n outputs at points, from the enclosure of the degenerate box (its
     rounding is far below the remainders added to it)."""
@@ -269,6 +326,7 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
     cut along the joints where det A(X, q) has a sign test of its own and an ``overhang`` is
     given (`cut_images`)."""
     enclose, jac, point, real_from, lifted = _surface(kinematics, surface, mean_value)
+    plates = _edge_plates(kinematics.edges[surface - 1]) if surface else None
     robot = kinematics.robot
     n = robot.n
     cut = lifted is not None and overhang is not None   # (overhang: one fine joint cell)
@@ -298,6 +356,12 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
         r = contrib.sum(axis=2)
         finite = np.isfinite(r).all(axis=1) & np.isfinite(M).all(axis=(1, 2))
         done = finite & np.all(r <= target, axis=1)
+        if plates is not None:   # an edge's pieces as plates (`flatten_on_edge`) where they hold
+            shift, plate_G, plate_r, plate = plates(lo, hi, M, h, r)
+            plate &= finite
+            if overhang is not None:
+                along = np.flatnonzero(plate & ~done & np.all(plate_r <= overhang, axis=1))
+                done[along[thin_across(plate_G[along], np.ones((len(along), n)), plate_r[along], target)]] = True
         if overhang is not None:   # (across a plane, at least min_i r_i / target_i: one joint within its target)
             along = np.flatnonzero(finite & ~done & np.all(r <= overhang, axis=1) & np.any(r <= target, axis=1))
             done[along[thin_across(M[along], h[along], r[along], target)]] = True
@@ -329,9 +393,16 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
         out_lo.append(lo[done]), out_hi.append(hi[done]), out_src.append(src[done])
         c = (lo[done] + hi[done]) / 2
         out_c.append(point(c) if len(c) else np.empty((0, n)))
-        out_h.append(h[done])
-        out_M.append(M[done])
-        out_R.append(r[done] + 1e-12 * (1 + np.abs(out_c[-1])))   # the rounding of g(c)
+        if plates is None:
+            out_h.append(h[done])
+            out_M.append(M[done])
+            out_R.append(r[done] + 1e-12 * (1 + np.abs(out_c[-1])))   # the rounding of g(c)
+        else:
+            flat = plate[done]
+            out_c[-1] = out_c[-1] + np.where(flat[:, None], shift[done], 0.0)
+            out_h.append(np.where(flat[:, None], 1.0, h[done]))
+            out_M.append(np.where(flat[:, None, None], plate_G[done], M[done]))
+            out_R.append(np.where(flat[:, None], plate_r[done], r[done]) + 1e-12 * (1 + np.abs(out_c[-1])))
         if progress is not None:
             progress(it, int((~done & ~taken).sum()), sum(len(c) for c in out_c))
         if it == max_splits:
