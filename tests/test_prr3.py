@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from analyser import Options, analyse, compile_robot, load_robot, solve_dkm
+from analyser.sets.sampling import dkm_solutions
 from analyser.sets.workspace import OUTSIDE
 
 R, r, L, STROKE = 10.0, 4.0, 12.0, 16.0
@@ -93,3 +94,64 @@ def test_dkm_solutions_are_attributed_to_modes_that_reproduce_q():
         assert err.max(initial=0.0) < 1e-9
     m = robot.modes.index(mode)
     assert np.bincount(batch.owner[modes[:, m]], minlength=len(q)).min() >= 1   # each q has its own pose
+
+
+def grid(lo, hi, m: int) -> np.ndarray:
+    """The (m^3, 3) centres of an m^3 grid of the box [lo, hi]."""
+    axes = [lo[i] + (np.arange(m) + 0.5) / m * (hi[i] - lo[i]) for i in range(3)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+def test_each_domain_holds_its_dkm_count_on_a_grid(mode0):
+    """Every node of a 40^3 grid of the joint box that lies in a joint-space domain of mode 0 has
+    that domain's DKM count (measured here, node by node): a band with a gap, where a domain leaks
+    across g(S) or across a leg's edge, would fail."""
+    q = grid(np.full(3, -STROKE), np.full(3, STROKE), 40)
+    counts = dkm_solutions(compile_robot(mode0.robot), q).counts
+    where = mode0.joint_space.locate(q)
+    count_of = {j.id: j.solutions for j in mode0.domains.joint_domains}
+    inside = np.isin(where, list(count_of))
+    assert inside.mean() > 0.9 and set(where[inside]) == set(count_of)
+    expected = np.array([count_of.get(int(d), -1) for d in where])
+    assert np.array_equal(counts[inside], expected[inside])
+
+
+def test_mode_0_has_three_thin_domains_whose_one_solution_has_det_a_negative():
+    """Near the lower end of each stroke, mode 0 has a thin domain whose only solution lies in the
+    aspect det A < 0 (beside the 2-solution domain, across a leg's edge where its other solution
+    leaves the mode). A grid of DKM solutions over the first one's neighbourhood finds one such
+    component, of volume about 1.8, and at the default preset the band is thin enough near the
+    legs' edges (their pieces as plates, `flatten_on_edge`) to find the three as domains, related
+    by the robot's symmetry (the joints permuted cyclically). With the edges' pieces taken as the
+    images of their boxes, the three lay inside the band (one 1-solution domain)."""
+    a = analyse(load_robot("prr3").in_mode(0), Options(), progress=False)
+    assert a.problems() == []
+    negative = [k for k, asp in enumerate(a.aspects.aspects) if asp.sign < 0]
+    thin = [j for j in a.domains.joint_domains
+            if j.solutions == 1 and sum(j.solutions_per_aspect[k] for k in negative) == 1]
+    assert len(thin) == 3
+    volumes = np.array([j.volume for j in thin])
+    assert volumes.max() < 1.2 * volumes.min() and 1.0 < volumes.mean() < 3.0
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-STROKE, STROKE, (3_000_000, 3))
+    where = a.joint_space.locate(q)
+    centres = np.array([q[where == j.id].mean(axis=0) for j in thin])
+    first = centres[np.argmin(centres[:, 0])]                         # the one near rho1 = -16
+    assert first[0] < -14 and {tuple(np.round(c).astype(int)) for c in centres} == \
+        {tuple(np.round(np.roll(first, k)).astype(int)) for k in range(3)}
+    # the DKM's own grid around the first: one component of joint vectors with one solution, det A < 0
+    from scipy import ndimage
+    m = 48
+    lo, hi = first - [1.3, 1.8, 2.2], np.minimum(first + [1.3, 1.8, 2.2], STROKE)
+    lo = np.maximum(lo, -STROKE)
+    nodes = grid(lo, hi, m)
+    sols = dkm_solutions(compile_robot(a.robot), nodes)
+    negative_solutions = np.bincount(sols.owner, weights=sols.det_A < 0, minlength=len(nodes))
+    pocket = ((sols.counts == 1) & (negative_solutions == 1)).reshape(m, m, m)
+    label, _ = ndimage.label(pocket)
+    sizes = np.bincount(label.ravel())[1:] * np.prod((hi - lo) / m)
+    assert (sizes > 0.2).sum() == 1 and 1.2 < sizes.max() < 2.6
+    biggest = (label == 1 + np.argmax(sizes)).ravel()
+    in_thin = a.joint_space.locate(nodes[biggest])
+    ids = [j.id for j in thin]
+    assert np.isin(in_thin, ids).mean() > 0.6 and len(set(in_thin[np.isin(in_thin, ids)])) == 1

@@ -238,11 +238,16 @@ def flatten_on_edge(M: np.ndarray, h: np.ndarray, r: np.ndarray, d_lo: np.ndarra
         g(X)  ∈  g(m) - M_k mid γ + sum_{j != k} (M_j - M_k mid ρ_j) u_j  ⊕  [-r', r'],
         r' = r + |M_k| (rad γ + sum_{j != k} rad ρ_j h_j),
 
-    a plate of n - 1 generators in the edge image's tangent plane (u_k's own bound |u_k| <= h_k
-    dropped: the plate may reach past the box's image along that plane). k is the axis with the
-    largest mig(d_k) h_k. Returns the centre's shift -M_k mid γ (P, n), the generators (P, n, n)
-    (column j: (M_j - M_k mid ρ_j) h_j, column k zero), r' (P, n) and where d_k keeps its sign
-    and all is finite (P,) bool."""
+    a plate of n - 1 generators in the edge image's tangent plane, where d_k keeps its sign (k:
+    the axis of the largest mig(d_k) h_k). u_k's own bound |u_k| <= h_k is dropped: the plate is
+    the image of the plane's slice over the box's shadow along axis k, which may reach past the
+    edge's image by a few times the box (at most about (2n - 1) h_k where the gradient's width is
+    small). Taking plates only where they stay within the box (|γ| + sum_{j != k} |ρ_j| h_j <=
+    h_k) left twice as many cells in the 3-PRR's band and three thin 1-solution domains of its mode 0
+    inside it, which a grid of DKM solutions finds (README). Returns the centre's shift -M_k mid
+    γ (P, n), the generators (P, n, n) (column j: (M_j - M_k mid ρ_j) h_j, column k zero), r'
+    (P, n) and where the plate holds (P,) bool.
+    """
     P, n = h.shape
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         mig = np.where((d_lo > 0) | (d_hi < 0), np.fmin(np.abs(d_lo), np.abs(d_hi)), 0.0)
@@ -262,9 +267,9 @@ def flatten_on_edge(M: np.ndarray, h: np.ndarray, r: np.ndarray, d_lo: np.ndarra
         extra = np.abs(Mk) * gr[:, None]
         for j in range(n):
             rm, rr = ratio(d_lo[:, j], d_hi[:, j])
-            other = (k != j)[:, None]
-            G[:, :, j] = np.where(other, G[:, :, j] - Mk * (rm * h[:, j])[:, None], 0.0)
-            extra += np.where(other, np.abs(Mk) * (rr * h[:, j])[:, None], 0.0)
+            other = k != j
+            G[:, :, j] = np.where(other[:, None], G[:, :, j] - Mk * (rm * h[:, j])[:, None], 0.0)
+            extra += np.where(other[:, None], np.abs(Mk) * (rr * h[:, j])[:, None], 0.0)
         shift = -Mk * gm[:, None]
         # (the rounding of the generators and of the shift, far below the remainders)
         r2 = (r + extra) * (1 + 1e-12) + 1e-12 * (np.abs(shift) + np.abs(G).sum(axis=2))
