@@ -27,6 +27,12 @@ domains, thin ones included. It is built in two steps:
    (`analyser.sets.raster_c`). Whatever the sampling, every point of g(S) lies in a
    marked cell.
 
+The edges of g's domain (a leg stretched or folded: a radicand c of g vanishes) bound Q inside
+the joint box and are cut likewise, with g on the edge (`singular_pieces`' ``edge_boxes``). g is
+not singular there, so a piece's affine enclosure is a solid as thick as its box's image; on the
+edge one coordinate follows from c's value at the centre and its interval gradient, and the
+piece is enclosed as a plate in the tangent plane of the edge's image (`flatten_on_edge`).
+
 A periodic joint's values are taken modulo its period: each enclosure is moved into the
 window, with a copy one period over where it crosses the window's edge (`wrap_copies`).
 
