@@ -111,7 +111,12 @@ def solve(q, mirrored=False, g=GEOMETRY, circle_tol=1e-6, ambiguous_tol=1e-3):
     X[:, 2] = (X[:, 2] + np.pi) % (2 * np.pi) - np.pi
     order = np.lexsort((X[:, 2], owner))
     X, owner = X[order], owner[order]
-    twice = np.flatnonzero((owner[1:] == owner[:-1]) & np.all(np.abs(X[1:] - X[:-1]) < 1e-7, axis=1)) + 1
+    twice = np.zeros(len(X), dtype=bool)
+    for k in range(1, 6):   # every pair of one joint vector's (at most 6) poses, phi taken modulo 2 pi
+        step = X[k:] - X[:-k]
+        step[:, 2] -= 2 * np.pi * np.round(step[:, 2] / (2 * np.pi))
+        twice[k:] |= (owner[k:] == owner[:-k]) & np.all(np.abs(step) < 1e-7, axis=1)
+    twice = np.flatnonzero(twice)
     ambiguous[owner[twice]] = True               # two roots polished into one pose
     X, owner = np.delete(X, twice, axis=0), np.delete(owner, twice)
     out = np.split(X, np.cumsum(np.bincount(owner, minlength=N))[:-1])

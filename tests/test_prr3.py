@@ -104,8 +104,8 @@ def grid(lo, hi, m: int) -> np.ndarray:
 
 def test_each_domain_holds_its_dkm_count_on_a_grid(mode0):
     """Every node of a 40^3 grid of the joint box that lies in a joint-space domain of mode 0 has
-    that domain's DKM count (measured here, node by node): a band with a gap, where a domain leaks
-    across g(S) or across a leg's edge, would fail."""
+    that domain's DKM count (analyser's DKM, node by node: the test is of the band, not of the
+    DKM): a band with a gap, where a domain leaks across g(S) or across a leg's edge, would fail."""
     q = grid(np.full(3, -STROKE), np.full(3, STROKE), 40)
     counts = dkm_solutions(compile_robot(mode0.robot), q).counts
     where = mode0.joint_space.locate(q)
@@ -116,14 +116,53 @@ def test_each_domain_holds_its_dkm_count_on_a_grid(mode0):
     assert np.array_equal(counts[inside], expected[inside])
 
 
+def newton_solutions(q: np.ndarray, rng, starts: int = 300) -> list[np.ndarray]:
+    """The real solutions X (k, 3) in the pose box of each joint vector of q (N, 3), independent of
+    analyser: Newton on the legs' equations (along - rho)^2 + across^2 = l^2 (`legs`) from
+    ``starts`` random poses each (finite-difference Jacobian), deduplicated."""
+    half = 2 * (L + r - R)
+    N = len(q)
+    Z = np.column_stack([rng.uniform(-half, half, N * starts), rng.uniform(-half, half, N * starts),
+                         rng.uniform(-np.pi, np.pi, N * starts)])
+    Q = np.repeat(q, starts, axis=0)
+
+    def F(X):
+        along, across = legs(X)
+        return (along - Q) ** 2 + across**2 - L**2
+
+    for _ in range(60):
+        f = F(Z)
+        J = np.empty((len(Z), 3, 3))
+        for k in range(3):
+            dZ = Z.copy()
+            dZ[:, k] += 1e-7
+            J[:, :, k] = (F(dZ) - f) / 1e-7
+        ok = np.abs(np.linalg.det(J)) > 1e-12
+        step = np.zeros_like(Z)
+        step[ok] = np.linalg.solve(J[ok], f[ok][..., None])[..., 0]
+        Z = Z - np.clip(step, -2, 2)
+    Z[:, 2] = (Z[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    good = (np.abs(F(Z)).max(axis=1) < 1e-8) & np.all(np.abs(Z[:, :2]) <= half, axis=1)
+    out = []
+    for i in range(N):
+        sols = []
+        for x in Z[i * starts:(i + 1) * starts][good[i * starts:(i + 1) * starts]]:
+            if not any(np.abs(x - t).max() < 1e-6 for t in sols):
+                sols.append(x)
+        out.append(np.array(sols).reshape(-1, 3))
+    return out
+
+
 def test_mode_0_has_three_thin_domains_whose_one_solution_has_det_a_negative():
     """Near the lower end of each stroke, mode 0 has a thin domain whose only solution lies in the
     aspect det A < 0 (beside the 2-solution domain, across a leg's edge where its other solution
-    leaves the mode). A grid of DKM solutions over the first one's neighbourhood finds one such
-    component, of volume about 1.8, and at the default preset the band is thin enough near the
-    legs' edges (their pieces as plates, `flatten_on_edge`) to find the three as domains, related
-    by the robot's symmetry (the joints permuted cyclically). With the edges' pieces taken as the
-    images of their boxes, the three lay inside the band (one 1-solution domain)."""
+    leaves the mode). At the default preset the band is thin enough near the legs' edges (their
+    pieces as plates, `flatten_on_edge`) to find the three as domains, related by the robot's
+    symmetry (the joints permuted cyclically); with the edges' pieces taken as the images of
+    their boxes, the three lay inside the band. Newton from 300 starts on the legs' own equations
+    (`newton_solutions`, not analyser's DKM) finds one solution of mode 0, of det A < 0, at joint
+    vectors sampled in each; and a grid of the DKM's solutions over the first one's neighbourhood
+    finds one component of such joint vectors, of volume about 1.8, that the domain holds."""
     a = analyse(load_robot("prr3").in_mode(0), Options(), progress=False)
     assert a.problems() == []
     negative = [k for k, asp in enumerate(a.aspects.aspects) if asp.sign < 0]
@@ -137,15 +176,20 @@ def test_mode_0_has_three_thin_domains_whose_one_solution_has_det_a_negative():
     where = a.joint_space.locate(q)
     centres = np.array([q[where == j.id].mean(axis=0) for j in thin])
     first = centres[np.argmin(centres[:, 0])]                         # the one near rho1 = -16
-    assert first[0] < -14 and {tuple(np.round(c).astype(int)) for c in centres} == \
-        {tuple(np.round(np.roll(first, k)).astype(int)) for k in range(3)}
+    assert first[0] < -14
+    for k in range(3):                                                # the others: its joints permuted
+        assert np.abs(centres - np.roll(first, k)).max(axis=1).min() < 0.3
+    kin = compile_robot(a.robot)
+    samples = np.concatenate([q[where == j.id][:10] for j in thin])
+    for x, qq in zip(newton_solutions(samples, rng), samples):
+        mine = x[np.all(np.abs(closed_form_ikm(x, (0, 0, 0)) - qq) < 1e-6, axis=1)]
+        assert len(mine) == 1 and kin.det_A(qq[None], mine)[0] < 0
     # the DKM's own grid around the first: one component of joint vectors with one solution, det A < 0
     from scipy import ndimage
     m = 48
-    lo, hi = first - [1.3, 1.8, 2.2], np.minimum(first + [1.3, 1.8, 2.2], STROKE)
-    lo = np.maximum(lo, -STROKE)
+    lo, hi = np.maximum(first - [1.3, 1.8, 2.2], -STROKE), np.minimum(first + [1.3, 1.8, 2.2], STROKE)
     nodes = grid(lo, hi, m)
-    sols = dkm_solutions(compile_robot(a.robot), nodes)
+    sols = dkm_solutions(kin, nodes)
     negative_solutions = np.bincount(sols.owner, weights=sols.det_A < 0, minlength=len(nodes))
     pocket = ((sols.counts == 1) & (negative_solutions == 1)).reshape(m, m, m)
     label, _ = ndimage.label(pocket)

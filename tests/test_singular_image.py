@@ -256,6 +256,45 @@ def test_an_edges_plate_holds_its_curved_stretch():
         assert inside.all() != dropped
 
 
+def test_edge_plates_hold_random_curved_edges_in_three_dimensions():
+    """g = A X (no remainder of its own) and random quadric edges c = X'QX + b.X + e crossing
+    random boxes, c's gradient enclosed over each box (2 Q m + b, widened by 2 |Q| h): every point
+    of the edge in a box maps into its plate, which the plate's remainder from the gradient's
+    width is needed for (without it, points fall outside)."""
+    from analyser.sets.singular_image import flatten_on_edge
+    rng = np.random.default_rng(0)
+    n, P = 3, 2000
+    A = rng.normal(size=(P, n, n))
+    Q = rng.normal(size=(P, n, n)) * rng.uniform(0, 3, (P, 1, 1))
+    Q = (Q + Q.transpose(0, 2, 1)) / 2
+    b, m, h = rng.normal(size=(P, n)), rng.normal(size=(P, n)), rng.uniform(0.01, 0.5, (P, n))
+    e = -(np.einsum("pi,pij,pj->p", m, Q, m) + (b * m).sum(axis=1)) + rng.normal(size=P) * 0.3
+    c = lambda X: np.einsum("pi,pij,pj->p", X, Q, X) + (b * X).sum(axis=1) + e
+    cm, dc = c(m), 2 * np.einsum("pij,pj->pi", Q, m) + b
+    dr = 2 * np.einsum("pij,pj->pi", np.abs(Q), h) * (1 + 1e-9) + 1e-12
+    shift, G, r, ok = flatten_on_edge(A, h, np.zeros((P, n)), dc - dr, dc + dr, cm - 1e-12, cm + 1e-12)
+    assert ok.mean() > 0.5
+    axes = separating_axes(G)
+    z = np.einsum("pij,pj->pi", A, m) + shift
+    inside = {False: np.ones(P, dtype=bool), True: np.ones(P, dtype=bool)}
+    points = 0
+    for _ in range(10):   # points of the edge in each box: c bisected between two poses of the box
+        a, z2 = m + rng.uniform(-1, 1, (P, n)) * h, m + rng.uniform(-1, 1, (P, n)) * h
+        crosses = (c(a) > 0) != (c(z2) > 0)
+        pos, neg = np.where((c(a) > 0)[:, None], a, z2), np.where((c(a) > 0)[:, None], z2, a)
+        for _ in range(60):
+            mid = (pos + neg) / 2
+            up = c(mid) > 0
+            pos, neg = np.where(up[:, None], mid, pos), np.where(up[:, None], neg, mid)
+        d = np.einsum("pak,pk->pa", axes, np.einsum("pij,pj->pi", A, (pos + neg) / 2) - z)
+        for dropped in (False, True):
+            rr = np.full_like(r, 1e-12) if dropped else r
+            zrad = np.abs(np.einsum("pak,pkj->paj", axes, G)).sum(axis=2) + np.einsum("pak,pk->pa", np.abs(axes), rr)
+            inside[dropped] &= ~(crosses & ok) | np.all(np.abs(d) <= zrad * (1 + 1e-9) + 1e-12, axis=1)
+        points += int((crosses & ok).sum())
+    assert points > 5000 and inside[False].all() and not inside[True].all()
+
+
 @pytest.mark.parametrize("name, mode, depth", [("prr3", 0, 4), ("fivebar", 1, 5)])
 def test_each_edge_piece_holds_the_images_of_its_points_of_the_edge(name, mode, depth, monkeypatch):
     """An edge's pieces are plates of n - 1 generators in the tangent plane of the edge's image
@@ -270,8 +309,9 @@ def test_each_edge_piece_holds_the_images_of_its_points_of_the_edge(name, mode, 
     jlo, jhi = np.array(kin.robot.joint_limits, dtype=float).T
     target = 0.15 * (jhi - jlo) / 2 ** (depth + 3)
     pieces = singular_pieces(kin, blo[:0], bhi[:0], target, edge_boxes=(blo, bhi), overhang=target / 0.15)
-    plate = np.abs(pieces.G).sum(axis=1).min(axis=1) == 0          # a zero generator: flattened
-    assert plate.mean() > 0.5
+    norms = np.abs(pieces.G).sum(axis=1)
+    plate = (norms.min(axis=1) == 0) & (norms.max(axis=1) > 0)     # a zero generator and others: flattened
+    assert plate.mean() > 0.4
     rng = np.random.default_rng(8)
     checked = 0
     for k, edge in enumerate(kin.edges):

@@ -68,7 +68,8 @@ class SingularPieces:
     """Affine enclosures of g over pieces of S and of the edges of g's domain:
     g(piece) ⊂ {z + G v : |v| <= 1} ⊕ [-r, r].
 
-    z : (P, n) centres g(c); G : (P, n, n) generators (column j: M e_j h_j); r : (P, n).
+    z : (P, n) centres g(c); G : (P, n, n) generators (column j: M e_j h_j; an edge's plate has a
+        zero column, `flatten_on_edge`; a piece taken by its interval box has none); r : (P, n).
     lo, hi : (P, n) the pose box of each piece; source : (P,) the input box it was cut from.
     surface : (P,) which surface the piece covers: 0 for S, k + 1 for the edge k of g's domain
         (`Kinematics.edges`), so that it is cut again as the same surface (`cut_again`).
@@ -262,7 +263,7 @@ def flatten_on_edge(M: np.ndarray, h: np.ndarray, r: np.ndarray, d_lo: np.ndarra
         bl, bh = d_lo[rows, k], d_hi[rows, k]
         ok = mig[rows, k] > 0
 
-        def ratio(al, ah):   # [al, ah] / [bl, bh], 0 outside [bl, bh]: midpoint, outward radius
+        def ratio(al, ah):   # [al, ah] / [bl, bh] (0 not in [bl, bh] where ok): midpoint, outward radius
             q = np.stack([al / bl, al / bh, ah / bl, ah / bh])
             lo, hi = q.min(axis=0), q.max(axis=0)
             return (lo + hi) / 2, (hi - lo) / 2 + 1e-12 * (np.abs(lo) + np.abs(hi))
@@ -368,8 +369,7 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
         finite = np.isfinite(r).all(axis=1) & np.isfinite(M).all(axis=(1, 2))
         done = finite & np.all(r <= target, axis=1)
         if plates is not None:   # an edge's pieces as plates (`flatten_on_edge`) where they hold
-            shift, plate_G, plate_r, plate = plates(lo, hi, M, h, r)
-            plate &= finite
+            shift, plate_G, plate_r, plate = plates(lo, hi, M, h, r)   # (finite only where M and r are)
             if overhang is not None:
                 along = np.flatnonzero(plate & ~done & np.all(plate_r <= overhang, axis=1))
                 done[along[thin_across(plate_G[along], np.ones((len(along), n)), plate_r[along], target)]] = True
@@ -408,7 +408,8 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
             out_h.append(h[done])
             out_M.append(M[done])
             out_R.append(r[done] + 1e-12 * (1 + np.abs(out_c[-1])))   # the rounding of g(c)
-        else:
+        else:   # an edge's piece as its plate wherever that holds, however it was found thin (the plate
+            # is the image of the edge's part of the box; its r' may pass the target that r met)
             flat = plate[done]
             out_c[-1] = out_c[-1] + np.where(flat[:, None], shift[done], 0.0)
             out_h.append(np.where(flat[:, None], 1.0, h[done]))
