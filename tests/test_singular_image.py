@@ -229,7 +229,7 @@ def test_an_edges_plate_holds_its_curved_stretch():
     crosses, the circle's arc bulges off the plate's chord by about h^2 / 2, which only the
     plate's remainder from the gradient's width covers (dropped, the arc leaves the plate), and
     the plate is far thinner across than the box."""
-    from analyser.sets.singular_image import flatten_on_edge
+    from analyser.sets.edge_plates import flatten_on_edge
     rng = np.random.default_rng(2)
     t = rng.uniform(0.1, 1.4, 300)
     h = np.full((300, 2), 0.05)
@@ -261,7 +261,7 @@ def test_edge_plates_hold_random_curved_edges_in_three_dimensions():
     random boxes, c's gradient enclosed over each box (2 Q m + b, widened by 2 |Q| h): every point
     of the edge in a box maps into its plate, which the plate's remainder from the gradient's
     width is needed for (without it, points fall outside)."""
-    from analyser.sets.singular_image import flatten_on_edge
+    from analyser.sets.edge_plates import flatten_on_edge
     rng = np.random.default_rng(0)
     n, P = 3, 2000
     A = rng.normal(size=(P, n, n))
@@ -345,7 +345,7 @@ def test_each_edge_piece_holds_the_images_of_its_points_of_the_edge(name, mode, 
         checked += len(q)
     assert checked > 2000, checked
     # thinner than the images of the boxes: the band of the same boxes cut without the plates
-    monkeypatch.setattr(singular_image, "_edge_plates", lambda edge: None)
+    monkeypatch.setattr(singular_image, "edge_plates", lambda edge: None)
     boxes = singular_pieces(kin, blo[:0], bhi[:0], target, edge_boxes=(blo, bhi), overhang=target / 0.15)
     fine = depth + 3
     assert len(mark_singular_image(pieces, jlo, jhi, fine)) < 0.85 * len(mark_singular_image(boxes, jlo, jhi, fine))

@@ -212,7 +212,7 @@ class DomainEdge:
     @property
     def condition_gradient(self) -> IntervalFunction:
         """dc/dX (n outputs), natural interval form: with c's value at a box's centre, it confines
-        the edge within the box to a slab (`analyser.sets.singular_image.flatten_on_edge`)."""
+        the edge within the box to a slab (`analyser.sets.edge_plates.flatten_on_edge`)."""
         if "gradient" not in self._built:
             self._built["gradient"] = IntervalFunction([sp.diff(self.condition, x) for x in self.pose], self.pose,
                                                        key=f"{self.key}-dc")

@@ -31,7 +31,7 @@ The edges of g's domain (a leg stretched or folded: a radicand c of g vanishes) 
 the joint box and are cut likewise, with g on the edge (`singular_pieces`' ``edge_boxes``). g is
 not singular there, so a piece's affine enclosure is a solid as thick as its box's image; on the
 edge one coordinate follows from c's value at the centre and its interval gradient, and the
-piece is enclosed as a plate in the tangent plane of the edge's image (`flatten_on_edge`).
+piece is enclosed as a plate in the tangent plane of the edge's image (`analyser.sets.edge_plates`).
 
 A periodic joint's values are taken modulo its period: each enclosure is moved into the
 window, with a copy one period over where it crosses the window's edge (`wrap_copies`).
@@ -57,10 +57,11 @@ from ..numerics.kinematics import Kinematics
 from ..numerics.regularity import SignEnclosure
 from .image_cut import IMAGE_CELLS, cut_images, halves
 from .lifted_pieces import lifted_pieces
+from .edge_plates import edge_plates
 from .raster_c import mark_zonotopes, separating_axes
 
 __all__ = ["SingularPieces", "singular_pieces", "cut_again", "mark_singular_image", "zonotope_tests",
-           "affine_enclosure", "wrap_copies", "thin_across", "flatten_on_edge"]
+           "affine_enclosure", "wrap_copies", "thin_across"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,7 +70,7 @@ class SingularPieces:
     g(piece) ⊂ {z + G v : |v| <= 1} ⊕ [-r, r].
 
     z : (P, n) centres g(c); G : (P, n, n) generators (column j: M e_j h_j; an edge's plate has a
-        zero column, `flatten_on_edge`; a piece taken by its interval box has none); r : (P, n).
+        zero column, `analyser.sets.edge_plates`; a piece taken by its interval box has none); r : (P, n).
     lo, hi : (P, n) the pose box of each piece; source : (P,) the input box it was cut from.
     surface : (P,) which surface the piece covers: 0 for S, k + 1 for the edge k of g's domain
         (`Kinematics.edges`), so that it is cut again as the same surface (`cut_again`).
@@ -222,68 +223,6 @@ def _surface(kinematics: Kinematics, surface: int, mean_value: bool):
     return edge.enclosure, edge.jacobian, _point_value(edge.enclosure, n), n + 1, None
 
 
-def _edge_plates(edge):
-    """The plates of an edge's pieces (`flatten_on_edge`): c's interval gradient over each box and
-    its value at the box's centre, evaluated here."""
-    def plates(lo, hi, M, h, r):
-        dL, dH = edge.condition_gradient(lo, hi)
-        m = (lo + hi) / 2
-        cL, cH = edge.condition_value(m, m)
-        return flatten_on_edge(M, h, r, dL, dH, cL[:, 0], cH[:, 0])
-    return plates
-
-
-def flatten_on_edge(M: np.ndarray, h: np.ndarray, r: np.ndarray, d_lo: np.ndarray, d_hi: np.ndarray,
-                    c_lo: np.ndarray, c_hi: np.ndarray):
-    """The image of an edge {c = 0} of g's domain within boxes P of centres m and half-widths h
-    (P, n), as plates: g's affine enclosure g(m) + M u ⊕ [-r, r] (u = X - m) is the image of
-    the whole box, a parallelepiped as thick as the box, but on the edge c(m) + d . u = 0 for
-    some d in the interval gradient [d_lo, d_hi] of c over P (mean-value theorem; [c_lo, c_hi]
-    encloses c(m)). Where d_k keeps its sign, u_k = -γ - sum_{j != k} ρ_j u_j with γ = c(m) / d_k
-    and ρ_j = d_j / d_k, so that
-
-        g(X)  ∈  g(m) - M_k mid γ + sum_{j != k} (M_j - M_k mid ρ_j) u_j  ⊕  [-r', r'],
-        r' = r + |M_k| (rad γ + sum_{j != k} rad ρ_j h_j),
-
-    a plate of n - 1 generators in the edge image's tangent plane, where d_k keeps its sign (k:
-    the axis of the largest mig(d_k) h_k). u_k's own bound |u_k| <= h_k is dropped: the plate is
-    the image of the plane's slice over the box's shadow along axis k, which may reach past the
-    edge's image by a few times the box (at most about (2n - 1) h_k where the gradient's width is
-    small). Taking plates only where they stay within the box (|γ| + sum_{j != k} |ρ_j| h_j <=
-    h_k) left twice as many cells in the 3-PRR's band and three thin 1-solution domains of its mode 0
-    inside it, which a grid of DKM solutions finds (README). Returns the centre's shift -M_k mid
-    γ (P, n), the generators (P, n, n) (column j: (M_j - M_k mid ρ_j) h_j, column k zero), r'
-    (P, n) and where the plate holds (P,) bool.
-    """
-    P, n = h.shape
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        mig = np.where((d_lo > 0) | (d_hi < 0), np.fmin(np.abs(d_lo), np.abs(d_hi)), 0.0)
-        k = np.argmax(np.nan_to_num(mig * h), axis=1)
-        rows = np.arange(P)
-        bl, bh = d_lo[rows, k], d_hi[rows, k]
-        ok = mig[rows, k] > 0
-
-        def ratio(al, ah):   # [al, ah] / [bl, bh] (0 not in [bl, bh] where ok): midpoint, outward radius
-            q = np.stack([al / bl, al / bh, ah / bl, ah / bh])
-            lo, hi = q.min(axis=0), q.max(axis=0)
-            return (lo + hi) / 2, (hi - lo) / 2 + 1e-12 * (np.abs(lo) + np.abs(hi))
-
-        gm, gr = ratio(c_lo, c_hi)
-        Mk = M[rows, :, k]                                    # (P, n): column k of M
-        G = M * h[:, None, :]
-        extra = np.abs(Mk) * gr[:, None]
-        for j in range(n):
-            rm, rr = ratio(d_lo[:, j], d_hi[:, j])
-            other = k != j
-            G[:, :, j] = np.where(other[:, None], G[:, :, j] - Mk * (rm * h[:, j])[:, None], 0.0)
-            extra += np.where(other[:, None], np.abs(Mk) * (rr * h[:, j])[:, None], 0.0)
-        shift = -Mk * gm[:, None]
-        # (the rounding of the generators and of the shift, far below the remainders)
-        r2 = (r + extra) * (1 + 1e-12) + 1e-12 * (np.abs(shift) + np.abs(G).sum(axis=2))
-        ok &= np.isfinite(r2).all(axis=1) & np.isfinite(G).all(axis=(1, 2)) & np.isfinite(shift).all(axis=1)
-    return shift, G, r2, ok
-
-
 def _point_value(enclosure, n: int):
     """The value of the first n outputs at points, from the enclosure of the degenerate box (its
     rounding is far below the remainders added to it)."""
@@ -338,7 +277,7 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
     cut along the joints where det A(X, q) has a sign test of its own and an ``overhang`` is
     given (`cut_images`)."""
     enclose, jac, point, real_from, lifted = _surface(kinematics, surface, mean_value)
-    plates = _edge_plates(kinematics.edges[surface - 1]) if surface else None
+    plates = edge_plates(kinematics.edges[surface - 1]) if surface else None
     robot = kinematics.robot
     n = robot.n
     cut = lifted is not None and overhang is not None   # (overhang: one fine joint cell)
@@ -368,7 +307,7 @@ def _pieces(kinematics: Kinematics, surface: int, lo, hi, target, max_splits, me
         r = contrib.sum(axis=2)
         finite = np.isfinite(r).all(axis=1) & np.isfinite(M).all(axis=(1, 2))
         done = finite & np.all(r <= target, axis=1)
-        if plates is not None:   # an edge's pieces as plates (`flatten_on_edge`) where they hold
+        if plates is not None:   # an edge's pieces as plates (`analyser.sets.edge_plates`) where they hold
             shift, plate_G, plate_r, plate = plates(lo, hi, M, h, r)   # (finite only where M and r are)
             if overhang is not None:
                 along = np.flatnonzero(plate & ~done & np.all(plate_r <= overhang, axis=1))
