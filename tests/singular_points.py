@@ -30,6 +30,19 @@ def poses_on_s(kin, box_lo: np.ndarray, box_hi: np.ndarray, rng, samples: int = 
     return (a + b) / 2
 
 
+def bisect_sign(f, a: np.ndarray, b: np.ndarray, steps: int):
+    """Points where f (row by row) changes sign between the poses a and b (M, n): each pair
+    bisected ``steps`` times, f > 0 against f <= 0. Returns the points (M, n) and which pairs
+    straddle the sign change (M,) bool (the others' points mean nothing)."""
+    fa, fb = f(a), f(b)
+    pos, neg = np.where((fa > 0)[:, None], a, b), np.where((fa > 0)[:, None], b, a)
+    for _ in range(steps):
+        mid = (pos + neg) / 2
+        up = f(mid) > 0
+        pos, neg = np.where(up[:, None], mid, pos), np.where(up[:, None], neg, mid)
+    return (pos + neg) / 2, (fa > 0) != (fb > 0)
+
+
 def images_of_s(kin, box_lo: np.ndarray, box_hi: np.ndarray, rng, joint_lo: np.ndarray, joint_hi: np.ndarray):
     """g at poses of S in the box (`poses_on_s`), wrapped into the joint window, within the limits."""
     q = kin.g(poses_on_s(kin, box_lo, box_hi, rng))

@@ -8,7 +8,7 @@ import pytest
 from analyser.model.loader import load_robot
 from analyser.numerics.kinematics import compile_robot
 from analyser.sets.workspace import build_workspace
-from singular_points import images_of_s, in_band, poses_on_s
+from singular_points import bisect_sign, images_of_s, in_band, poses_on_s
 from analyser.sets.raster_c import mark_numpy, separating_axes, start_cells
 from analyser.sets.tree import morton
 from analyser.sets import singular_image
@@ -206,15 +206,8 @@ def test_images_of_the_edges_of_gs_domain_lie_in_the_band(name, mode, depth, fin
     for k, edge in enumerate(kin.edges):
         j = kin.conditions.index(edge.condition)
         on_edge = lambda X: kin.g_real(X, X)[0][:, n + j]   # c at points (degenerate boxes)
-        ca, cz = on_edge(a), on_edge(z)
-        pos, neg = np.where((ca > 0)[:, None], a, z), np.where((ca > 0)[:, None], z, a)
-        keep = (ca > 0) != (cz > 0)
-        pos, neg = pos[keep], neg[keep]
-        for _ in range(50):
-            mid = (pos + neg) / 2
-            up = on_edge(mid) > 0
-            pos, neg = np.where(up[:, None], mid, pos), np.where(up[:, None], neg, mid)
-        X = (pos + neg) / 2
+        X, keep = bisect_sign(on_edge, a, z, 50)
+        X = X[keep]
         L, H = edge.enclosure(X, X)   # g on the edge, its condition, the other conditions
         q = (L[:, :n] + H[:, :n]) / 2
         ok = np.isfinite(q).all(axis=1) & np.all((q >= jlo) & (q <= jhi), axis=1) & np.all(L[:, n + 1:] > 0, axis=1)
@@ -280,13 +273,8 @@ def test_edge_plates_hold_random_curved_edges_in_three_dimensions():
     points = 0
     for _ in range(10):   # points of the edge in each box: c bisected between two poses of the box
         a, z2 = m + rng.uniform(-1, 1, (P, n)) * h, m + rng.uniform(-1, 1, (P, n)) * h
-        crosses = (c(a) > 0) != (c(z2) > 0)
-        pos, neg = np.where((c(a) > 0)[:, None], a, z2), np.where((c(a) > 0)[:, None], z2, a)
-        for _ in range(60):
-            mid = (pos + neg) / 2
-            up = c(mid) > 0
-            pos, neg = np.where(up[:, None], mid, pos), np.where(up[:, None], neg, mid)
-        d = np.einsum("pak,pk->pa", axes, np.einsum("pij,pj->pi", A, (pos + neg) / 2) - z)
+        X, crosses = bisect_sign(c, a, z2, 60)
+        d = np.einsum("pak,pk->pa", axes, np.einsum("pij,pj->pi", A, X) - z)
         for dropped in (False, True):
             rr = np.full_like(r, 1e-12) if dropped else r
             zrad = np.abs(np.einsum("pak,pkj->paj", axes, G)).sum(axis=2) + np.einsum("pak,pk->pa", np.abs(axes), rr)
@@ -321,14 +309,8 @@ def test_each_edge_piece_holds_the_images_of_its_points_of_the_edge(name, mode, 
         a, b = rng.uniform(lo, hi, size=(16,) + lo.shape), rng.uniform(lo, hi, size=(16,) + lo.shape)
         a, b = a.reshape(-1, n), b.reshape(-1, n)
         owner = np.tile(rows, 16)
-        ca, cb = c(a), c(b)
-        keep = (ca > 0) != (cb > 0)
-        pos, neg, owner = np.where((ca > 0)[:, None], a, b)[keep], np.where((ca > 0)[:, None], b, a)[keep], owner[keep]
-        for _ in range(50):
-            mid = (pos + neg) / 2
-            up = c(mid) > 0
-            pos, neg = np.where(up[:, None], mid, pos), np.where(up[:, None], neg, mid)
-        X = (pos + neg) / 2
+        X, keep = bisect_sign(c, a, b, 50)
+        X, owner = X[keep], owner[keep]
         L, H = edge.enclosure(X, X)
         q = (L[:, :n] + H[:, :n]) / 2
         ok = np.isfinite(q).all(axis=1)
