@@ -316,3 +316,46 @@ void steps(const double* a, const double* b, double* out, long long n) {
     assert np.isnan(out[np.isnan(a), :2]).all() and np.isfinite(a).sum() > 2000
     assert np.array_equal(out[:, 2], np.fmax(a, b), equal_nan=True)
     assert np.array_equal(out[:, 3], np.fmin(a, b), equal_nan=True)
+
+
+def test_the_c_runtimes_sum_and_products_are_the_numpy_evaluators():
+    """I_add, I_mul and I_scale of the compiled runtime (its clamps written as plain comparisons,
+    its sign flags as bitwise operators) give the numpy evaluator's _add, _mul and _scale bit for
+    bit, zero signs included, on intervals whose bounds are every pair of special doubles (zeros
+    of both signs, subnormals, the smallest normal, the largest finite, infinities, NaN) and on
+    random ones, compiled from the runtime's own text."""
+    import ctypes
+    import itertools
+
+    from analyser.numerics.ccompile import GENERATED, compile_c
+    from analyser.numerics.interval import _add, _mul, _scale
+    from analyser.numerics.interval_c import RUNTIME
+
+    lib = compile_c(RUNTIME + """
+void ops(const double* a, const double* b, double c, double* out, long long n) {
+  for (long long i = 0; i < n; ++i) {
+    I x = iv(a[2 * i], a[2 * i + 1]), y = iv(b[2 * i], b[2 * i + 1]);
+    I s = I_add(x, y), p = I_mul(x, y), t = I_scale(c, x);
+    out[6 * i] = s.l; out[6 * i + 1] = s.h; out[6 * i + 2] = p.l; out[6 * i + 3] = p.h;
+    out[6 * i + 4] = t.l; out[6 * i + 5] = t.h;
+  }
+}""", "test_runtime_ops", optimise=GENERATED)
+    tiny, big = 5e-324, np.finfo(float).max
+    special = [0.0, -0.0, tiny, -tiny, 2.2250738585072014e-308, -2.2250738585072014e-308, 1.0, -1.0, 3.7,
+               -3.7, big, -big, np.inf, -np.inf, np.nan]
+    bounds = np.array(list(itertools.product(special, special)))            # every (lo, hi), ordered or not
+    pairs = np.array(list(itertools.product(range(len(bounds)), range(len(bounds)))))
+    rng = np.random.default_rng(1)
+    r = rng.standard_normal((4000, 4)) * 10.0 ** rng.integers(-8, 8, (4000, 4))
+    a = np.concatenate([bounds[pairs[:, 0]], np.sort(r[:, :2], axis=1)])
+    b = np.concatenate([bounds[pairs[:, 1]], np.sort(r[:, 2:], axis=1)])
+    lib.ops.argtypes = [ctypes.c_void_p] * 2 + [ctypes.c_double, ctypes.c_void_p, ctypes.c_longlong]
+    same = lambda x, y: np.array_equal(x, y, equal_nan=True) and np.array_equal(np.signbit(x[x == 0]), np.signbit(y[y == 0]))
+    for c in (2.5, -0.75):
+        out = np.empty((len(a), 6))
+        lib.ops(np.ascontiguousarray(a).ctypes.data, np.ascontiguousarray(b).ctypes.data, c, out.ctypes.data, len(a))
+        with np.errstate(all="ignore"):
+            for k, (lo, hi) in enumerate((_add((a[:, 0], a[:, 1]), (b[:, 0], b[:, 1])),
+                                          _mul((a[:, 0], a[:, 1]), (b[:, 0], b[:, 1])),
+                                          _scale(c, (a[:, 0], a[:, 1])))):
+                assert same(out[:, 2 * k], lo) and same(out[:, 2 * k + 1], hi), (c, k)

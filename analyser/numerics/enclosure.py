@@ -86,13 +86,16 @@ class IntervalFunction:
         return sp.cse(self.exprs, optimizations="basic")
 
     @cached_property
-    def gradient_plan(self):
-        """The gradients' cse plan; without sympy's preprocessing (factor_terms) where they are
-        large, as the 3-RRR's and the five-bar's (10 of the 3-RRR's 11 s of set-up went there)."""
+    def joint_plan(self):
+        """The expressions and their gradients in one cse plan, so that the gradients reuse the
+        expressions' parts (the 3-RRR's singular enclosure: 801 operations in two plans, 646 in
+        one); without sympy's preprocessing (factor_terms) where the gradients are large, as the
+        3-RRR's and the five-bar's (10 of the 3-RRR's 11 s of set-up went there). The centres
+        are evaluated with `plan`, which holds no gradient."""
         if not self.mean_value:
             return None
         large = sum(sp.count_ops(g) for g in self.gradients) > LARGE_GRADIENTS
-        return sp.cse(self.gradients, optimizations=None if large else "basic")
+        return sp.cse([*self.exprs, *self.gradients], optimizations=None if large else "basic")
 
     def __call__(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return self._enclose(lo, hi, derivatives=False)
@@ -115,10 +118,9 @@ class IntervalFunction:
                      for i in range(0, len(lo), self.CHUNK)]
             return tuple(np.concatenate(arrays) for arrays in zip(*parts))
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # infinities are valid bounds
-            out_lo, out_hi = evaluate_plan(self.plan, self.symbols, lo, hi)
             if not self.mean_value:
-                return out_lo, out_hi
-            (mlo, mhi), centre, grads = self._centred(lo, hi)
+                return evaluate_plan(self.plan, self.symbols, lo, hi)
+            (out_lo, out_hi), (mlo, mhi), centre, grads = self._centred(lo, hi)
         # fmax, fmin as the C code: a NaN bound of one form (a centre where the expression is
         # not real) leaves the other's
         bounds = np.fmax(out_lo, mlo), np.fmin(out_hi, mhi)
@@ -129,10 +131,14 @@ class IntervalFunction:
         return (*bounds, centre[0][:, rows], centre[1][:, rows], grads[0].reshape(shape), grads[1].reshape(shape))
 
     def _centred(self, lo, hi):
-        """The centred form's bounds, the values at the centres and the gradients' enclosures."""
+        """The natural enclosures, the centred form's bounds, the values at the centres and the
+        gradients' enclosures."""
         c = (lo + hi) / 2
         f_lo, f_hi = evaluate_plan(self.plan, self.symbols, c, c)
-        g_lo, g_hi = evaluate_plan(self.gradient_plan, self.symbols, lo, hi)
+        m = len(self.exprs)
+        b_lo, b_hi = evaluate_plan(self.joint_plan, self.symbols, lo, hi)
+        natural = b_lo[:, :m], b_hi[:, :m]
+        g_lo, g_hi = b_lo[:, m:], b_hi[:, m:]
         centre = (f_lo.copy(), f_hi.copy())
         k = len(self.symbols)
         d = (_down(lo - c), _up(hi - c))
@@ -143,6 +149,6 @@ class IntervalFunction:
             for i in range(k):
                 t = _mul((g_lo[:, row * k + i], g_hi[:, row * k + i]), (d[0][:, i], d[1][:, i]))
                 f_lo[:, j], f_hi[:, j] = _add((f_lo[:, j], f_hi[:, j]), t)
-        return (f_lo, f_hi), centre, (g_lo, g_hi)
+        return natural, (f_lo, f_hi), centre, (g_lo, g_hi)
 
 

@@ -379,7 +379,7 @@ def walk(e, env: dict, memo: dict, ops):
         for a in e.args[1:]:
             out = ops.add(out, walk(a, env, memo, ops))
     elif e.is_Mul:
-        coeff, factors = e.as_coeff_mul()
+        coeff, factors = e.as_coeff_mul(rational=False)   # a Float coefficient too: a scaling
         out = walk(factors[0], env, memo, ops)
         for f in factors[1:]:
             out = ops.mul(out, walk(f, env, memo, ops))
