@@ -14,8 +14,8 @@ three bars of length l2, a 3-RPR with fixed legs, whose direct kinematics has at
 real solutions (Gosselin, Sefrioui and Richard, 1992; Merlet, "Parallel Robots", 2006); the
 real ones come in a number of the same parity as 6 away from singular joint vectors.
 
-What does not pass yet, and is marked so: the analysis of a mode at depth 5 (an xfail not
-run, its reason measured): the band of g(S) covers most of Q there.
+The analysis of a mode at the default preset, checked for consistency, is a slow test (about
+4 min: `pytest -m slow tests/test_rrr3.py`).
 """
 
 import json
@@ -200,12 +200,13 @@ def test_the_workspace_tree_certifies_the_sign_of_det_a_on_part_of_w(robot):
     assert share > 0.5   # 57 % at depth 5
 
 
-@pytest.mark.xfail(run=False, reason="not run (11 min): at depth 5 the analysis of mode 0 finishes (645 s, "
-                   "16.7 GB: 7.9 million pieces of S), det A's sign is certified on 58 % of W (42 % in neither "
-                   "aspect), but the band covers 83 % of Q's joint cells and 3 domains' regions differ from their "
-                   "DKM counts (3 problems): depth 5 is too coarse for the first-order sign tests")
-def test_one_mode_is_analysed_consistently(robot):
-    a = analyse(robot.in_mode(0), Options(depth=DEPTH), progress=False)
+@pytest.mark.slow
+def test_one_mode_is_analysed_consistently_at_the_default_preset(robot):
+    """Mode 0 at the default preset (about 4 min and 3.2 GB: excluded from the default suite) with
+    no contradiction between its steps. At the depth of the tests above (5), an earlier stop
+    measured the band of g(S) covering 83 % of Q's joint cells and 3 domains whose regions differ
+    from their DKM counts: depth 5 is too coarse for the first-order sign tests."""
+    a = analyse(robot.in_mode(0), Options(), progress=False)
     assert a.problems() == [], a.problems()
     assert a.checks["checked"] > 0
     assert a.w_on_pose_box_faces() == []
