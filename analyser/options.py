@@ -59,6 +59,10 @@ class Options:
             v = getattr(self, name)
             if v is not None and (not isinstance(v, int) or not 1 <= v <= 16):
                 raise InputError(f"{name} must be an integer from 1 to 16, got {v!r}")
+        for name in ("seed", "dkm_seed"):   # (numpy's generators take no negative seed)
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+                raise InputError(f"{name} must be a non-negative integer, got {v!r}")
         if not self.band_remainder > 0:
             raise InputError(f"band_remainder must be > 0, got {self.band_remainder!r}")
         if self.count_samples < 1 or self.check_samples < 0 or not 0 <= self.speck_fraction < 1:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .model.errors import InputError
+from .model.errors import AnalyserError, InputError
 from .model.loader import load_robot
 from .model.robot import Robot
 from .numerics.cache import atomic_write_json, save_npz_atomic
@@ -29,6 +29,7 @@ from .sets.workspace import CLASS_NAMES, INSIDE_NEG, INSIDE_POS, SINGULAR, Works
 __all__ = ["Analysis", "FORMAT_VERSION"]
 
 FORMAT_VERSION = 5
+ROBOT_FILE = "robot.json"   # beside a saved analysis (``analyse --out``, sweeps): the robot file and geometry
 
 # disagreements between the steps that no resolution explains: the analysis contradicts itself
 CONTRADICTIONS = ("regions_differ_from_dkm_count", "sheets_differ_from_dkm_count", "fragment_holds_two_regions",
@@ -98,7 +99,10 @@ class Analysis:
         is consistent. Each item is one sentence."""
         out = []
         d, c = self.domains, self.checks
-        if not d.joint_domains:
+        if self.workspace.volume() == 0:
+            out.append("W is empty: no leaf of the pose box holds a pose where the IKM is real (every leg "
+                       "reaching) in this mode; check the geometry, the pose box and the joint limits")
+        elif not d.joint_domains:
             out.append("no joint-space domain with solutions was found")
         if c["checked"] == 0:
             out.append("the checks ran on no joint vector outside the band")
@@ -225,7 +229,8 @@ class Analysis:
         for jd in d.joint_domains:
             mark = "" if jd.regions_per_aspect == jd.solutions_per_aspect else \
                 f"  <- {'+'.join(map(str, jd.regions_per_aspect))} regions"
-            by_aspect = ("by aspect not measured: solutions in W's singular band" if min(jd.solutions_per_aspect) < 0
+            by_aspect = ("no aspect" if not jd.solutions_per_aspect else
+                         "by aspect not measured: solutions in W's singular band" if min(jd.solutions_per_aspect) < 0
                          else f"{' + '.join(map(str, jd.solutions_per_aspect))} by aspect")
             lines.append(f"  D{jd.id}: {jd.solutions} solutions ({by_aspect}), {len(jd.regions)} basic regions, "
                          f"volume {jd.volume:.4g}{mark}")
@@ -240,7 +245,8 @@ class Analysis:
                          + (f": {joined_txt}" if joined_txt else ""))
         per_aspect = [sum(1 for x in d.regions if x.aspect == a.id) for a in self.aspects.aspects]
         joined = sum(d.joined.values())
-        lines.append(f"basic regions: {len(d.regions)} ({' + '.join(map(str, per_aspect))} by aspect), from the sheets "
+        split = f"{' + '.join(map(str, per_aspect))} by aspect" if per_aspect else "no aspect"
+        lines.append(f"basic regions: {len(d.regions)} ({split}), from the sheets "
                      f"of solutions over each domain; W side: {d.fragments} fragments of WA - S_c"
                      + (f", {joined} joined by continuation" if joined else ""))
         lines.append(f"region adjacency across S_c: {len(d.adjacency)} pairs (tracked across g(S)); "
@@ -290,7 +296,9 @@ class Analysis:
 
     @classmethod
     def load(cls, folder: str | Path, robot: Robot | None = None) -> "Analysis":
-        """Load a saved analysis; ``robot`` defaults to the shipped robot of the saved name.
+        """Load a saved analysis; ``robot`` defaults to the robot file and geometry recorded beside it
+        (``ROBOT_FILE``, written by ``analyse --out`` and by sweeps: a user's copy of a library robot
+        too), else to the shipped robot of the saved name.
 
         Raises
         ------
@@ -305,7 +313,7 @@ class Analysis:
             raise InputError(f"{folder}: no saved analysis there ({exc})") from None
         if meta.get("format") != FORMAT_VERSION:
             raise InputError(f"{folder}: saved with format {meta.get('format')}, this analyser reads {FORMAT_VERSION}")
-        robot = load_robot(meta["robot"]).in_mode(meta.get("mode", 0)) if robot is None else robot
+        robot = _saved_robot(folder, meta) if robot is None else robot
         if robot.fingerprint() != meta["robot_fingerprint"]:
             raise InputError(f"{folder}: saved for another robot (or geometry) than {robot.name!r}; "
                              "pass the robot it was computed for")
@@ -315,6 +323,16 @@ class Analysis:
                        image_domain=np.asarray(data["image_domain"]), domains=Domains.from_saved(data, meta["domains"]),
                        sheets_summary=meta["sheets"], checks=meta["checks"], timings=meta.get("timings", {}),
                        pieces=meta.get("pieces", 0), necks=meta.get("necks", {}))
+
+
+def _saved_robot(folder: Path, meta: dict) -> Robot:
+    """The robot of the file and geometry in ``folder``/ROBOT_FILE where it loads, else the shipped
+    robot of the saved name (`Analysis.load` checks its fingerprint either way)."""
+    try:
+        spec = json.loads((folder / ROBOT_FILE).read_text())
+        return load_robot(spec["robot_file"], **spec.get("params", {})).in_mode(spec.get("mode", 0))
+    except (OSError, ValueError, KeyError, TypeError, AnalyserError):
+        return load_robot(meta["robot"]).in_mode(meta.get("mode", 0))
 
 
 def _aspect_json(a) -> dict:

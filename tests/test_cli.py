@@ -73,6 +73,28 @@ def test_dkm_bad_input(args, message, capsys):
     assert message in err and "Traceback" not in err
 
 
+@pytest.mark.parametrize("args", [["dkm", "rpr2", "--q", "7", "8", "--dkm-seed", "-5"],
+                                  ["analyse", "rpr2", "--seed", "-1"], ["analyse", "rpr2", "--dkm-seed", "x"],
+                                  ["path", "rpr2", "--q", "8", "8", "--from", "1", "--to", "2", "--seed", "-2"]])
+def test_a_negative_seed_is_refused_by_name(args, capsys):
+    """(numpy's generator had raised from deep inside: "expected non-negative integer")"""
+    with pytest.raises(SystemExit) as exit_:
+        main(args)
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert re.search(r"argument --(dkm-)?seed: must be a non-negative integer", err) and "Traceback" not in err
+
+
+def test_an_empty_workspace_is_a_problem_not_a_traceback(tmp_path, capsys):
+    """The 2-RPR with its base points 30 apart (legs at most 12 long): W is empty. The summary says
+    so among the problems (it had raised "min() arg is an empty sequence" writing the summary)."""
+    code = main(["analyse", "rpr2", "--param", "d=30", "--preset", "fast", "--no-figures", "--no-cache",
+                 "--out", str(tmp_path / "out")])
+    out = capsys.readouterr().out
+    assert code not in (0, 1) and "W is empty" in out and "Traceback" not in out
+    assert "D0: 0 solutions (no aspect)" in out and (tmp_path / "out" / "summary.txt").exists()
+
+
 def test_a_bool_parameter_reads_true_and_false_in_any_case(capsys, rpr3):
     assert main(["dkm", "rpr3", "--param", "mirrored=false", "--q", "14.98", "15.38", "12.0"]) == 0
     assert "6 real solutions" in capsys.readouterr().out     # not the mirrored robot's 2

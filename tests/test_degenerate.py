@@ -156,3 +156,38 @@ def test_cli_exits_with_2_on_a_degenerate_robot(tmp_path, capsys, command):
     assert "robot 'sum': det A = det(dF/dX) vanishes at every pose tried" in captured.err
     assert captured.err.startswith("analyser: error: ") and "Traceback" not in captured.err
     assert not out.exists()
+
+
+def test_an_ikm_that_does_not_solve_the_equations_is_refused(tmp_path, capsys):
+    """A leg's IKM copied onto the other (a user's slip): refused at load, naming a pose where the
+    residual is not 0; the CLI exits with 2 (it had been analysed as "consistent", every domain
+    with 0 solutions)."""
+    path = _file(tmp_path, "wrongikm", leg2="x**2 + y**2", eq2="(x - 10)**2 + y**2 - r2**2")
+    with pytest.raises(RobotError, match=r"robot 'wrongikm': the ikm does not solve the equations: at \d+ of \d+ "
+                                         r"poses where it is real, e\.g\. at \(x=.*equations\[1\]"):
+        load_robot(path)
+    assert main(["dkm", str(path), "--q", "6", "7"]) == 2
+    assert "the ikm does not solve the equations" in capsys.readouterr().err
+
+
+def test_a_wrong_branch_of_one_leg_is_named_by_its_working_mode():
+    """The five-bar's four modes, one branch of its second leg shifted by 0.1 rad: the modes that
+    take it are refused, by name; the five-bar as shipped (every library robot, in every mode)
+    loads."""
+    for name in ("fivebar", "prr2", "prr3", "rrr3", "delta", "rps3", "upu3"):
+        check_not_degenerate(load_robot(name))
+    robot = load_robot("fivebar")
+    (a1, b1), (a2, b2) = robot.branches
+    object.__setattr__(robot, "ikm", ((a1, b1), (a2, b2 + 0.1)))
+    degenerate._passed.clear()
+    with pytest.raises(RobotError, match=r"the ikm does not solve the equations in working mode 1 \(branches 1 2\)"):
+        check_not_degenerate(robot)
+
+
+def test_an_equation_the_dkm_cannot_take_names_the_robot_and_the_term(tmp_path, capsys):
+    """sinh(x) in an equation (the interval code takes it, the polynomial DKM does not): the message
+    names the robot, the equation as written and the term (it had named none of them)."""
+    path = _file(tmp_path, "sinhleg", eq1="legs[0] + 1e-15 * sp.sinh(x) - r1**2")   # (the ikm still solves it)
+    assert main(["dkm", str(path), "--q", "6", "7"]) == 2
+    err = capsys.readouterr().err
+    assert "robot 'sinhleg': equations[0] = " in err and "is not polynomial" in err and "(it holds sinh(x))" in err

@@ -40,3 +40,21 @@ def test_a_users_copy_of_a_library_robot_loads_and_analyses(tmp_path):
     assert a.problems() == [] and a.checks["count_mismatch"] == 0
     assert a.robot.fingerprint() != b.robot.fingerprint()
     assert abs(a.workspace.volume() - b.workspace.volume()) > 1e-3 * b.workspace.volume()   # another W
+
+
+def test_a_users_copy_analysed_by_the_cli_reloads_without_naming_its_robot(tmp_path, capsys):
+    """`analyse ./my_rpr2.py` (the library's rpr2 with d = 9, still named "rpr2"), then
+    Analysis.load(folder) as the README writes it: the robot comes from the file and geometry in
+    robot.json, not from the shipped rpr2 of the saved name (which had been refused as "saved for
+    another robot")."""
+    from analyser import Analysis, load_robot
+    from analyser.io.cli import main
+    text = (EXAMPLES.parent / "robots" / "rpr2.py").read_text()
+    assert "d: float = 10.0" in text
+    mine = tmp_path / "my_rpr2.py"
+    mine.write_text(text.replace("d: float = 10.0", "d: float = 9.0"))
+    out = tmp_path / "out"
+    assert main(["analyse", str(mine), "--preset", "fast", "--no-figures", "--out", str(out)]) == 0
+    capsys.readouterr()
+    a = Analysis.load(out)
+    assert a.robot.fingerprint() == load_robot(mine).fingerprint() != load_robot("rpr2").fingerprint()

@@ -47,6 +47,7 @@ def test_grid_is_the_product_checked_against_make():
         make_grid("rpr3", ["l2=15,16"])
     with pytest.raises(InputError, match="given twice"):
         make_grid("rpr3", ["b1b2=15", "b1b2=16"])
+    assert [d.params for d in make_grid("rpr3", ["mirrored=0,1"])] == [{"mirrored": False}, {"mirrored": True}]
 
 
 @pytest.mark.parametrize("argv, words", [
@@ -54,6 +55,10 @@ def test_grid_is_the_product_checked_against_make():
     (["sweep", "rpr3", "--param", "bogus=1,2"], "--param bogus"),
     (["sweep", "rpr3"], "--param"),
     (["sweep", "rpr3", "--param", "b1b2=15", "--workers", "0"], "--workers"),
+    # each value checked as analyse and dkm check it, before any design runs (a design had failed with
+    # make()'s TypeError, and "maybe" had counted as True)
+    (["sweep", "rpr2", "--param", "d=5,abc"], "--param d=abc: d takes a number (default 10)"),
+    (["sweep", "rpr3", "--param", "mirrored=maybe"], "--param mirrored=maybe: mirrored takes True or False"),
     (["report", "/nonexistent/folder"], "no such folder")])
 def test_bad_input_is_one_line_and_exit_2(argv, words, capsys):
     assert main(argv) == 2

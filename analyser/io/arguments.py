@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model.errors import InputError
-from ..model.loader import geometry_parameters
+from ..model.loader import check_geometry_value, geometry_parameters
 
 __all__ = ["geometry", "parameter_value", "finite", "writable_folder", "writable_file", "read_q_file", "assignments"]
 
@@ -45,13 +45,7 @@ def geometry(args) -> dict:
             raise InputError(f"--param takes NAME=VALUE, got {item!r}")
         default = defaults.get(key)
         v = parameter_value(value, default)
-        if isinstance(v, (int, float)) and not isinstance(v, bool) and not math.isfinite(v):
-            raise InputError(f"--param {item}: {key} must be a finite number")
-        if isinstance(default, bool) and not isinstance(v, bool):
-            raise InputError(f"--param {item}: {key} takes True or False (default {default})")
-        if isinstance(default, (int, float)) and not isinstance(default, bool) and \
-                (isinstance(v, bool) or not isinstance(v, (int, float))):
-            raise InputError(f"--param {item}: {key} takes a number (default {default:g})")
+        check_geometry_value(key, v, default, item)
         out[key] = v
     return out
 

@@ -28,6 +28,17 @@ from .commands import cmd_analyse, cmd_cusps, cmd_dkm, cmd_path, cmd_report, cmd
 __all__ = ["main"]
 
 
+def _seed(text: str) -> int:
+    """A seed argument: a non-negative integer (numpy's generators take no other)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="analyser", description="Uniqueness domains of parallel manipulators.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -47,7 +58,7 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("--npz", metavar="FILE", help="write the solutions' arrays to an npz file")
     d.add_argument("--certify", action="store_true",
                    help="prove each solution and the real count (Krawczyk test on boxes around them)")
-    d.add_argument("--dkm-seed", type=int, help="seed of the DKM start system (as for analyse)")
+    d.add_argument("--dkm-seed", type=_seed, help="seed of the DKM start system (as for analyse)")
     d.add_argument("--plot", metavar="FILE", help="draw every assembly mode (PNG)")
     d.set_defaults(run=cmd_dkm)
     a = sub.add_parser("analyse", help="the whole analysis: W, Q, singular sets, aspects, characteristic "
@@ -57,8 +68,8 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--depth", type=int, help="workspace tree depth (2^depth cells per axis)")
     a.add_argument("--joint-depth", type=int,
                    help="the fine joint grid's depth around g(S) (default: --depth + 3, at most 33 // n)")
-    a.add_argument("--seed", type=int, help="seed of the sampled joint vectors (default 0)")
-    a.add_argument("--dkm-seed", type=int, help="seed of the monodromy loops of the DKM start system")
+    a.add_argument("--seed", type=_seed, help="seed of the sampled joint vectors (default 0)")
+    a.add_argument("--dkm-seed", type=_seed, help="seed of the monodromy loops of the DKM start system")
     a.add_argument("--out", metavar="DIR", help="output folder (default out/ROBOT)")
     a.add_argument("--mode", type=int, metavar="K", help="analyse working mode K only (default: every mode, "
                                                          "each in DIR/mode_K, side by side in DIR/modes.txt)")
@@ -120,7 +131,7 @@ def _analysis_flags(parser, geometry: bool = True) -> None:
     """The options that choose the analysis a command works on (as for analyse); with
     ``geometry``, also --param and --no-cache."""
     flags = [("--preset", dict(default="default")), ("--depth", dict(type=int)), ("--joint-depth", dict(type=int)),
-             ("--seed", dict(type=int)), ("--dkm-seed", dict(type=int))]
+             ("--seed", dict(type=_seed)), ("--dkm-seed", dict(type=_seed))]
     if geometry:
         flags += [("--param", dict(action="append")), ("--no-cache", dict(action="store_true"))]
     for flag, kw in flags:

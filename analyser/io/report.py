@@ -11,13 +11,11 @@ Every number of the tables comes from `Analysis.summary()` through one function,
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from ..model.errors import InputError
-from ..model.loader import load_robot
 from ..numerics.cache import atomic_write_text
-from ..result import Analysis
+from ..result import ROBOT_FILE, Analysis
 from .html import esc, figure_html, fmt, page_html, table_html
 from .plot import ASPECT_COLOURS, _palette
 from .report_figures import bijection_graph_figure, region_graph_figure, section_multiples
@@ -25,7 +23,6 @@ from .view3d import VIEW3D_JS, view3d_html
 
 __all__ = ["write_report", "report_html", "report_tables", "load_for_report", "ROBOT_FILE"]
 
-ROBOT_FILE = "robot.json"   # beside a saved analysis: the robot file and geometry it was made with
 
 # the figures `analyser analyse` writes, in the paper's order, with their captions
 FIGURE_CAPTIONS = {
@@ -154,8 +151,8 @@ def write_report(analysis: Analysis, path: str | Path, folder: str | Path | None
 
 
 def load_for_report(folder: str | Path) -> Analysis:
-    """The analysis saved in ``folder``, with the robot it was made for: the file and geometry
-    in robot.json (written by ``analyse --out`` and by sweeps), else the shipped robot of its name.
+    """The analysis saved in ``folder``, with the robot it was made for (`Analysis.load`: the file
+    and geometry in robot.json, else the shipped robot of its name).
 
     Raises
     ------
@@ -165,11 +162,5 @@ def load_for_report(folder: str | Path) -> Analysis:
     folder = Path(folder)
     if not (folder / "analysis.json").exists():
         raise InputError(f"report: {folder} holds no saved analysis (analysis.json) nor sweep (sweep.json)")
-    robot = None
-    try:
-        spec = json.loads((folder / ROBOT_FILE).read_text())
-        robot = load_robot(spec["robot_file"], **spec.get("params", {})).in_mode(spec.get("mode", 0))
-    except (OSError, ValueError, KeyError):
-        pass
-    return Analysis.load(folder, robot)
+    return Analysis.load(folder)
 

@@ -8,7 +8,9 @@ A robot is degenerate when
   equations do not determine the pose (say they depend on x + y only, or a pose symbol
   appears in none of them);
 * det B = det(dF/dq) vanishes identically: the equations do not determine the joints
-  (say they depend on rho1 + rho2 only).
+  (say they depend on rho1 + rho2 only);
+* its IKM does not solve its equations: in some working mode, q = g(X) leaves F(q, X) far
+  from 0 at most of the poses where g is real (a branch of another leg, a sign slip).
 
 Every analysis of such a robot is meaningless (no real DKM solution, or a continuum of
 them), so `load_robot` refuses it with a `RobotError` naming the robot and the problem.
@@ -18,7 +20,9 @@ has some 150,000 operations): the Jacobians are evaluated at seeded random point
 (q, X) with X in the pose box and q = g(X) by the IKM where it is real (q drawn in the
 joint limits when there is no IKM, or when it is real at few of the points), and their numeric rank is taken from the singular values of the
 row- and column-equilibrated matrix. Only a Jacobian that is rank deficient at every
-point tried is refused; when no point can be evaluated nothing is said.
+point tried is refused, and an IKM whose residual |F_j(g(X), X)|, relative to the sum of the
+absolute values of F_j's terms there, passes ``_IKM_RTOL`` at more than half of at least 4
+poses where the mode's g is real; when no point can be evaluated nothing is said.
 """
 
 from __future__ import annotations
@@ -32,6 +36,9 @@ __all__ = ["check_not_degenerate"]
 
 _POINTS = 32          # points tried
 _RTOL = 1e-9          # s_min / s_max below this: rank deficient
+_IKM_POINTS = 512     # poses drawn for the IKM's check (a 3-RRR's legs all reach at 1 in 10)
+_IKM_RTOL = 1e-6      # relative residual of F on the IKM above this: not a solution (float64 rounding
+#                       near a leg's edge, acos at 1, stays many orders below)
 _SEED = 20240610
 _passed: set[str] = set()   # fingerprints of the robots already checked (load_robot runs often)
 
@@ -155,4 +162,51 @@ def check_not_degenerate(robot) -> None:
                          f"dF/dq has rank at most {int(rank_B.max())} < {n}): the equations do not "
                          f"determine the joints ({_names(joints)}) from the pose, so every pose is a "
                          f"type-1 singularity ({hint})")
+    _check_ikm(robot, rng)
     _passed.add(key)
+
+
+def _check_ikm(robot, rng) -> None:
+    """Refuse an IKM that does not solve the equations (the module's docstring): each working
+    mode's q = g(X) at seeded poses of the pose box where it is real, F(q, X) against the size
+    of its terms. Says nothing where numpy cannot evaluate the expressions."""
+    branches = robot.branches
+    if branches is None:
+        return
+    lo, hi = np.array(robot.pose_bounds, dtype=float).T
+    X = rng.uniform(lo, hi, size=(_IKM_POINTS, robot.n))
+    pose, joints = tuple(robot.pose), tuple(robot.joints)
+    try:
+        flat = [b for leg in branches for b in leg]
+        G = _evaluate(sp.lambdify(pose, flat, "numpy"), X.T, _IKM_POINTS)
+        terms = [sp.Add.make_args(e) for e in robot.equations]
+        f = sp.lambdify(joints + pose, [t for ts in terms for t in ts], "numpy")
+    except Exception:
+        return
+    start = np.cumsum([0] + [len(leg) for leg in branches])
+    ends = np.cumsum([len(ts) for ts in terms])
+    for mode, choice in enumerate(robot.modes):
+        cols = [start[i] + k for i, k in enumerate(choice)]
+        g_mode, ok = _real(G[:, cols])
+        if ok.sum() < 4:
+            continue
+        q, x = g_mode[ok], X[ok]
+        try:
+            values, real = _real(_evaluate(f, np.concatenate([q, x], axis=1).T, len(q)))
+        except Exception:
+            return
+        if not real.all():
+            continue
+        by_eq = np.split(values, ends[:-1], axis=1)
+        residual = np.stack([np.abs(v.sum(axis=1)) / (1e-300 + np.abs(v).sum(axis=1)) for v in by_eq], axis=1)
+        bad = residual > _IKM_RTOL
+        if bad.any(axis=1).sum() * 2 > len(q):
+            r, j = np.unravel_index(np.argmax(residual), residual.shape)
+            where = ", ".join(f"{s.name}={v:.6g}" for s, v in zip(pose, x[r]))
+            got = ", ".join(f"{s.name}={v:.6g}" for s, v in zip(joints, q[r]))
+            label = f" in working mode {mode} (branches {' '.join(str(k + 1) for k in choice)})" \
+                if len(robot.modes) > 1 else ""
+            raise RobotError(f"robot {robot.name!r}: the ikm does not solve the equations{label}: at "
+                             f"{int(bad.any(axis=1).sum())} of {len(q)} poses where it is real, e.g. at ({where}) it "
+                             f"gives ({got}) and equations[{j}] = {by_eq[j][r].sum().real:.3g} there (its terms "
+                             f"sum to {residual[r, j]:.1e} of their size, not 0); check ikm against equations")

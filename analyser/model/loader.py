@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib.util
 import inspect
+import math
 import sys
 from pathlib import Path
 
@@ -17,10 +18,10 @@ import casadi as ca
 from .. import robots
 from ..numerics.translate import to_casadi
 from .degenerate import check_not_degenerate
-from .errors import AnalyserError, RobotError
+from .errors import AnalyserError, InputError, RobotError
 from .robot import Robot
 
-__all__ = ["load_robot", "list_robots", "robots_dir", "robot_file", "geometry_parameters"]
+__all__ = ["load_robot", "list_robots", "robots_dir", "robot_file", "geometry_parameters", "check_geometry_value"]
 
 
 def robots_dir() -> Path:
@@ -75,6 +76,19 @@ def geometry_parameters(name_or_path: str | Path) -> dict[str, object]:
     return {name: (None if p.default is inspect.Parameter.empty else p.default)
             for name, p in inspect.signature(make).parameters.items()
             if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+
+
+def check_geometry_value(key: str, value, default, item: str) -> None:
+    """Refuse a geometry argument's value given as ``--param item`` (analyse, dkm, sweep): an
+    InputError where it is a number that is not finite, or is not a bool (a number) where make()'s
+    default is one."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isfinite(value):
+        raise InputError(f"--param {item}: {key} must be a finite number")
+    if isinstance(default, bool) and not isinstance(value, bool):
+        raise InputError(f"--param {item}: {key} takes True or False (default {default})")
+    if isinstance(default, (int, float)) and not isinstance(default, bool) and \
+            (isinstance(value, bool) or not isinstance(value, (int, float))):
+        raise InputError(f"--param {item}: {key} takes a number (default {default:g})")
 
 
 def load_robot(name_or_path: str | Path, **geometry) -> Robot:

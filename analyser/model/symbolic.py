@@ -73,7 +73,10 @@ class SymbolicModel:
     @cached_property
     def polynomial(self) -> "PolynomialForm":
         r = self.robot
-        return polynomial_form(r.equations, r.pose, r.periods)
+        try:
+            return polynomial_form(r.equations, r.pose, r.periods)
+        except RobotError as exc:
+            raise RobotError(f"robot {r.name!r}: {exc}") from None
 
 
 @dataclass(frozen=True)
@@ -133,8 +136,8 @@ def polynomial_form(equations, pose, periods) -> PolynomialForm:
         return roots[b]
 
     system = []
-    for k, e in enumerate(equations):
-        e = sp.expand(sp.expand_trig(sp.expand(e.subs(subs))))
+    for k, written in enumerate(equations):
+        e = sp.expand(sp.expand_trig(sp.expand(written.subs(subs))))
         for u, c, si in circles:
             e = e.subs({sp.cos(u): c, sp.sin(u): si})
         e = e.replace(lambda a: a.is_Pow and a.exp.is_Rational and a.exp.q == 2,
@@ -142,9 +145,12 @@ def polynomial_form(equations, pose, periods) -> PolynomialForm:
         e = sp.expand(sp.fraction(sp.together(e))[0])
         bad = [u for u, _, _ in circles if e.has(u)]
         if bad or not all(e.is_polynomial(s) for s in [*unknowns, *roots.values()]):
-            raise RobotError(f"equations[{k}] is not polynomial in the non-periodic pose axes, in "
+            inputs = [*unknowns, *roots.values(), *(u for u, _, _ in circles)]
+            culprits = sorted({str(a.xreplace({v: k for k, v in subs.items()})) for a in e.atoms(sp.Function, sp.Pow)
+                               if a.has(*inputs) and not (a.is_Pow and a.exp.is_Integer and a.exp >= 0)})
+            raise RobotError(f"equations[{k}] = {written} is not polynomial in the non-periodic pose axes, in "
                              f"(cos, sin) of the periodic ones and in square roots of these, as the "
-                             f"direct-kinematics solver needs")
+                             f"direct-kinematics solver needs" + (f" (it holds {', '.join(culprits[:3])})" if culprits else ""))
         system.append(e)
     system += [c**2 + si**2 - 1 for _, c, si in circles]
     aux = list(roots.values())
