@@ -94,6 +94,59 @@ def test_near_singular_joint_vectors_are_flagged(rpr2):
     assert clear.flags == () and len(clear) == 2
 
 
+def _rpr2_mirror_pair(q, d):
+    """The closed-form solutions (x, -+y) of rpr2 at q, written so that rho1 + rho2 - d loses
+    nothing when q lies just beyond the image of the base line."""
+    r1, r2 = q
+    s = r1 - (d - r2)                        # exact here (Sterbenz)
+    x = r1 - s * (r2 + d - r1) / (2 * d)     # r1 - x = (r2^2 - (d - r1)^2) / (2 d)
+    y = np.sqrt(s * (r2 + d - r1) / (2 * d) * (r1 + x))
+    return np.array([[x, -y], [x, y]])
+
+
+@pytest.mark.parametrize("k", [7, 8, 10])
+def test_rpr2_mirror_pair_close_to_the_base_line(rpr2, k):
+    # 2 sqrt(5 10^-k) apart (1.4e-3 at k = 7), far above the polish's accuracy: two solutions,
+    # though every dF/dy = 2y is small, so the length scale of y is large
+    q = [5.0, 5.0 + 10.0**-k]
+    res = solve_dkm(rpr2, q)
+    assert len(res) == 2
+    np.testing.assert_allclose(res.poses, _rpr2_mirror_pair(q, 10.0), rtol=0, atol=1e-9)
+    assert np.sign(res.det_A).tolist() == [-1.0, 1.0]
+    if k == 7:
+        assert res.status == ("regular",) * 2
+        cert = solve_dkm(rpr2, q, certify=True)
+        assert len(cert) == 2 and cert.count_certified and all(cert.certified)
+
+
+def test_rpr2_mirror_pair_close_to_the_base_line_other_geometry():
+    from analyser import compile_robot, load_robot
+    q = [4.5, 4.5000001]
+    res = solve_dkm(compile_robot(load_robot("rpr2", d=9.0)), q)
+    assert len(res) == 2
+    np.testing.assert_allclose(res.poses, _rpr2_mirror_pair(q, 9.0), rtol=0, atol=1e-9)
+
+
+def test_rpr3_close_to_its_singular_image(rpr3):
+    # joint vectors 1e-8..1e-12 from the images of points of S: the oracle's real count
+    from singular_points import bisect_sign
+    rng = np.random.default_rng(11)
+    X = np.repeat(solve_dkm(rpr3, TABLE_1_Q).poses, 4, axis=0)   # the poses of Table 1 and random
+    far = X + rng.normal(size=X.shape) * [3.0, 3.0, 0.5]           # poses about them, bisected
+    on, straddle = bisect_sign(lambda P: rpr3.det_A(rpr3.g(P), P), X, far, 60)   # onto S
+    q_on = rpr3.g(on[straddle])[:4]
+    assert len(q_on) == 4
+    q = np.concatenate([q_on + s * 10.0**-k * np.eye(3)[j] for k in (8, 10, 12) for s in (1, -1)
+                        for j in range(3)])
+    batch = solve_dkm(rpr3, q)
+    oracle, ambiguous = oracle_rpr3.solve(q)
+    for i, res in enumerate(batch):
+        if not ambiguous[i]:
+            assert len(res) == len(oracle[i]), q[i]
+            # the fold's pair is accepted at the RESIDUAL tolerance, ~sqrt(RESIDUAL) from the oracle's
+            np.testing.assert_allclose(res.poses, oracle[i], atol=1e-3)
+
+
 def test_outside_the_limits_is_flagged_not_refused(rpr3):
     res = solve_dkm(rpr3, [9.0, 15.0, 12.0])
     assert "outside-limits" in res.flags

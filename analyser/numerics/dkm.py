@@ -42,7 +42,7 @@ from .continuation import Track, track
 from .dkmresult import FLAGS, DKMBatch, DKMResult
 from .homotopy import CONSERVATIVE_TRACKER, DEFAULT_START_SEED, DEFAULT_TRACKER, Homotopy, TrackerOptions
 from .kinematics import Kinematics, as_points, wrap_pose
-from .tolerances import NEAR_SINGULAR_COND, NEARLY_REAL, REAL, RESIDUAL, SAME_POINT, SINGULAR_REAL
+from .tolerances import DISTINCT, NEAR_SINGULAR_COND, NEARLY_REAL, REAL, RESIDUAL, ROUNDING, SAME_POINT, SINGULAR_REAL
 
 __all__ = ["solve_dkm", "DKMResult", "DKMBatch", "track", "Track", "FLAGS"]
 
@@ -89,17 +89,23 @@ def solve_dkm(kinematics: Kinematics, q, tracker: TrackerOptions = DEFAULT_TRACK
     X, rel, scale, A, mag, residual = kinematics.polish(qc, hom.poses_of(z[src]))
     slow = np.flatnonzero(rel > RESIDUAL)  # Newton converges linearly at a double point
     if slow.size:
-        Xs = X[slow]
-        for _ in range(40):
-            Xs, _ = kinematics.newton_X(qc[slow], Xs)
-        X[slow], rel[slow], scale[slow], A[slow], mag[slow], residual[slow] = kinematics.polish(qc[slow], Xs)
+        X[slow], rel[slow], scale[slow], A[slow], mag[slow], residual[slow] = _polish_more(kinematics, qc[slow], X[slow])
     good = rel <= RESIDUAL
     lost = np.bincount(owner[src[~good]], minlength=N) > 0
     # which candidates remain, in their final order: solutions, not merged, sorted; each array is
     # then indexed once
     sel = np.flatnonzero(good)
+    keep, merged = _unique(robot, wrap_pose(robot, X[sel]), scale[sel], _error_bounds(A[sel], rel[sel], mag[sel]),
+                           owner[src[sel]], N)
+    again = sel[merged[owner[src[sel]]]]
+    if again.size:  # two seem one: polish the candidates of those q to the end before believing it
+        out = _polish_more(kinematics, qc[again], X[again])
+        better = again[out[1] <= rel[again]]
+        X[better], rel[better], scale[better], A[better], mag[better], residual[better] = \
+            (o[out[1] <= rel[again]] for o in out)
+        keep, merged = _unique(robot, wrap_pose(robot, X[sel]), scale[sel],
+                               _error_bounds(A[sel], rel[sel], mag[sel]), owner[src[sel]], N)
     X = wrap_pose(robot, X[sel])
-    keep, merged = _unique(robot, X, scale[sel], owner[src[sel]], N)
     sel, X = sel[keep], X[keep]
     order = np.lexsort(_sort_keys(robot, X, owner[src[sel]]))
     sel, X = sel[order], X[order]
@@ -116,6 +122,14 @@ def solve_dkm(kinematics: Kinematics, q, tracker: TrackerOptions = DEFAULT_TRACK
     batch = DKMBatch(q=qa, owner=sol_owner, poses=X, det_A=det_A, residual=residual, A=A,
                      near_singular=near, flag_bits=bits, **extra)
     return batch[0] if single else batch
+
+
+def _polish_more(kinematics: Kinematics, q: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, ...]:
+    """40 Newton steps on F(q, .) = 0 from X, then `Kinematics.polish` (its outputs): enough
+    for the linear convergence at a double point, or for a start Newton's two steps left short."""
+    for _ in range(40):
+        X, _ = kinematics.newton_X(q, X)
+    return kinematics.polish(q, X)
 
 
 def _ill_conditioned(A: np.ndarray, det_A: np.ndarray, magnitude: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -147,17 +161,32 @@ def _sort_keys(robot, X, owner):
     return tuple(R[:, i] for i in reversed(periodic + others)) + (owner,)
 
 
-def _unique(robot, X, scale, owner, N):
+def _error_bounds(A: np.ndarray, rel: np.ndarray, magnitude: np.ndarray) -> np.ndarray:
+    """(M, n) first-order bounds on how far each polished pose lies from its solution on each
+    axis: |A^-1| (|F| + ROUNDING |F|~), with |F_i| <= rel |F_i|~; inf where A is singular."""
+    M, n = A.shape[0], A.shape[-1]
+    out = np.full((M, n), np.inf)
+    if M == 0:
+        return out
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        ok = np.flatnonzero(np.isfinite(A).all(axis=(1, 2)) & (np.linalg.det(A) != 0))
+        b = (rel[ok, None] + ROUNDING) * magnitude[ok]
+        out[ok] = np.einsum("kij,kj->ki", np.abs(np.linalg.inv(A[ok])), b)
+    return np.where(np.isnan(out), np.inf, out)
+
+
+def _unique(robot, X, scale, error, owner, N):
     """Which polished candidates to keep: not those that landed on the pose of an earlier one of
     the same joint vector (a near-singular pair that Newton merged: every pose axis within
-    SAME_POINT length scales); and which q had such merges."""
+    SAME_POINT length scales, and none apart by more than DISTINCT times the sum of their
+    error bounds ``error``); and which q had such merges."""
     keep = np.ones(len(X), dtype=bool)
     if len(X) == 0:
         return keep, np.zeros(N, dtype=bool)
     periods = np.array([np.nan if p is None else p for p in robot.periods])
     periodic = np.isfinite(periods)
     order = np.lexsort((X[:, 0], owner))
-    Xs, os_, tol = X[order], owner[order], SAME_POINT * scale[order]
+    Xs, os_, tol, err = X[order], owner[order], SAME_POINT * scale[order], DISTINCT * error[order]
     k = int(np.bincount(owner, minlength=N).max(initial=0))
     for lag in range(1, k):  # compare each candidate with the next ones of the same owner
         a = np.flatnonzero(os_[:-lag] == os_[lag:])
@@ -165,7 +194,8 @@ def _unique(robot, X, scale, owner, N):
             break
         d = Xs[a] - Xs[a + lag]
         d[:, periodic] = (d[:, periodic] + periods[periodic] / 2) % periods[periodic] - periods[periodic] / 2
-        dup = (np.abs(d) <= tol[a]).all(axis=1) & keep[order[a]]
+        apart = (np.abs(d) > err[a] + err[a + lag]).any(axis=1)
+        dup = (np.abs(d) <= tol[a]).all(axis=1) & ~apart & keep[order[a]]
         keep[order[a[dup] + lag]] = False
     return keep, np.bincount(owner[~keep], minlength=N) > 0
 

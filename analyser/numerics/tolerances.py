@@ -14,7 +14,8 @@ leg lengths, one equation multiplied by a constant):
 
 from __future__ import annotations
 
-__all__ = ["RESIDUAL", "IKM_MATCH", "REAL", "SINGULAR_REAL", "NEARLY_REAL", "SAME_POINT", "NEAR_SINGULAR_COND",
+__all__ = ["RESIDUAL", "IKM_MATCH", "REAL", "SINGULAR_REAL", "NEARLY_REAL", "SAME_POINT", "ROUNDING", "DISTINCT",
+           "NEAR_SINGULAR_COND",
            "TRACE", "CERTIFY_RADIUS", "ON_PATH", "CORRECTED", "STEP_CONVERGED", "MAX_JUMP",
            "LAST_STEP_TOL", "CONTRACTION"]
 
@@ -38,6 +39,15 @@ NEARLY_REAL = 1e-3
 # two points are one when |z_j - z'_j| <= SAME_POINT L_j for every unknown (paths that collide,
 # poses that Newton merged, monodromy's new points)
 SAME_POINT = 1e-7
+
+# ... but two polished solutions are distinct, whatever SAME_POINT says, when some pose axis
+# differs by more than DISTINCT times the sum of their first-order error bounds
+# |A^-1| (|F| + ROUNDING |F|~) (the rounding of F taken as ROUNDING times its magnitude). The
+# length scale L_j grows without bound where every dF_i/dz_j vanishes (rpr2 on its base line),
+# so SAME_POINT L_j alone would merge two regular solutions far apart; at a double root the
+# bound is as large as the distance to it, and the two stay one
+ROUNDING = 1e-15
+DISTINCT = 100.0
 
 # a solution is near-singular when the condition number of A, with its rows divided by the
 # equations' magnitudes and its columns multiplied by the length scales (a number without
