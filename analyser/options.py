@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import numbers
 from dataclasses import asdict, dataclass, replace
 
 from .model.errors import InputError
@@ -61,7 +62,7 @@ class Options:
                 raise InputError(f"{name} must be an integer from 1 to 16, got {v!r}")
         for name in ("seed", "dkm_seed"):   # (numpy's generators take no negative seed)
             v = getattr(self, name)
-            if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+            if not isinstance(v, numbers.Integral) or isinstance(v, bool) or v < 0:
                 raise InputError(f"{name} must be a non-negative integer, got {v!r}")
         if not self.band_remainder > 0:
             raise InputError(f"band_remainder must be > 0, got {self.band_remainder!r}")

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .model.errors import AnalyserError, InputError
+from .model.errors import InputError
 from .model.loader import load_robot
 from .model.robot import Robot
 from .numerics.cache import atomic_write_json, save_npz_atomic
@@ -326,13 +326,16 @@ class Analysis:
 
 
 def _saved_robot(folder: Path, meta: dict) -> Robot:
-    """The robot of the file and geometry in ``folder``/ROBOT_FILE where it loads, else the shipped
-    robot of the saved name (`Analysis.load` checks its fingerprint either way)."""
+    """The robot of the file and geometry in ``folder``/ROBOT_FILE, else (no record, or its file gone)
+    the shipped robot of the saved name; `Analysis.load` checks its fingerprint either way."""
     try:
         spec = json.loads((folder / ROBOT_FILE).read_text())
-        return load_robot(spec["robot_file"], **spec.get("params", {})).in_mode(spec.get("mode", 0))
-    except (OSError, ValueError, KeyError, TypeError, AnalyserError):
+        path, params, mode = Path(spec["robot_file"]), dict(spec.get("params", {})), int(spec.get("mode", 0))
+    except (OSError, ValueError, KeyError, TypeError):   # no readable record: the saved name
         return load_robot(meta["robot"]).in_mode(meta.get("mode", 0))
+    if not path.exists():
+        return load_robot(meta["robot"]).in_mode(meta.get("mode", 0))
+    return load_robot(path, **params).in_mode(mode)   # (a file that no longer loads says why)
 
 
 def _aspect_json(a) -> dict:

@@ -85,13 +85,21 @@ def test_a_negative_seed_is_refused_by_name(args, capsys):
     assert re.search(r"argument --(dkm-)?seed: must be a non-negative integer", err) and "Traceback" not in err
 
 
+def test_options_take_numpy_integer_seeds_and_refuse_negative_ones():
+    from analyser.model.errors import InputError
+    from analyser.options import Options
+    assert Options(seed=np.int64(3), dkm_seed=np.uint32(7)).seed == 3
+    with pytest.raises(InputError, match="seed must be a non-negative integer, got -1"):
+        Options(seed=-1)
+
+
 def test_an_empty_workspace_is_a_problem_not_a_traceback(tmp_path, capsys):
     """The 2-RPR with its base points 30 apart (legs at most 12 long): W is empty. The summary says
     so among the problems (it had raised "min() arg is an empty sequence" writing the summary)."""
     code = main(["analyse", "rpr2", "--param", "d=30", "--preset", "fast", "--no-figures", "--no-cache",
                  "--out", str(tmp_path / "out")])
     out = capsys.readouterr().out
-    assert code not in (0, 1) and "W is empty" in out and "Traceback" not in out
+    assert code == 3 and "W is empty" in out and "Traceback" not in out   # (3: problems reported)
     assert "D0: 0 solutions (no aspect)" in out and (tmp_path / "out" / "summary.txt").exists()
 
 

@@ -191,3 +191,11 @@ def test_an_equation_the_dkm_cannot_take_names_the_robot_and_the_term(tmp_path, 
     assert main(["dkm", str(path), "--q", "6", "7"]) == 2
     err = capsys.readouterr().err
     assert "robot 'sinhleg': equations[0] = " in err and "is not polynomial" in err and "(it holds sinh(x))" in err
+
+
+@pytest.mark.parametrize("eq1", ["(legs[0] - r1**2) / (legs[0] + 1)", "(legs[0] - r1**2) * (x**2 + 5)"])
+def test_an_equation_written_as_a_product_or_quotient_keeps_its_ikm(tmp_path, eq1):
+    """The IKM's residual is measured against the equation's magnitude (every sum as a sum of
+    absolute values), not its top-level terms: one product or quotient had been its own scale, so
+    any rounding read as 100 % and a right IKM was refused (found in review)."""
+    assert load_robot(_file(tmp_path, "factored", eq1=eq1)).n == 2

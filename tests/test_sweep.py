@@ -48,6 +48,8 @@ def test_grid_is_the_product_checked_against_make():
     with pytest.raises(InputError, match="given twice"):
         make_grid("rpr3", ["b1b2=15", "b1b2=16"])
     assert [d.params for d in make_grid("rpr3", ["mirrored=0,1"])] == [{"mirrored": False}, {"mirrored": True}]
+    given = {"b1b2": [15, 16]}
+    assert len(make_grid("rpr3", given)) == 2 and given == {"b1b2": [15, 16]}   # the caller's dict as it was
 
 
 @pytest.mark.parametrize("argv, words", [

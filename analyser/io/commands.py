@@ -21,7 +21,7 @@ from ..numerics.homotopy import DEFAULT_START_SEED
 from ..numerics.kinematics import compile_robot, wrap_pose
 from ..options import with_options
 from ..paths import check_solution_indices, find_path
-from ..result import FORMAT_VERSION, Analysis
+from ..result import FORMAT_VERSION, ROBOT_FILE, Analysis
 from ..study import sweep
 from ..study.table import design_row
 from .arguments import assignments, finite, geometry, read_q_file, writable_file, writable_folder
@@ -323,7 +323,7 @@ def _write_analysis(result, out: Path, args, saving: Future) -> dict:
                   uniqueness_domain=result.domains.uniqueness_domain.astype("int32"))
         q_tree, q_domain = result.joint_space.coarse_tree   # coarse cells; -1 where the band's fine cells lie
         write_vtu(q_tree, out / "joint_space.vtu", domain=q_domain.astype("int32"))
-    atomic_write_json(out / "robot.json", {"robot_file": str(robot_file(args.robot)), "params": geometry(args),
+    atomic_write_json(out / ROBOT_FILE, {"robot_file": str(robot_file(args.robot)), "params": geometry(args),
                                            "mode": robot.mode})
     try:
         saved = saving.result()

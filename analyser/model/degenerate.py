@@ -20,8 +20,8 @@ has some 150,000 operations): the Jacobians are evaluated at seeded random point
 (q, X) with X in the pose box and q = g(X) by the IKM where it is real (q drawn in the
 joint limits when there is no IKM, or when it is real at few of the points), and their numeric rank is taken from the singular values of the
 row- and column-equilibrated matrix. Only a Jacobian that is rank deficient at every
-point tried is refused, and an IKM whose residual |F_j(g(X), X)|, relative to the sum of the
-absolute values of F_j's terms there, passes ``_IKM_RTOL`` at more than half of at least 4
+point tried is refused, and an IKM whose residual |F_j(g(X), X)|, relative to F_j's magnitude
+there (every sum taken as a sum of absolute values), passes ``_IKM_RTOL`` at more than half of at least 4
 poses where the mode's g is real; when no point can be evaluated nothing is said.
 """
 
@@ -115,8 +115,9 @@ def check_not_degenerate(robot) -> None:
     Raises
     ------
     RobotError
-        "robot 'NAME': ..." saying which equation involves no pose symbol, or that det A or
-        det B vanishes at every point tried.
+        "robot 'NAME': ..." saying which equation involves no pose symbol, that det A or
+        det B vanishes at every point tried, or that the IKM does not solve the equations (in
+        which working mode, and at which pose).
     """
     name, n = robot.name, robot.n
     pose, joints = tuple(robot.pose), tuple(robot.joints)
@@ -168,8 +169,14 @@ def check_not_degenerate(robot) -> None:
 
 def _check_ikm(robot, rng) -> None:
     """Refuse an IKM that does not solve the equations (the module's docstring): each working
-    mode's q = g(X) at seeded poses of the pose box where it is real, F(q, X) against the size
-    of its terms. Says nothing where numpy cannot evaluate the expressions."""
+    mode's q = g(X) at seeded poses of the pose box where it is real, |F(q, X)| against F's
+    magnitude there (every sum taken as a sum of absolute values, as the DKM's residuals are:
+    `analyser.numerics.translate.to_casadi_magnitude`; a product or a quotient is measured
+    whole, not by its top-level terms). Says nothing where the expressions cannot be evaluated."""
+    import casadi as ca
+
+    from ..numerics.translate import to_casadi, to_casadi_magnitude
+
     branches = robot.branches
     if branches is None:
         return
@@ -179,26 +186,28 @@ def _check_ikm(robot, rng) -> None:
     try:
         flat = [b for leg in branches for b in leg]
         G = _evaluate(sp.lambdify(pose, flat, "numpy"), X.T, _IKM_POINTS)
-        terms = [sp.Add.make_args(e) for e in robot.equations]
-        f = sp.lambdify(joints + pose, [t for ts in terms for t in ts], "numpy")
+        q_sx, x_sx = ca.SX.sym("q", robot.n), ca.SX.sym("X", robot.n)
+        env = {**{s: q_sx[i] for i, s in enumerate(joints)}, **{s: x_sx[i] for i, s in enumerate(pose)}}
+        absolute = {s: ca.fabs(v) for s, v in env.items()}
+        F = ca.vertcat(*(to_casadi(e, env) for e in robot.equations))
+        mag = ca.vertcat(*(to_casadi_magnitude(e, absolute, lambda node: ca.fabs(to_casadi(node, env)))
+                           for e in robot.equations))
+        residual_of = ca.Function("ikm_residual", [q_sx, x_sx], [F, mag])
     except Exception:
         return
     start = np.cumsum([0] + [len(leg) for leg in branches])
-    ends = np.cumsum([len(ts) for ts in terms])
     for mode, choice in enumerate(robot.modes):
-        cols = [start[i] + k for i, k in enumerate(choice)]
-        g_mode, ok = _real(G[:, cols])
+        g_mode, ok = _real(G[:, [start[i] + k for i, k in enumerate(choice)]])
         if ok.sum() < 4:
             continue
         q, x = g_mode[ok], X[ok]
         try:
-            values, real = _real(_evaluate(f, np.concatenate([q, x], axis=1).T, len(q)))
+            values, size = (np.array(v).T for v in residual_of.map(len(q))(q.T, x.T))
         except Exception:
             return
-        if not real.all():
-            continue
-        by_eq = np.split(values, ends[:-1], axis=1)
-        residual = np.stack([np.abs(v.sum(axis=1)) / (1e-300 + np.abs(v).sum(axis=1)) for v in by_eq], axis=1)
+        with np.errstate(all="ignore"):
+            residual = np.abs(values) / (1e-300 + size)
+        residual = np.where(np.isfinite(residual), residual, 0.0)   # (a NaN says nothing)
         bad = residual > _IKM_RTOL
         if bad.any(axis=1).sum() * 2 > len(q):
             r, j = np.unravel_index(np.argmax(residual), residual.shape)
@@ -208,5 +217,5 @@ def _check_ikm(robot, rng) -> None:
                 if len(robot.modes) > 1 else ""
             raise RobotError(f"robot {robot.name!r}: the ikm does not solve the equations{label}: at "
                              f"{int(bad.any(axis=1).sum())} of {len(q)} poses where it is real, e.g. at ({where}) it "
-                             f"gives ({got}) and equations[{j}] = {by_eq[j][r].sum().real:.3g} there (its terms "
-                             f"sum to {residual[r, j]:.1e} of their size, not 0); check ikm against equations")
+                             f"gives ({got}) and equations[{j}] = {values[r, j]:.3g} there ({residual[r, j]:.1e} "
+                             f"of its magnitude, not 0); check ikm against equations")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib.util
 import inspect
 import math
+import numbers
 import sys
 from pathlib import Path
 
@@ -82,12 +83,12 @@ def check_geometry_value(key: str, value, default, item: str) -> None:
     """Refuse a geometry argument's value given as ``--param item`` (analyse, dkm, sweep): an
     InputError where it is a number that is not finite, or is not a bool (a number) where make()'s
     default is one."""
-    if isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isfinite(value):
+    if isinstance(value, numbers.Real) and not isinstance(value, bool) and not math.isfinite(value):
         raise InputError(f"--param {item}: {key} must be a finite number")
     if isinstance(default, bool) and not isinstance(value, bool):
         raise InputError(f"--param {item}: {key} takes True or False (default {default})")
     if isinstance(default, (int, float)) and not isinstance(default, bool) and \
-            (isinstance(value, bool) or not isinstance(value, (int, float))):
+            (isinstance(value, bool) or not isinstance(value, numbers.Real)):
         raise InputError(f"--param {item}: {key} takes a number (default {default:g})")
 
 

@@ -31,6 +31,7 @@ from ..model.errors import AnalyserError, InputError
 from ..model.loader import load_robot
 from ..numerics.cache import atomic_write_json, atomic_write_text, cache_dir
 from ..options import Options
+from ..result import ROBOT_FILE
 
 __all__ = ["DesignTask", "run_design", "BudgetExceeded", "PoolEngine", "DaskEngine", "RESULT_FILE"]
 
@@ -192,7 +193,7 @@ def run_design(task: DesignTask) -> dict:
         summary = result.summary()
         atomic_write_json(folder / "summary.json", summary)
         atomic_write_text(folder / "summary.txt", result.summary_text() + "\n")
-        atomic_write_json(folder / "robot.json", {"robot_file": str(path), "params": task.params})
+        atomic_write_json(folder / ROBOT_FILE, {"robot_file": str(path), "params": task.params})
         if task.report:
             from ..io.report import write_report
             write_report(result, folder / "report.html", folder, links=[("the sweep", "../../report.html")])

@@ -126,6 +126,7 @@ def make_grid(robot: str | Path, params: dict[str, list] | list[str]) -> list[De
             parsed[name] = values
         params = parsed
     known = geometry_parameters(robot)
+    params = dict(params)   # (the caller's dict is not rewritten)
     for name, values in params.items():
         if name not in known:
             raise InputError(f"--param {name}: make() of {robot} has no argument {name!r} "
