@@ -27,9 +27,11 @@ poses where the mode's g is real; when no point can be evaluated nothing is said
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import sympy as sp
 
+from ..numerics.translate import to_casadi, to_casadi_magnitude
 from .errors import RobotError
 
 __all__ = ["check_not_degenerate"]
@@ -173,10 +175,6 @@ def _check_ikm(robot, rng) -> None:
     magnitude there (every sum taken as a sum of absolute values, as the DKM's residuals are:
     `analyser.numerics.translate.to_casadi_magnitude`; a product or a quotient is measured
     whole, not by its top-level terms). Says nothing where the expressions cannot be evaluated."""
-    import casadi as ca
-
-    from ..numerics.translate import to_casadi, to_casadi_magnitude
-
     branches = robot.branches
     if branches is None:
         return
