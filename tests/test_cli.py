@@ -338,3 +338,17 @@ def test_an_allocation_the_machine_refuses_is_said_plainly(tmp_path, capsys, mon
     err = capsys.readouterr().err
     assert err.startswith("analyser: error: out of memory (Unable to allocate 41.2 GiB") and "--preset fast" in err
     assert "Traceback" not in err
+
+
+def test_a_file_where_a_folder_is_needed_and_a_folder_of_modes_are_named(tmp_path, capsys):
+    """--npz a/x.npz with a a file (it had said "the folder a does not exist"), and `report` on the
+    folder that `analyse` of every mode writes (it had said it holds no analysis)."""
+    (tmp_path / "afile").write_text("")
+    assert main(["dkm", "rpr2", "--q", "7", "8", "--npz", str(tmp_path / "afile" / "x.npz")]) == 2
+    assert f"{tmp_path / 'afile'} is a file, not a folder" in capsys.readouterr().err
+    for k in (0, 1):
+        (tmp_path / "modes" / f"mode_{k}").mkdir(parents=True)
+        (tmp_path / "modes" / f"mode_{k}" / "analysis.json").write_text("{}")
+    assert main(["report", str(tmp_path / "modes")]) == 2
+    err = capsys.readouterr().err
+    assert "holds one analysis a working mode: give one of its folders" in err and str(tmp_path / "modes" / "mode_1") in err

@@ -83,7 +83,8 @@ def writable_file(path: str | None, flag: str, suffix: str | None = None) -> str
         raise InputError(f"{flag} {path}: {p} is a folder, give a file name")
     folder = p.parent if str(p.parent) else Path(".")
     if not folder.is_dir():
-        raise InputError(f"{flag} {path}: the folder {folder} does not exist")
+        raise InputError(f"{flag} {path}: {folder} is a file, not a folder" if folder.exists() else
+                         f"{flag} {path}: the folder {folder} does not exist")
     if not os.access(folder, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
         raise InputError(f"{flag} {path}: cannot write there")
     return str(p)

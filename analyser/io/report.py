@@ -161,6 +161,10 @@ def load_for_report(folder: str | Path) -> Analysis:
     """
     folder = Path(folder)
     if not (folder / "analysis.json").exists():
+        modes = sorted(p.parent.name for p in folder.glob("mode_*/analysis.json"))
+        if modes:   # `analyse` of every working mode writes one folder a mode
+            raise InputError(f"report: {folder} holds one analysis a working mode: give one of its folders "
+                             f"({', '.join(str(folder / m) for m in modes)})")
         raise InputError(f"report: {folder} holds no saved analysis (analysis.json) nor sweep (sweep.json)")
     return Analysis.load(folder)
 
