@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model.errors import InputError
-from ..model.loader import check_geometry_value, geometry_parameters
+from ..model.loader import as_geometry_value, check_geometry_value, geometry_parameters
 
 __all__ = ["geometry", "parameter_value", "finite", "writable_folder", "writable_file", "read_q_file", "assignments"]
 
@@ -29,9 +29,7 @@ def parameter_value(text: str, default=None):
         v = ast.literal_eval(text.strip())
     except (ValueError, SyntaxError):
         v = text if isinstance(default, str) else _WORDS.get(text.strip().lower(), text)
-    if isinstance(default, bool) and not isinstance(v, bool) and v in (0, 1):
-        v = bool(v)
-    return v
+    return as_geometry_value(v, default)
 
 
 def geometry(args) -> dict:

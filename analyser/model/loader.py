@@ -22,7 +22,8 @@ from .degenerate import check_not_degenerate
 from .errors import AnalyserError, InputError, RobotError
 from .robot import Robot
 
-__all__ = ["load_robot", "list_robots", "robots_dir", "robot_file", "geometry_parameters", "check_geometry_value"]
+__all__ = ["load_robot", "list_robots", "robots_dir", "robot_file", "geometry_parameters", "check_geometry_value",
+           "as_geometry_value"]
 
 
 def robots_dir() -> Path:
@@ -77,6 +78,14 @@ def geometry_parameters(name_or_path: str | Path) -> dict[str, object]:
     return {name: (None if p.default is inspect.Parameter.empty else p.default)
             for name, p in inspect.signature(make).parameters.items()
             if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+
+
+def as_geometry_value(value, default):
+    """A geometry argument's value as analyse, dkm and sweep read it: 0 and 1 as False and True
+    where make()'s default is a bool."""
+    if isinstance(default, bool) and not isinstance(value, bool) and value in (0, 1):
+        return bool(value)
+    return value
 
 
 def check_geometry_value(key: str, value, default, item: str) -> None:

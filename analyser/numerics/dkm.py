@@ -89,24 +89,27 @@ def solve_dkm(kinematics: Kinematics, q, tracker: TrackerOptions = DEFAULT_TRACK
     X, rel, scale, A, mag, residual = kinematics.polish(qc, hom.poses_of(z[src]))
     slow = np.flatnonzero(rel > RESIDUAL)  # Newton converges linearly at a double point
     if slow.size:
-        X[slow], rel[slow], scale[slow], A[slow], mag[slow], residual[slow] = _polish_more(kinematics, qc[slow], X[slow])
+        X[slow], rel[slow], scale[slow], A[slow], mag[slow], residual[slow] = \
+            _polish_more(kinematics, qc[slow], X[slow])
     good = rel <= RESIDUAL
     lost = np.bincount(owner[src[~good]], minlength=N) > 0
     # which candidates remain, in their final order: solutions, not merged, sorted; each array is
     # then indexed once
     sel = np.flatnonzero(good)
-    keep, merged = _unique(robot, wrap_pose(robot, X[sel]), scale[sel], _error_bounds(A[sel], rel[sel], mag[sel]),
-                           owner[src[sel]], N)
+
+    def merge():   # the wrapped poses, which to keep, which q had a merge
+        Xw = wrap_pose(robot, X[sel])
+        return (Xw, *_unique(robot, Xw, scale[sel], _error_bounds(A[sel], rel[sel], mag[sel]), owner[src[sel]], N))
+
+    Xw, keep, merged = merge()
     again = sel[merged[owner[src[sel]]]]
     if again.size:  # two seem one: polish the candidates of those q to the end before believing it
         out = _polish_more(kinematics, qc[again], X[again])
-        better = again[out[1] <= rel[again]]
-        X[better], rel[better], scale[better], A[better], mag[better], residual[better] = \
-            (o[out[1] <= rel[again]] for o in out)
-        keep, merged = _unique(robot, wrap_pose(robot, X[sel]), scale[sel],
-                               _error_bounds(A[sel], rel[sel], mag[sel]), owner[src[sel]], N)
-    X = wrap_pose(robot, X[sel])
-    sel, X = sel[keep], X[keep]
+        improved = out[1] <= rel[again]
+        better = again[improved]
+        X[better], rel[better], scale[better], A[better], mag[better], residual[better] = (o[improved] for o in out)
+        Xw, keep, merged = merge()
+    sel, X = sel[keep], Xw[keep]
     order = np.lexsort(_sort_keys(robot, X, owner[src[sel]]))
     sel, X = sel[order], X[order]
     src, qc, scale, A, mag, residual = src[sel], qc[sel], scale[sel], A[sel], mag[sel], residual[sel]

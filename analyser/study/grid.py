@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..model.errors import InputError
-from ..model.loader import check_geometry_value, geometry_parameters
+from ..model.loader import as_geometry_value, check_geometry_value, geometry_parameters
 
 __all__ = ["Design", "parse_param", "make_grid", "design_id"]
 
@@ -88,13 +88,6 @@ def parse_param(spec: str) -> tuple[str, list]:
     return name, values
 
 
-def _cast(value, default):
-    """0 and 1 as False and True where make()'s default is a bool, as analyse and dkm read them."""
-    if isinstance(default, bool) and not isinstance(value, bool) and isinstance(value, int) and value in (0, 1):
-        return bool(value)
-    return value
-
-
 def _fmt(value) -> str:
     if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
         return f"{value:.1f}"
@@ -133,9 +126,9 @@ def make_grid(robot: str | Path, params: dict[str, list] | list[str]) -> list[De
                              f"(it takes {', '.join(known) or 'none'})")
         if not len(values):
             raise InputError(f"--param {name}: no values")
-        for v in values:   # each value as analyse and dkm take it (a number where make()'s default is one)
-            check_geometry_value(name, _cast(v, known[name]), known[name], f"{name}={v}")
-        params[name] = [_cast(v, known[name]) for v in values]
+        params[name] = [as_geometry_value(v, known[name]) for v in values]
+        for v, given in zip(params[name], values):   # each as analyse and dkm take it
+            check_geometry_value(name, v, known[name], f"{name}={given}")
     names = list(params)
     designs = [dict(zip(names, combo)) for combo in itertools.product(*(params[n] for n in names))]
     out = [Design(design_id(p), p) for p in designs]
