@@ -16,13 +16,13 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from .model.errors import InputError
+from .model.errors import InputError, counted
 from .numerics.dkm import solve_dkm, track
 from .numerics.kinematics import Kinematics, wrap_pose
 from .sets.graph import lookup
 from .sets.workspace import INSIDE_NEG, INSIDE_POS
 
-__all__ = ["TrajectoryResult", "find_path", "check_solution_indices"]
+__all__ = ["TrajectoryResult", "find_path", "check_solution_indices", "check_within_limits"]
 
 
 @dataclass(frozen=True)
@@ -84,7 +84,18 @@ def check_solution_indices(q, count: int, start: int | None = None, goal: int | 
                          f"(it lies outside Q)")
     for name, k in (("--from", start), ("--to", goal)):
         if k is not None and not 1 <= k <= count:
-            raise InputError(f"{name} {k}: the joint vector has {count} real solutions (1 to {count})")
+            raise InputError(f"{name} {k}: the joint vector has {counted(count, 'real solution')} (1 to {count})")
+
+
+def check_within_limits(robot, q) -> None:
+    """Refuse a joint vector ``q`` outside the joint limits (a periodic joint has none): its
+    solutions lie outside W, where no path keeps the limits."""
+    out = [f"{j.name} = {float(v):g} not in [{lo:g}, {hi:g}]"
+           for j, v, (lo, hi), p in zip(robot.joints, q, robot.joint_limits, robot.joint_periods)
+           if p is None and not lo <= v <= hi]
+    if out:
+        raise InputError(f"--q {' '.join(f'{float(v):g}' for v in q)}: the joint vector lies outside the joint "
+                         f"limits ({'; '.join(out)}): no path keeps them")
 
 
 def find_path(analysis, kinematics: Kinematics, q, start: int, goal: int, margin: float = 0.0,
@@ -93,6 +104,7 @@ def find_path(analysis, kinematics: Kinematics, q, start: int, goal: int, margin
     as `analyser dkm` lists them) keeping the sign of det A and the joint limits shrunk by
     ``margin``; ``resolution`` dense samples per box width for the checks."""
     robot, ws = analysis.robot, analysis.workspace
+    check_within_limits(robot, q)
     sols = solve_dkm(kinematics, q)
     check_solution_indices(q, len(sols), start, goal)
     Xs, Xg = sols.poses[start - 1], sols.poses[goal - 1]

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .model.errors import InputError
+from .model.errors import InputError, counted
 from .model.loader import load_robot
 from .model.robot import Robot
 from .numerics.cache import atomic_write_json, save_npz_atomic
@@ -232,7 +232,8 @@ class Analysis:
             by_aspect = ("no aspect" if not jd.solutions_per_aspect else
                          "by aspect not measured: solutions in W's singular band" if min(jd.solutions_per_aspect) < 0
                          else f"{' + '.join(map(str, jd.solutions_per_aspect))} by aspect")
-            lines.append(f"  D{jd.id}: {jd.solutions} solutions ({by_aspect}), {len(jd.regions)} basic regions, "
+            lines.append(f"  D{jd.id}: {counted(jd.solutions, 'solution')} ({by_aspect}), "
+                         f"{counted(len(jd.regions), 'basic region')}, "
                          f"volume {jd.volume:.4g}{mark}")
         nk = self.necks
         if nk.get("pairs_tried"):

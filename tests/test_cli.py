@@ -159,8 +159,12 @@ def test_path_indices_are_checked_before_the_analysis(monkeypatch, capsys, rpr2)
     monkeypatch.setattr(commands, "_cached_analysis", never)
     assert main(["path", "rpr2", "--q", "8", "8", "--from", "1", "--to", "9"]) == 2
     assert "--to 9: the joint vector has 2 real solutions (1 to 2)" in capsys.readouterr().err
-    assert main(["path", "rpr2", "--q", "1", "1", "--from", "1", "--to", "2"]) == 2
-    assert "--q 1 1: the joint vector has no real DKM solution" in capsys.readouterr().err
+    assert main(["path", "rpr2", "--q", "4", "4", "--from", "1", "--to", "2"]) == 2   # 4 + 4 < d = 10
+    assert "--q 4 4: the joint vector has no real DKM solution" in capsys.readouterr().err
+    # outside the joint limits 4..12: its solutions lie outside W (it had said "a singular leaf")
+    assert main(["path", "rpr2", "--q", "13", "8", "--from", "1", "--to", "2"]) == 2
+    assert "--q 13 8: the joint vector lies outside the joint limits (rho1 = 13 not in [4, 12])" \
+        in capsys.readouterr().err
 
 
 def test_q_file_errors_name_the_line(tmp_path, capsys):

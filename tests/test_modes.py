@@ -151,6 +151,7 @@ def test_analyse_runs_every_mode_side_by_side(tmp_path, capsys):
         assert (out / f"mode_{m}" / "summary.json").exists()
     assert "mode 3 (branches 2 2)" in (out / "modes.txt").read_text()
     assert "=== working mode 0" in text
+    assert ": 1 solution (" in text and "1 solutions" not in text and "1 basic regions" not in text
     assert main(["analyse", "prr2", "--preset", "fast", "--mode", "7", "--out", str(out)]) == 2
 
 

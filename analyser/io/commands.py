@@ -13,14 +13,14 @@ import numpy as np
 
 from ..analysis import analyse
 from ..cusps import check_section, cusp_points, section_curve
-from ..model.errors import InputError
+from ..model.errors import InputError, counted
 from ..model.loader import list_robots, load_robot, robot_doc, robot_file, robot_summary
 from ..numerics.cache import atomic_copy, atomic_write_json, atomic_write_text, cache_dir, source_version
 from ..numerics.dkm import solve_dkm
 from ..numerics.homotopy import DEFAULT_START_SEED
 from ..numerics.kinematics import compile_robot, wrap_pose
 from ..options import with_options
-from ..paths import check_solution_indices, find_path
+from ..paths import check_solution_indices, check_within_limits, find_path
 from ..result import FORMAT_VERSION, ROBOT_FILE, Analysis
 from ..study import sweep
 from ..study.table import design_row
@@ -165,6 +165,10 @@ def _solution_index(kin, sols, index, pose, flag) -> int:
     return int(np.argmin(np.abs(d).max(axis=1))) + 1
 
 
+def _solutions(k: int | None) -> str:
+    return "? solutions" if k is None else counted(k, "solution")
+
+
 def cmd_path(args) -> int:
 
     robot = load_robot(args.robot, **geometry(args))
@@ -178,6 +182,7 @@ def cmd_path(args) -> int:
         raise InputError(f"--margin {args.margin:g}: the distance kept from the joint limits must be a finite "
                          f"number >= 0")
     args.plot = writable_file(args.plot, "--plot", ".png")
+    check_within_limits(robot, args.q)
     kin = compile_robot(robot)
     sols = solve_dkm(kin, args.q)
     check_solution_indices(args.q, len(sols))   # outside Q: said before the analysis, which takes a while
@@ -207,7 +212,7 @@ def cmd_path(args) -> int:
         print(f"path from solution {args.from_} to {args.to}: {len(path.waypoints)} waypoints, "
               f"smallest |det A| {path.min_abs_det_A:.4g}, joints within "
               f"[{', '.join(f'{v:.3f}' for v in path.q_min)}] .. [{', '.join(f'{v:.3f}' for v in path.q_max)}]")
-        print("joint-space domains crossed: " + " -> ".join(f"D{d} ({counts.get(d, '?')} solutions)"
+        print("joint-space domains crossed: " + " -> ".join(f"D{d} ({_solutions(counts.get(d))})"
                                                            for d in path.domains))
         print("checked densely (det A of one sign, joint limits) and by continuation: arrives at the goal")
     else:

@@ -18,6 +18,7 @@ from matplotlib.colors import ListedColormap  # noqa: E402
 
 from .forked import fork_drawing  # noqa: E402
 from .sections import check_sections, joint_section, pose_section  # noqa: E402
+from ..model.errors import counted  # noqa: E402
 from ..numerics.kinematics import wrap_pose  # noqa: E402
 from ..sets.graph import lookup  # noqa: E402
 from ..sets.workspace import CLASS_NAMES, INSIDE_NEG, INSIDE_POS, LIMIT, SINGULAR  # noqa: E402
@@ -169,7 +170,7 @@ def _pose_and_joint_figures(analysis, folder: Path, w_section=None, q_section=No
     colours = np.where(cnt[show] < 0, "#202020", palette[np.maximum(cnt[show], 0)])
     measured = sorted(int(k) for k in np.unique(js.counts) if k > 0)
     scatter_points(q[show], colours, joint_names, "Q = g(W): joint vectors by number of DKM solutions", path,
-                   labels=[(f"{k} solutions", matplotlib.colors.to_hex(sol_cmap(k))) for k in measured]
+                   labels=[(counted(k, "solution"), matplotlib.colors.to_hex(sol_cmap(k))) for k in measured]
                    + [("band around g(S)", "#202020")])
     out.append(path)
 
@@ -215,7 +216,7 @@ def _pose_and_joint_figures(analysis, folder: Path, w_section=None, q_section=No
     path = folder / "joint_section.png"
     _section_figure(img + 1, extent, ListedColormap(colours), [joint_names[a] for a in axes],
                     f"Q section {text}: number of DKM solutions; black: g(S)" if text else "Q: number of DKM solutions",
-                    path, [(f"{k} solutions", colours[k + 1]) for k in sorted(set(np.maximum(js.counts, 0).tolist()))])
+                    path, [(counted(k, "solution"), colours[k + 1]) for k in sorted(set(np.maximum(js.counts, 0).tolist()))])
     out.append(path)
     return out
 
@@ -264,7 +265,7 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
     path = folder / "basic_components.png"
     scatter_points(q[show], np.array([colour_of[int(k)] for k in dom[show]]), joint_names,
                    f"{len(dom_ids)} joint-space domains (coincident basic components)", path,
-                   labels=[(f"D{jd.id}: {jd.solutions} solutions", colour_of[jd.id]) for jd in d.joint_domains
+                   labels=[(f"D{jd.id}: {counted(jd.solutions, 'solution')}", colour_of[jd.id]) for jd in d.joint_domains
                            if jd.id in colour_of])
     out.append(path)
 
@@ -297,7 +298,7 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
     _section_figure(img, extent, ListedColormap(list(dpal[:len(dom_ids)]) + ["#202020", "#ffffff"]),
                     [joint_names[a] for a in axes],
                     f"Q section {text}: joint-space domains; black: g(S)" if text else "Q: joint-space domains", path,
-                    [(f"D{jd.id}: {jd.solutions} solutions", colour_of[jd.id]) for jd in d.joint_domains
+                    [(f"D{jd.id}: {counted(jd.solutions, 'solution')}", colour_of[jd.id]) for jd in d.joint_domains
                      if jd.id in colour_of])
     out.append(path)
     return out

@@ -4,7 +4,7 @@ Every message names the problem and the file or argument it comes from, so that
 the command line can print it as one line and exit with code 2.
 """
 
-__all__ = ["AnalyserError", "RobotError", "InputError"]
+__all__ = ["AnalyserError", "RobotError", "InputError", "counted"]
 
 
 class AnalyserError(Exception):
@@ -17,3 +17,8 @@ class RobotError(AnalyserError, ValueError):
 
 class InputError(AnalyserError, ValueError):
     """A numerical argument (a joint vector, a pose, an option) is malformed."""
+
+
+def counted(k: int, noun: str) -> str:
+    """``k`` and ``noun`` in its number, for messages and summaries: "1 solution", "2 solutions"."""
+    return f"{k} {noun}{'' if k == 1 else 's'}"
