@@ -42,7 +42,7 @@ def test_a_users_copy_of_a_library_robot_loads_and_analyses(tmp_path):
     assert abs(a.workspace.volume() - b.workspace.volume()) > 1e-3 * b.workspace.volume()   # another W
 
 
-def test_a_users_copy_analysed_by_the_cli_reloads_without_naming_its_robot(tmp_path, capsys):
+def test_a_users_copy_analysed_by_the_cli_reloads_without_naming_its_robot(tmp_path, capsys, monkeypatch):
     """`analyse ./my_rpr2.py` (the library's rpr2 with d = 9, still named "rpr2"), then
     Analysis.load(folder) as the README writes it: the robot comes from the file and geometry in
     robot.json, not from the shipped rpr2 of the saved name (which had been refused as "saved for
@@ -53,8 +53,10 @@ def test_a_users_copy_analysed_by_the_cli_reloads_without_naming_its_robot(tmp_p
     assert "d: float = 10.0" in text
     mine = tmp_path / "my_rpr2.py"
     mine.write_text(text.replace("d: float = 10.0", "d: float = 9.0"))
-    out = tmp_path / "out"
-    assert main(["analyse", str(mine), "--preset", "fast", "--no-figures", "--out", str(out)]) == 0
+    monkeypatch.chdir(tmp_path)
+    assert main(["analyse", str(mine), "--preset", "fast", "--no-figures"]) == 0
     capsys.readouterr()
+    out = tmp_path / "out" / "my_rpr2"   # the file's stem: not out/rpr2, the shipped robot's folder
+    assert not (tmp_path / "out" / "rpr2").exists()
     a = Analysis.load(out)
     assert a.robot.fingerprint() == load_robot(mine).fingerprint() != load_robot("rpr2").fingerprint()

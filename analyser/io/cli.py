@@ -70,7 +70,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="the fine joint grid's depth around g(S) (default: --depth + 3, at most 33 // n)")
     a.add_argument("--seed", type=_seed, help="seed of the sampled joint vectors (default 0)")
     a.add_argument("--dkm-seed", type=_seed, help="seed of the monodromy loops of the DKM start system")
-    a.add_argument("--out", metavar="DIR", help="output folder (default out/ROBOT)")
+    a.add_argument("--out", metavar="DIR", help="output folder (default out/ROBOT: the name, or the robot file's stem)")
     a.add_argument("--mode", type=int, metavar="K", help="analyse working mode K only (default: every mode, "
                                                          "each in DIR/mode_K, side by side in DIR/modes.txt)")
     a.add_argument("--param", action="append", metavar="NAME=VALUE", help="a geometry argument of make()")

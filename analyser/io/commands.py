@@ -257,7 +257,9 @@ def cmd_analyse(args) -> int:
     args.w_section = assignments(args.w_section, "--w-section")
     args.q_section = assignments(args.q_section, "--q-section")
     check_sections(robot, args.w_section, args.q_section)   # before the analysis, which takes a while
-    out = writable_folder(Path(args.out or Path("out") / robot.name), "--out")
+    # out/ROBOT as given: a robot file's stem (a user's copy of rpr2.py that keeps name="rpr2" does
+    # not write over out/rpr2), a shipped robot's name
+    out = writable_folder(Path(args.out or Path("out") / Path(args.robot).stem), "--out")
     if args.no_figures and (args.w_section or args.q_section):
         print("analyser: --w-section and --q-section choose the figures' planes: no effect with --no-figures",
               file=sys.stderr)
