@@ -213,3 +213,33 @@ def test_sheet_paths_join_a_mixed_sheets_poses_at_face_adjacent_cells_of_its_dom
     a, b = points[edges[:, 0]] - 100, points[edges[:, 1]] - 100
     assert np.allclose(np.abs(a - b).sum(axis=1), 1.0)   # face neighbours, one cell apart
     assert len(edges) == 10 - 2                           # the left half's 10 inner faces, less the 2 of the cell left out
+
+
+def test_cells_at_the_seam_of_a_periodic_axis_reach_past_it():
+    """The window [-pi, pi] of a periodic angle in floating point spans less than 2 pi (pi rounds
+    down): the cells at its seam reach one ulp past it, so that every true angle lies in a cell;
+    the other cells and the other axes keep lo + c * width."""
+    from analyser.sets.tree import corners
+    lo, hi = np.array([-2.0, -math.pi]), np.array([3.0, math.pi])
+    coords = np.array([[0, 0], [3, 7], [5, 3]])
+    c_lo, c_hi = corners(lo, hi, (False, True), 3, coords)
+    assert c_lo[0, 1] < -math.pi and c_hi[1, 1] > math.pi     # past float(pi): the true pi is inside
+    width = (hi - lo) / 8
+    plain_lo = lo + coords * width
+    assert np.array_equal(c_lo[1:], plain_lo[1:]) and np.array_equal(c_lo[0, 0], plain_lo[0, 0])
+    assert np.array_equal(c_hi[[0, 2]], (plain_lo + width)[[0, 2]]) and c_hi[1, 0] == (plain_lo + width)[1, 0]
+
+
+def test_a_singular_plane_on_the_seam_of_a_periodic_angle_is_found():
+    """tests/robots/rpr3_similar.py (the platform its base scaled by 1/2) is singular on the whole
+    plane phi = pi, the seam of phi's window. The cells on its two sides had been certified
+    det A > 0 and det A < 0 (float(pi) < pi: the plane fell between them), the band missed the
+    plane's image, and the joint space lost its 2-solution domains: 4,000 of 10,000 checks
+    mismatched (a user's robot, found by a user-acceptance pass)."""
+    from pathlib import Path
+
+    from analyser import Options, analyse, load_robot
+    robot = load_robot(Path(__file__).parent / "robots" / "rpr3_similar.py")
+    a = analyse(robot, Options(depth=4), progress=False)
+    assert a.problems() == [] and a.checks["count_mismatch"] == 0
+    assert sorted({j.solutions for j in a.domains.joint_domains}) == [0, 2, 4]

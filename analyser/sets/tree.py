@@ -29,7 +29,7 @@ import numpy as np
 
 from .volumes_c import compress_grid
 
-__all__ = ["Tree", "build_tree", "refine_tree", "tree_from_grid", "tree_to_grid", "blocks_of_cells", "morton", "unmorton"]
+__all__ = ["Tree", "build_tree", "refine_tree", "corners", "tree_from_grid", "tree_to_grid", "blocks_of_cells", "morton", "unmorton"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,12 +78,11 @@ class Tree:
 
     # --- geometry ---------------------------------------------------------------------
     def bounds(self, idx=None) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper corners (M, n) of the leaves (all, or those indexed by ``idx``)."""
+        """Lower and upper corners (M, n) of the leaves (all, or those indexed by ``idx``); a leaf
+        at the seam of a periodic axis reaches one ulp past it (`corners`)."""
         level = self.level if idx is None else self.level[idx]
         coords = self.coords if idx is None else self.coords[idx]
-        width = (self.hi - self.lo) / (2.0 ** level.astype(float))[:, None]
-        lo = self.lo + coords * width
-        return lo, lo + width
+        return corners(self.lo, self.hi, self.periodic, level.astype(np.int64)[:, None], coords)
 
     def centres(self, idx=None) -> np.ndarray:
         lo, hi = self.bounds(idx)
@@ -256,6 +255,23 @@ def _children(coords: np.ndarray) -> np.ndarray:
 Classifier = Callable[[np.ndarray, np.ndarray, int, bool], tuple[dict[str, np.ndarray], np.ndarray]]
 
 
+def corners(lo: np.ndarray, hi: np.ndarray, periodic, level, coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The lower and upper corners (M, n) of the cells ``coords`` (M, n) at ``level`` (an int, or
+    (M, 1)) of the box [lo, hi]. On a periodic axis the cells at the seam reach one ulp past the
+    box: its bounds in floating point span a little less than the period (2 pi rounds down to
+    2 float(pi), the true pi lies above float(pi)), so that a surface lying on the seam (a 3-RPR
+    with similar base and platform: det A = 0 on the plane phi = pi) fell between the cells on
+    its two sides, each certified of one sign."""
+    width = (hi - lo) / 2.0**level
+    c_lo = lo + coords * width
+    c_hi = c_lo + width
+    for i in np.flatnonzero(periodic):
+        first, last = coords[:, i] == 0, coords[:, i] == (np.ones_like(coords[:, i]) << np.ravel(level)) - 1
+        c_lo[first, i] = np.nextafter(np.minimum(c_lo[first, i], lo[i]), -np.inf)
+        c_hi[last, i] = np.nextafter(np.maximum(c_hi[last, i], hi[i]), np.inf)
+    return c_lo, c_hi
+
+
 def build_tree(lo, hi, periodic, classify: Classifier, depth: int, min_depth: int = 0,
                progress: Callable[[int, int, int], None] | None = None) -> tuple[Tree, dict[str, np.ndarray]]:
     """Subdivide the box from the root until the classifier decides each cell, or ``depth``.
@@ -278,9 +294,7 @@ def build_tree(lo, hi, periodic, classify: Classifier, depth: int, min_depth: in
     coords = np.zeros((1, n), dtype=np.int64)
     out_level, out_coords, out_labels = [], [], []
     for level in range(depth + 1):
-        width = (hi - lo) / 2.0**level
-        cell_lo = lo + coords * width
-        cell_hi = cell_lo + width
+        cell_lo, cell_hi = corners(lo, hi, periodic, level, coords)
         final = level == depth
         if level < min_depth:
             keep = np.zeros(len(coords), dtype=bool)
@@ -319,15 +333,13 @@ def refine_tree(tree: Tree, labels: dict[str, np.ndarray], split: np.ndarray, cl
     out_labels = [{k: v[keep] for k, v in labels.items()}]
     pending_level = np.repeat(tree.level[~keep].astype(np.int64) + 1, 1 << tree.n)
     pending = _children(tree.coords[~keep])
-    span = tree.hi - tree.lo
     for level in range(int(pending_level.min(initial=depth + 1)), depth + 1):
         at = pending_level == level
         coords = pending[at]
         if len(coords):
-            width = span / 2.0**level
-            cell_lo = tree.lo + coords * width
+            cell_lo, cell_hi = corners(tree.lo, tree.hi, tree.periodic, level, coords)
             final = level == depth
-            lab, decided = classify(cell_lo, cell_lo + width, level, final)
+            lab, decided = classify(cell_lo, cell_hi, level, final)
             lab = {**lab, "decided": decided}
             done = np.ones(len(coords), dtype=bool) if final else decided
             out_level.append(np.full(done.sum(), level, dtype=np.int8))
