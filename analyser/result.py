@@ -87,6 +87,28 @@ class Analysis:
             out += [f"{s.name} = {v:g}" for v, touch in ((a, lo[:, i] <= a), (b, hi[:, i] >= b)) if touch.any()]
         return out
 
+    def unresolved(self) -> dict[int, str]:
+        """Per aspect id, why its uniqueness domains, a minimum over the region adjacency tracked
+        across g(S), are not proven minimal at this depth: pairs of its regions whose territories
+        touch in W but that no tracked solution crossed between (a missed adjacency can only
+        lower the minimum), or basic regions that lie in no aspect (their aspect not resolved by
+        W's leaves). Empty where nothing is unresolved."""
+        d = self.domains
+        out: dict[int, list[str]] = {}
+        aspect_of = {r.id: r.aspect for r in d.regions}
+        for item in d.disagreements:
+            if item["kind"] == "adjacency_only_on_w_side":
+                for a in sorted({aspect_of.get(r, -1) for p in item["pairs"] for r in p} - {-1}):
+                    k = sum(1 for p in item["pairs"] if a in (aspect_of.get(p[0]), aspect_of.get(p[1])))
+                    out.setdefault(a, []).append(f"{counted(k, 'pair')} of its regions adjacent in W but not "
+                                                 "crossed between by the solutions tracked across g(S)")
+        lost = [r for r in d.regions if r.aspect < 0]
+        if lost:
+            for a in self.aspects.aspects:
+                out.setdefault(a.id, []).append(f"{counted(len(lost), 'basic region')} over "
+                                                f"{', '.join(sorted({f'D{r.domain}' for r in lost}))} in no aspect")
+        return {a: "; ".join(v) for a, v in out.items()}
+
     def notes(self) -> list[str]:
         """What the W side does not resolve at this depth (regions too thin for its leaves, hence
         adjacencies it cannot see), and what is a finding rather than a contradiction (a loop that
@@ -175,6 +197,7 @@ class Analysis:
                                     "volume": _r(u.volume)} for u in d.uniqueness_domains],
             "uniqueness_lower_bound": list(d.lower_bound),
             "uniqueness_exact": list(d.exact),
+            "uniqueness_unresolved": {f"WA{a + 1}": why for a, why in sorted(self.unresolved().items())},
             "fragments": {"labelled": d.fragments, "joined_by_continuation": dict(d.joined)},
             "necks": self.necks,
             "sheets": self.sheets_summary,
@@ -252,14 +275,18 @@ class Analysis:
                      + (f", {joined} joined by continuation" if joined else ""))
         lines.append(f"region adjacency across S_c: {len(d.adjacency)} pairs (tracked across g(S)); "
                      f"W side: {len(d.w_adjacency)}")
+        unresolved = self.unresolved()
         for a, held in zip(self.aspects.aspects, per_aspect):
             groups = [u for u in d.uniqueness_domains if u.aspect == a.id]
             if not held:   # nothing to partition: no minimum to claim
                 lines.append(f"uniqueness domains in WA{a.id + 1}: 0 (no basic region in this aspect)")
                 continue
+            met = len(groups) == d.lower_bound[a.id]
+            claim = ("not proven minimal: too large for the exact search" if not d.exact[a.id] else
+                     "exact minimum" if met or a.id not in unresolved else
+                     f"the minimum over the adjacency tracked, not proven: {unresolved[a.id]}")
             lines.append(f"uniqueness domains in WA{a.id + 1}: {len(groups)} (lower bound {d.lower_bound[a.id]}, "
-                         f"{'met' if len(groups) == d.lower_bound[a.id] else 'not met'}; "
-                         f"{'exact minimum' if d.exact[a.id] else 'not proven minimal: too large for the exact search'})")
+                         f"{'met' if met else 'not met'}; {claim})")
         lines.append(f"uniqueness domains: {len(d.uniqueness_domains)}")
         c = self.checks
         lines.append(f"checks on {c['samples']:,} joint vectors uniform in the joint box ({c['checked']:,} in domains, "
@@ -272,8 +299,13 @@ class Analysis:
             lines.append(f"notes ({len(notes)}): what this depth does not resolve, and findings")
             lines += [f"  - {x}" for x in notes]
         problems = self.problems()
+        open_ = sorted(a for a in unresolved
+                       if a < len(per_aspect) and per_aspect[a] and d.exact[a]
+                       and len([u for u in d.uniqueness_domains if u.aspect == a]) != d.lower_bound[a])
         lines.append("consistency: " + ("every count confirmed, no contradiction" if not problems else
-                                        f"{len(problems)} PROBLEMS:"))
+                                        f"{len(problems)} PROBLEMS:")
+                     + (f"; not resolved at this depth: the uniqueness domains in "
+                        f"{', '.join(f'WA{a + 1}' for a in open_)} (a finer preset)" if open_ and not problems else ""))
         lines += [f"  ! {p}" for p in problems]
         return "\n".join(lines)
 

@@ -269,3 +269,27 @@ def test_progress_as_lines_for_a_log(tmp_path, capsys, monkeypatch):
     assert "analyser: workspace" not in capsys.readouterr().err
     with pytest.raises(ValueError, match="progress must be"):
         progress.Progress("yes")
+
+
+def test_a_minimum_over_an_adjacency_the_w_side_contradicts_is_not_claimed_exact(rpr3_analysis):
+    """Where W shows two regions of an aspect adjacent that no solution tracked across g(S) crossed
+    between (a five-bar of unequal links at the fast preset), or regions lie in no aspect, the
+    partition's minimum is over an adjacency graph that may lack edges: above its lower bound it
+    is said to be not proven, and the consistency line names the aspect (the summary had said
+    'exact minimum' for 4 uniqueness domains where the fine preset finds 2)."""
+    from dataclasses import replace
+    d = rpr3_analysis.domains
+    a = rpr3_analysis.aspects.aspects[0].id
+    mine = [r.id for r in d.regions if r.aspect == a][:2]
+    held = len([u for u in d.uniqueness_domains if u.aspect == a])
+    below = tuple(b - 1 if k == a else b for k, b in enumerate(d.lower_bound))   # as if above its bound
+    seen = replace(d, lower_bound=below, disagreements=d.disagreements + (
+        {"kind": "adjacency_only_on_w_side", "pairs": [mine], "faces": [3]},))
+    text = replace(rpr3_analysis, domains=seen).summary_text()
+    line = next(x for x in text.splitlines() if x.startswith(f"uniqueness domains in WA{a + 1}:"))
+    assert "exact minimum" not in line and "not proven: 1 pair of its regions adjacent in W" in line
+    assert text.splitlines()[-1].endswith(f"not resolved at this depth: the uniqueness domains in WA{a + 1} "
+                                          "(a finer preset)")
+    assert f"uniqueness domains in WA{a + 1}: {held} (lower bound {held - 1}, not met" in line
+    unseen = replace(rpr3_analysis, domains=replace(d, lower_bound=below)).summary_text()
+    assert f"(lower bound {held - 1}, not met; exact minimum)" in unseen and "not resolved" not in unseen
