@@ -108,6 +108,27 @@ def test_atan2_over_quadrants_and_its_branch_cut():
         assert np.all(H[4:, 0] >= [math.atan2(2, 1), math.atan2(-2, -1)])
 
 
+def test_an_angle_wrapped_by_atan2_of_its_sine_and_cosine_is_narrow_across_its_own_cut():
+    """m + atan2(sin(g - m), cos(g - m)), the form that keeps a branch g within stops about m, is
+    continuous where g's atan2 jumps by 2 pi; its enclosure there was the whole turn (sin and cos
+    of [-pi, pi]), and a five-bar so written had W cut into five aspects along those curves.
+    Written with sin g and cos g algebraic (`untangled`), it is as narrow as the values."""
+    from analyser.numerics.expression_facts import untangled
+    g = sp.atan2(y, x) + sp.acos(x / 9)
+    wrapped = 2 + sp.atan2(sp.sin(g - 2), sp.cos(g - 2))
+    values = sp.lambdify([x, y], wrapped)(POINTS[:, 0], POINTS[:, 1])
+    rewritten = sp.lambdify([x, y], untangled(wrapped))(POINTS[:, 0], POINTS[:, 1])
+    real = (np.abs(POINTS[:, 0]) <= 9) & (np.hypot(POINTS[:, 0], POINTS[:, 1]) > 0)   # (0/0 at the origin)
+    np.testing.assert_allclose(rewritten[real], values[real], rtol=1e-13, atol=1e-13)
+    assert untangled(sp.atan2(sp.sin(x), sp.cos(x))) == sp.atan2(sp.sin(x), sp.cos(x))   # nothing to expand
+    lo, hi = np.array([[-2.0, -0.1]]), np.array([[-1.9, 0.1]])   # g's atan2 jumps inside the box
+    pts = np.stack(np.meshgrid(np.linspace(-2, -1.9, 30), np.linspace(-0.1, 0.1, 30)), -1).reshape(-1, 2)
+    v = sp.lambdify([x, y], wrapped)(pts[:, 0], pts[:, 1])
+    for f in _both([wrapped], [x, y]):
+        L, H = f(lo, hi)
+        assert L[0, 0] <= v.min() and H[0, 0] >= v.max() and H[0, 0] - L[0, 0] < 0.5   # it was 2 pi
+
+
 def test_piecewise_takes_decided_branches_and_the_hull_of_undecided_ones():
     p = sp.Piecewise((x + 10, x > 0), (x - 10, True))
     q = sp.Piecewise((1, sp.Eq(x, 2)), (2, sp.Ne(y, 0) & (x < 5)), (3, True))

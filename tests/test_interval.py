@@ -35,7 +35,9 @@ JUMPS = [sp.atan2(y, x), sp.atan2(x - 1, y + 0.5), sp.atan2(-y, -x) + sp.sqrt(3)
          sp.Piecewise((sp.sqrt(3) + y, (x >= 0) & (y > 0)), (2 - x, ~(x > -2) | sp.Eq(y, 1)), (x * y, True)),
          sp.Piecewise((sp.acos(x / 5), sp.Abs(x) < 5), (sp.pi / 2, True)),
          sp.Piecewise((x, x > 0), (y, y > 0)),   # NaN where no condition holds
-         sp.sign(x - y) + sp.Heaviside(y)]
+         sp.sign(x - y) + sp.Heaviside(y),
+         # an angle wrapped about m = 1 (`expression_facts.untangled` writes its sine and cosine algebraically)
+         1 + sp.atan2(sp.sin(sp.atan2(y, x) + sp.acos(x / 9) - 1), sp.cos(sp.atan2(y, x) + sp.acos(x / 9) - 1))]
 # one function holding both: each output keeps or drops the centred form on its own
 MIXED = [e for pair in zip(ELEMENTARY, JUMPS) for e in pair] + ELEMENTARY[len(JUMPS):]
 EXPRESSIONS = {"elementary": ELEMENTARY, "jumps": JUMPS, "mixed": MIXED}

@@ -27,7 +27,7 @@ from functools import cached_property
 import numpy as np
 import sympy as sp
 
-from .expression_facts import centred_form_applies
+from .expression_facts import centred_form_applies, untangled
 from .interval import _add, _down, _mul, _up, check_supported, evaluate_plan
 from .interval_c import compile_intervals
 
@@ -52,7 +52,7 @@ class IntervalFunction:
 
     def __init__(self, exprs, symbols, mean_value: bool = False, compiled: bool = True, key: str | None = None):
         self.symbols = tuple(symbols)
-        self.exprs = tuple(sp.sympify(e) for e in exprs)
+        self.exprs = tuple(untangled(e) for e in exprs)   # (an angle wrapped by atan2(sin, cos): algebraic)
         check_supported(self.exprs)  # on the expressions as written, before cse names their parts
         # the centred form holds for continuous expressions only (atan2 across its cut, a Piecewise
         # at a switch jump): those that may jump keep the natural form alone, the others gain it

@@ -5,6 +5,9 @@
   an IKM branch is defined, so where a leg can reach.
 - `centred_form_applies(exprs)`: per expression, False where it may jump (a bare atan2 at its cut,
   Piecewise, sign): the mean-value form assumes continuity and would then be unsound.
+- `untangled(expr)`: an angle wrapped as atan2(sin(E), cos(E)) rewritten with sin E and cos E
+  algebraic, for the interval evaluation (an enclosure of E across its own atan2's cut is the
+  whole turn).
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ import sympy as sp
 
 from .interval import _half_integer
 
-__all__ = ["domain_conditions", "centred_form_applies"]
+__all__ = ["domain_conditions", "centred_form_applies", "untangled"]
 
 
 def _nonnegative(e) -> bool:
@@ -111,3 +114,34 @@ def centred_form_applies(exprs) -> tuple[bool, ...]:
     functions the walk evaluates."""
     memo: dict = {}
     return tuple(_jumps(sp.sympify(e), memo) <= 0 for e in exprs)
+
+
+def _wrapped_angle(e):
+    """E where e is atan2(sin(E), cos(E)) (sympy may have written sin(E) as -sin(-E)), else None."""
+    y, x = e.args
+    if not isinstance(x, sp.cos):
+        return None
+    for E in (x.args[0], -x.args[0]):
+        if sp.sin(E) == y and sp.cos(E) == x:
+            return E
+    return None
+
+
+def untangled(e):
+    """``e`` with every atan2(sin(E), cos(E)) (an angle wrapped into the turn about 0: the form a
+    user writes to keep a branch m + that of E = g - m within stops about m) written atan2(S, C),
+    S and C sin E and cos E expanded, where the atan2, acos and asin inside E become algebraic
+    (sin(atan2(y, x)) = y / sqrt(x^2 + y^2), sin(acos u) = sqrt(1 - u^2)). The same value wherever
+    E is defined, and continuous where E's own atan2 jumps by 2 pi: an interval enclosure of E
+    over a box across that jump is the whole turn, whose sine and cosine are [-1, 1] (a five-bar
+    with stops, so written, had its W cut along those curves into five aspects)."""
+    e = sp.sympify(e)
+    if not e.has(sp.atan2):
+        return e
+
+    def rule(a):
+        E = _wrapped_angle(a)
+        if E is None or not E.has(sp.atan2, sp.acos, sp.asin):
+            return a
+        return sp.atan2(sp.expand_trig(sp.sin(E)), sp.expand_trig(sp.cos(E)))
+    return e.replace(lambda a: isinstance(a, sp.atan2), rule)
