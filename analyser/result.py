@@ -88,26 +88,34 @@ class Analysis:
         return out
 
     def unresolved(self) -> dict[int, str]:
-        """Per aspect id, why its uniqueness domains, a minimum over the region adjacency tracked
-        across g(S), are not proven minimal at this depth: pairs of its regions whose territories
-        touch in W but that no tracked solution crossed between (a missed adjacency can only
-        lower the minimum), or basic regions that lie in no aspect (their aspect not resolved by
-        W's leaves). Empty where nothing is unresolved."""
+        """Per aspect id, why its uniqueness domains (a minimum over the region adjacency tracked
+        across g(S)) are not proven minimal at this depth: above their lower bound, pairs of its
+        regions whose territories touch in W but that no tracked solution crossed between (a
+        missed adjacency can only lower the minimum); and for every aspect, basic regions that
+        lie in no aspect (an aspect too thin for W's leaves: it may hold them). Empty where
+        nothing is unresolved."""
         d = self.domains
         out: dict[int, list[str]] = {}
         aspect_of = {r.id: r.aspect for r in d.regions}
+        above = {a.id for a in self.aspects.aspects
+                 if len([u for u in d.uniqueness_domains if u.aspect == a.id]) > d.lower_bound[a.id]}
         for item in d.disagreements:
             if item["kind"] == "adjacency_only_on_w_side":
-                for a in sorted({aspect_of.get(r, -1) for p in item["pairs"] for r in p} - {-1}):
+                for a in sorted({aspect_of.get(r, -1) for p in item["pairs"] for r in p} & above):
                     k = sum(1 for p in item["pairs"] if a in (aspect_of.get(p[0]), aspect_of.get(p[1])))
                     out.setdefault(a, []).append(f"{counted(k, 'pair')} of its regions adjacent in W but not "
                                                  "crossed between by the solutions tracked across g(S)")
-        lost = [r for r in d.regions if r.aspect < 0]
+        lost = self.regions_in_no_aspect()
         if lost:
             for a in self.aspects.aspects:
                 out.setdefault(a.id, []).append(f"{counted(len(lost), 'basic region')} over "
                                                 f"{', '.join(sorted({f'D{r.domain}' for r in lost}))} in no aspect")
         return {a: "; ".join(v) for a, v in out.items()}
+
+    def regions_in_no_aspect(self) -> list:
+        """The basic regions whose solutions lie in no aspect found (in W's singular band, or in an
+        aspect too thin for W's leaves, kept apart as a speck or not found)."""
+        return [r for r in self.domains.regions if r.aspect < 0]
 
     def notes(self) -> list[str]:
         """What the W side does not resolve at this depth (regions too thin for its leaves, hence
@@ -283,8 +291,8 @@ class Analysis:
                 continue
             met = len(groups) == d.lower_bound[a.id]
             claim = ("not proven minimal: too large for the exact search" if not d.exact[a.id] else
-                     "exact minimum" if met or a.id not in unresolved else
-                     f"the minimum over the adjacency tracked, not proven: {unresolved[a.id]}")
+                     "exact minimum" if a.id not in unresolved else
+                     f"the minimum over the regions and adjacency found, not proven: {unresolved[a.id]}")
             lines.append(f"uniqueness domains in WA{a.id + 1}: {len(groups)} (lower bound {d.lower_bound[a.id]}, "
                          f"{'met' if met else 'not met'}; {claim})")
         lines.append(f"uniqueness domains: {len(d.uniqueness_domains)}")
@@ -299,13 +307,14 @@ class Analysis:
             lines.append(f"notes ({len(notes)}): what this depth does not resolve, and findings")
             lines += [f"  - {x}" for x in notes]
         problems = self.problems()
-        open_ = sorted(a for a in unresolved
-                       if a < len(per_aspect) and per_aspect[a] and d.exact[a]
-                       and len([u for u in d.uniqueness_domains if u.aspect == a]) != d.lower_bound[a])
+        open_ = [f"WA{a + 1}" for a in sorted(unresolved) if a < len(per_aspect) and per_aspect[a] and d.exact[a]]
+        lost = self.regions_in_no_aspect()
+        pending = ([f"{counted(len(lost), 'basic region')} in no aspect"] if lost else []) + \
+            ([f"the uniqueness domains in {', '.join(open_)}"] if open_ else [])
         lines.append("consistency: " + ("every count confirmed, no contradiction" if not problems else
                                         f"{len(problems)} PROBLEMS:")
-                     + (f"; not resolved at this depth: the uniqueness domains in "
-                        f"{', '.join(f'WA{a + 1}' for a in open_)} (a finer preset)" if open_ and not problems else ""))
+                     + (f"; not resolved at this depth: {' and '.join(pending)} (a finer preset)"
+                        if pending and not problems else ""))
         lines += [f"  ! {p}" for p in problems]
         return "\n".join(lines)
 

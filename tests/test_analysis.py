@@ -293,3 +293,17 @@ def test_a_minimum_over_an_adjacency_the_w_side_contradicts_is_not_claimed_exact
     assert f"uniqueness domains in WA{a + 1}: {held} (lower bound {held - 1}, not met" in line
     unseen = replace(rpr3_analysis, domains=replace(d, lower_bound=below)).summary_text()
     assert f"(lower bound {held - 1}, not met; exact minimum)" in unseen and "not resolved" not in unseen
+
+
+def test_regions_in_no_aspect_leave_every_aspects_minimum_unproven(rpr3_analysis):
+    """A basic region whose solutions lie in no aspect found (an aspect too thin for W's leaves:
+    a five-bar of unequal links at the default preset, whose third aspect the fine preset finds)
+    may belong to any aspect: no aspect's count is claimed exact, even at its lower bound."""
+    from dataclasses import replace
+    d = rpr3_analysis.domains
+    lost = replace(d.regions[0], aspect=-1)
+    text = replace(rpr3_analysis, domains=replace(d, regions=(lost,) + d.regions[1:])).summary_text()
+    lines = [x for x in text.splitlines() if x.startswith("uniqueness domains in WA")]
+    assert lines and all("exact minimum" not in x and f"1 basic region over D{lost.domain} in no aspect" in x
+                         for x in lines)
+    assert "not resolved at this depth: 1 basic region in no aspect and the uniqueness domains in" in text
