@@ -138,6 +138,12 @@ def test_analyse_refuses_bad_outputs_and_sections_before_the_analysis(tmp_path, 
     assert message in err and "Traceback" not in err
 
 
+def test_a_bad_preset_is_refused_before_any_working_modes_heading(capsys):
+    assert main(["analyse", "prr2", "--preset", "fastest"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "unknown preset 'fastest'" in err
+
+
 @pytest.mark.parametrize("named", [True, False])
 def test_a_file_that_cannot_be_written_is_an_error_not_a_traceback(tmp_path, monkeypatch, capsys, rpr2, named):
     import analyser.io.commands as commands

@@ -6,6 +6,8 @@ its radicand is >= 0, with the slider at x -+ sqrt(l1^2 - y^2) (leg 1) and y -+ 
 strokes. Its volume is estimated by Monte Carlo; the DKM of a joint vector is two circles.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -47,6 +49,10 @@ def test_a_robot_with_branches_has_one_mode_per_choice_of_branch():
         robot.in_mode(4)
     rpr3 = load_robot("rpr3")
     assert rpr3.modes == ((0, 0, 0),) and rpr3.mode_ikm == rpr3.ikm and rpr3.mode_name == ""
+    # a branch copied twice (a user's slip) would make two working modes one: refused by name
+    b = robot.branches
+    with pytest.raises(RobotError, match=r"ikm\[1\]'s branches 1 and 2 are the same expression"):
+        dataclasses.replace(robot, ikm=(b[0], (b[1][0], 1 * b[1][0])))
 
 
 def test_dkm_solutions_are_attributed_to_the_modes_that_reproduce_the_joints():

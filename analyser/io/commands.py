@@ -133,11 +133,15 @@ def _analysis(robot, args):
     return result
 
 
+def _options(args):
+    return with_options(args.preset, depth=args.depth, joint_depth=args.joint_depth, seed=args.seed,
+                        dkm_seed=args.dkm_seed)
+
+
 def _cached_analysis(robot, args) -> tuple[Analysis, Future]:
     """`_analysis`, with the cache written in a thread while the caller goes on (its deflate runs
     outside the GIL, beside the figures); the future gives the cache folder once written."""
-    options = with_options(args.preset, depth=args.depth, joint_depth=args.joint_depth, seed=args.seed,
-                           dkm_seed=args.dkm_seed)
+    options = _options(args)
     cached = cache_dir() / "analysis" / (f"{robot.name}-{robot.fingerprint()}-{options.key()}-v{FORMAT_VERSION}"
                                          f"-{source_version()}")
     if not args.no_cache and (cached / "analysis.json").exists():
@@ -257,6 +261,7 @@ def cmd_analyse(args) -> int:
     args.w_section = assignments(args.w_section, "--w-section")
     args.q_section = assignments(args.q_section, "--q-section")
     check_sections(robot, args.w_section, args.q_section)   # before the analysis, which takes a while
+    _options(args)   # (a bad preset or depth: said before any mode's heading)
     # out/ROBOT as given: a robot file's stem (a user's copy of rpr2.py that keeps name="rpr2" does
     # not write over out/rpr2), a shipped robot's name
     out = writable_folder(Path(args.out or Path("out") / Path(args.robot).stem), "--out")

@@ -48,6 +48,23 @@ def scatter(tree, idx, colours, names, title, path, labels=None, seed=0):
     return idx
 
 
+def fill(tree, idx, colour_of, names, title, path, labels=None, seed=0):
+    """Points uniform in the union of the leaves ``idx`` (a leaf drawn in proportion to its volume,
+    a point uniform inside it), coloured by ``colour_of(leaves)``: a solid shown as one, where the
+    centres of its leaves left a large leaf one dot among many small ones' (a five-bar's W looked
+    mostly empty). 3-D for n >= 3 (first three axes), 2-D for n = 2."""
+    idx = np.asarray(idx)
+    rng = np.random.default_rng(seed)
+    if idx.size:
+        v = tree.volumes(idx)
+        pick = idx[rng.choice(idx.size, MAX_POINTS, p=v / v.sum())]
+        lo, hi = tree.bounds(pick)
+        points, colours = lo + rng.random(lo.shape) * (hi - lo), colour_of(pick)
+    else:
+        points, colours = np.empty((0, tree.n)), "#202020"
+    scatter_points(points, colours, names, title, path, labels)
+
+
 def q_points(js, count: int, seed: int):
     """``count`` joint vectors uniform in the joint box and their domain (-1 band, -2 outside)."""
     q = js.lo + np.random.default_rng(seed).random((count, js.n)) * js.span
@@ -175,11 +192,10 @@ def _pose_and_joint_figures(analysis, folder: Path, w_section=None, q_section=No
     out.append(path)
 
     # Figure 3: the workspace by class
-    in_w = np.flatnonzero(ws.in_w)
-    idx = _subsample(in_w, np.random.default_rng(seed))
     path = folder / "workspace.png"
-    scatter(ws.tree, idx, np.array(CLASS_COLOURS)[ws.cls[idx]], pose_names, "Workspace W: leaves by class", path,
-            labels=[(CLASS_NAMES[k], CLASS_COLOURS[k]) for k in (INSIDE_POS, INSIDE_NEG, SINGULAR, LIMIT)], seed=seed)
+    fill(ws.tree, np.flatnonzero(ws.in_w), lambda k: np.array(CLASS_COLOURS)[ws.cls[k]], pose_names,
+         "Workspace W: leaves by class", path,
+         labels=[(CLASS_NAMES[k], CLASS_COLOURS[k]) for k in (INSIDE_POS, INSIDE_NEG, SINGULAR, LIMIT)], seed=seed)
     out.append(path)
 
     # Figure 5: the type-2 singular surface
@@ -189,13 +205,11 @@ def _pose_and_joint_figures(analysis, folder: Path, w_section=None, q_section=No
 
     # Figure 6: the aspects
     lab = asp.label
-    members = np.flatnonzero(lab >= 0)
-    idx = _subsample(members, np.random.default_rng(seed))
     path = folder / "aspects.png"
-    scatter(ws.tree, idx, np.array(ASPECT_COLOURS)[lab[idx] % len(ASPECT_COLOURS)], pose_names,
-            f"{len(asp.aspects)} aspects", path,
-            labels=[(f"WA{a.id + 1} (det A {'>' if a.sign > 0 else '<'} 0)", ASPECT_COLOURS[a.id % len(ASPECT_COLOURS)])
-                    for a in asp.aspects], seed=seed)
+    fill(ws.tree, np.flatnonzero(lab >= 0), lambda k: np.array(ASPECT_COLOURS)[lab[k] % len(ASPECT_COLOURS)],
+         pose_names, f"{len(asp.aspects)} aspects", path,
+         labels=[(f"WA{a.id + 1} (det A {'>' if a.sign > 0 else '<'} 0)", ASPECT_COLOURS[a.id % len(ASPECT_COLOURS)])
+                 for a in asp.aspects], seed=seed)
     out.append(path)
 
     # sections
@@ -251,9 +265,9 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
     pal = _palette(max(len(d.regions), len(d.uniqueness_domains)))
     for name, labels, title in (("basic_regions", d.region, f"{len(d.regions)} basic regions"),
                                 ("uniqueness_domains", d.uniqueness_domain, f"{len(d.uniqueness_domains)} uniqueness domains")):
-        idx = _subsample(np.flatnonzero(labels >= 0), rng())
         path = folder / f"{name}.png"
-        scatter(ws.tree, idx, pal[labels[idx] % len(pal)], pose_names, title, path, seed=seed)
+        fill(ws.tree, np.flatnonzero(labels >= 0), lambda k, labels=labels: pal[labels[k] % len(pal)], pose_names,
+             title, path, seed=seed)
         out.append(path)
 
     # Figure 11: the basic components in Q, coloured by joint-space domain
@@ -272,11 +286,9 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
     # Figure 13: the regions of the domain with the most solutions
     if d.joint_domains:
         top = max(d.joint_domains, key=lambda jd: (jd.solutions, jd.volume))
-        members = np.flatnonzero(np.isin(d.region, top.regions))
-        idx = _subsample(members, rng())
         path = folder / "top_domain_regions.png"
-        scatter(ws.tree, idx, pal[d.region[idx] % len(pal)], pose_names,
-                f"The {top.solutions} basic regions over D{top.id}", path, seed=seed)
+        fill(ws.tree, np.flatnonzero(np.isin(d.region, top.regions)), lambda k: pal[d.region[k] % len(pal)],
+             pose_names, f"The {top.solutions} basic regions over D{top.id}", path, seed=seed)
         out.append(path)
 
     # sections

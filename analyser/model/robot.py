@@ -196,6 +196,12 @@ class Robot:
                 if e.free_symbols - set(pose):
                     raise RobotError(f"robot {name!r}: ikm[{i}] uses symbols that are not pose symbols: "
                                      f"{sorted(s.name for s in e.free_symbols - set(pose))}")
+            for a in range(len(branches)):
+                for b in range(a + 1, len(branches)):
+                    if branches[a] == branches[b] or sp.expand(branches[a] - branches[b]) == 0:
+                        raise RobotError(f"robot {name!r}: ikm[{i}]'s branches {a + 1} and {b + 1} are the same "
+                                         f"expression ({branches[a]}): each branch is a working mode of the leg, "
+                                         "the two solutions of its equation for the joint")
         if all(len(b) == 1 and not isinstance(d, (list, tuple)) for b, d in zip(legs, self.ikm)):
             return tuple(b[0] for b in legs)
         return tuple(legs)

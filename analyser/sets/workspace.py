@@ -28,7 +28,8 @@ __all__ = ["OUTSIDE", "INSIDE_POS", "INSIDE_NEG", "SINGULAR", "LIMIT", "CLASS_NA
            "Workspace", "workspace_classifier", "build_workspace"]
 
 OUTSIDE, INSIDE_POS, INSIDE_NEG, SINGULAR, LIMIT = range(5)
-CLASS_NAMES = ("outside", "inside, det A > 0", "inside, det A < 0", "type-2 singular", "joint-limit boundary")
+CLASS_NAMES = ("outside", "inside, det A > 0", "inside, det A < 0", "type-2 singular",
+               "boundary of W (a joint limit or a leg's reach)")
 
 
 @dataclass(frozen=True, eq=False)
