@@ -6,7 +6,8 @@ Each robot in a fresh process from a cold cache (a new, empty ANALYSER_CACHE: th
 runs), every working mode unless ``--mode`` picks one, figures and exports included: the wall
 time and peak memory (the child's maximum resident set), then per mode what it found, read
 back from its summary.json: vol W, the aspects, the joint-space domains by DKM count, the basic
-regions, the uniqueness domains, the problems reported (each printed), and the mode's steps in seconds.
+regions, the uniqueness domains, the problems reported (each printed), what the depth leaves
+unresolved (each printed), and the mode's steps in seconds.
 
 Targets: each library robot's default analysis within 60 s (issue 11; the spatial ``rps3``
 excepted: its time is stated) and each mode of the 3-RRR within 60 s (issue 10). ``rrr3`` and
@@ -98,6 +99,8 @@ def describe(robot: str, key: tuple, r: dict) -> bool:
               f"{len(s['uniqueness_domains'])}, problems {len(s['problems'])}; steps {sum(s['timings'].values()):.1f} s")
         for problem in s["problems"]:   # printed whole: the run's outputs are deleted
             print(f"      ! {problem}")
+        for aspect, why in s.get("uniqueness_unresolved", {}).items():   # not resolved at this depth
+            print(f"      ? uniqueness domains in {aspect} not proven minimal: {why}")
     return "NOT met" not in verdict
 
 
