@@ -97,20 +97,20 @@ class Analysis:
         d = self.domains
         out: dict[int, list[str]] = {}
         aspect_of = {r.id: r.aspect for r in d.regions}
-        above = {a.id for a in self.aspects.aspects
-                 if len([u for u in d.uniqueness_domains if u.aspect == a.id]) > d.lower_bound[a.id]}
-        for item in d.disagreements:
-            if item["kind"] == "adjacency_only_on_w_side":
-                for a in sorted({aspect_of.get(r, -1) for p in item["pairs"] for r in p} & above):
-                    k = sum(1 for p in item["pairs"] if a in (aspect_of.get(p[0]), aspect_of.get(p[1])))
-                    out.setdefault(a, []).append(f"{counted(k, 'pair')} of its regions adjacent in W but not "
-                                                 "crossed between by the solutions tracked across g(S)")
+        # the aspects whose partition was searched to the end (those with regions, exact)
+        searched = [a.id for a in self.aspects.aspects if d.exact[a.id] and any(r.aspect == a.id for r in d.regions)]
+        above = {a for a in searched if len([u for u in d.uniqueness_domains if u.aspect == a]) > d.lower_bound[a]}
+        pairs = [p for item in d.disagreements if item["kind"] == "adjacency_only_on_w_side" for p in item["pairs"]]
+        for a in sorted(above):   # (a pair counts in the partition of the aspect that holds both regions)
+            k = sum(1 for p in pairs if aspect_of.get(p[0]) == aspect_of.get(p[1]) == a)
+            if k:
+                out.setdefault(a, []).append(f"{counted(k, 'pair')} of its regions adjacent in W but not "
+                                             "crossed between by the solutions tracked across g(S)")
         lost = self.regions_in_no_aspect()
-        if lost:
-            for a in self.aspects.aspects:
-                out.setdefault(a.id, []).append(f"{counted(len(lost), 'basic region')} over "
-                                                f"{', '.join(sorted({f'D{r.domain}' for r in lost}))} in no aspect")
-        return {a: "; ".join(v) for a, v in out.items()}
+        for a in searched if lost else []:
+            out.setdefault(a, []).append(f"{counted(len(lost), 'basic region')} over "
+                                         f"{', '.join(sorted({f'D{r.domain}' for r in lost}))} in no aspect")
+        return {a: "; ".join(v) for a, v in sorted(out.items())}
 
     def regions_in_no_aspect(self) -> list:
         """The basic regions whose solutions lie in no aspect found (in W's singular band, or in an
@@ -307,10 +307,10 @@ class Analysis:
             lines.append(f"notes ({len(notes)}): what this depth does not resolve, and findings")
             lines += [f"  - {x}" for x in notes]
         problems = self.problems()
-        open_ = [f"WA{a + 1}" for a in sorted(unresolved) if a < len(per_aspect) and per_aspect[a] and d.exact[a]]
-        lost = self.regions_in_no_aspect()
-        pending = ([f"{counted(len(lost), 'basic region')} in no aspect"] if lost else []) + \
-            ([f"the uniqueness domains in {', '.join(open_)}"] if open_ else [])
+        lost = len(self.regions_in_no_aspect())
+        pending = [f"{counted(lost, 'basic region')} in no aspect"] if lost else []
+        if unresolved:
+            pending.append(f"the uniqueness domains in {', '.join(f'WA{a + 1}' for a in unresolved)}")
         lines.append("consistency: " + ("every count confirmed, no contradiction" if not problems else
                                         f"{len(problems)} PROBLEMS:")
                      + (f"; not resolved at this depth: {' and '.join(pending)} (a finer preset)"

@@ -60,3 +60,9 @@ def test_a_users_copy_analysed_by_the_cli_reloads_without_naming_its_robot(tmp_p
     assert not (tmp_path / "out" / "rpr2").exists()
     a = Analysis.load(out)
     assert a.robot.fingerprint() == load_robot(mine).fingerprint() != load_robot("rpr2").fingerprint()
+    # another file of the same stem is refused the folder (give --out), before any analysis
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "my_rpr2.py").write_text(text)
+    assert main(["analyse", str(tmp_path / "other" / "my_rpr2.py"), "--preset", "fast", "--no-figures"]) == 2
+    assert f"holds the analysis of {mine.resolve()}" in capsys.readouterr().err
+    assert main(["analyse", str(mine), "--preset", "fast", "--no-figures"]) == 0   # its own folder: again

@@ -52,7 +52,10 @@ def test_a_robot_with_branches_has_one_mode_per_choice_of_branch():
     # a branch copied twice (a user's slip) would make two working modes one: refused by name
     b = robot.branches
     with pytest.raises(RobotError, match=r"ikm\[1\]'s branches 1 and 2 are the same expression"):
-        dataclasses.replace(robot, ikm=(b[0], (b[1][0], 1 * b[1][0])))
+        dataclasses.replace(robot, ikm=(b[0], (b[1][0], b[1][0])))
+    x = robot.pose[0]
+    with pytest.raises(RobotError, match=r"ikm\[0\]'s branches 1 and 2 are the same expression"):   # as written apart
+        dataclasses.replace(robot, ikm=((b[0][0] + (x + 1) ** 2, b[0][0] + x**2 + 2 * x + 1), b[1]))
 
 
 def test_dkm_solutions_are_attributed_to_the_modes_that_reproduce_the_joints():

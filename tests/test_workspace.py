@@ -217,17 +217,23 @@ def test_sheet_paths_join_a_mixed_sheets_poses_at_face_adjacent_cells_of_its_dom
 
 def test_cells_at_the_seam_of_a_periodic_axis_reach_past_it():
     """The window [-pi, pi] of a periodic angle in floating point spans less than 2 pi (pi rounds
-    down): the cells at its seam reach one ulp past it, so that every true angle lies in a cell;
-    the other cells and the other axes keep lo + c * width."""
+    down): the cells at its seam reach one ulp past it; the other cells and the other axes span
+    lo + c w .. lo + (c + 1) w, so that neighbours' faces are the same floats at any levels (c w + w
+    left 27,000 one-ulp gaps on [-pi, pi] over levels 1 to 15, the true -pi/4 in one at level 5)."""
     from analyser.sets.tree import corners
     lo, hi = np.array([-2.0, -math.pi]), np.array([3.0, math.pi])
     coords = np.array([[0, 0], [3, 7], [5, 3]])
     c_lo, c_hi = corners(lo, hi, (False, True), 3, coords)
     assert c_lo[0, 1] < -math.pi and c_hi[1, 1] > math.pi     # past float(pi): the true pi is inside
     width = (hi - lo) / 8
-    plain_lo = lo + coords * width
-    assert np.array_equal(c_lo[1:], plain_lo[1:]) and np.array_equal(c_lo[0, 0], plain_lo[0, 0])
-    assert np.array_equal(c_hi[[0, 2]], (plain_lo + width)[[0, 2]]) and c_hi[1, 0] == (plain_lo + width)[1, 0]
+    assert np.array_equal(c_lo[1:], (lo + coords * width)[1:]) and c_lo[0, 0] == lo[0]
+    assert np.array_equal(c_hi[[0, 2]], (lo + (coords + 1) * width)[[0, 2]])
+    for level in (5, 10, 15):   # every face, and faces across two levels
+        k = np.arange(1 << level)[:, None].repeat(2, axis=1)
+        a_lo, a_hi = corners(lo, hi, (False, True), level, k)
+        assert np.array_equal(a_hi[:-1], a_lo[1:])
+        _, b_hi = corners(lo, hi, (False, True), level + 1, 2 * k + 1)   # the upper child's upper face
+        assert np.array_equal(a_hi, b_hi)
 
 
 def test_a_singular_plane_on_the_seam_of_a_periodic_angle_is_found():

@@ -49,17 +49,20 @@ def scatter(tree, idx, colours, names, title, path, labels=None, seed=0):
 
 
 def fill(tree, idx, colour_of, names, title, path, labels=None, seed=0):
-    """Points uniform in the union of the leaves ``idx`` (a leaf drawn in proportion to its volume,
-    a point uniform inside it), coloured by ``colour_of(leaves)``: a solid shown as one, where the
-    centres of its leaves left a large leaf one dot among many small ones' (a five-bar's W looked
-    mostly empty). 3-D for n >= 3 (first three axes), 2-D for n = 2."""
+    """The leaves ``idx`` coloured by ``colour_of(leaves)``: half the points uniform in their union
+    (a leaf drawn in proportion to its volume, a point uniform in it), so that a solid shows as
+    one (with one dot a leaf, a five-bar's large leaves had left its W looking mostly empty);
+    half at the centres of leaves drawn alike, so that thin sets of small leaves (S, W's
+    boundary, a thin aspect) show too. 3-D for n >= 3 (first three axes), 2-D for n = 2."""
     idx = np.asarray(idx)
     rng = np.random.default_rng(seed)
     if idx.size:
         v = tree.volumes(idx)
-        pick = idx[rng.choice(idx.size, MAX_POINTS, p=v / v.sum())]
-        lo, hi = tree.bounds(pick)
-        points, colours = lo + rng.random(lo.shape) * (hi - lo), colour_of(pick)
+        solid = idx[rng.choice(idx.size, MAX_POINTS // 2, p=v / v.sum())]
+        thin = idx[rng.choice(idx.size, min(idx.size, MAX_POINTS // 2), replace=False)]
+        lo, hi = tree.bounds(solid)
+        points = np.concatenate([lo + rng.random(lo.shape) * (hi - lo), tree.centres(thin)])
+        colours = np.concatenate([colour_of(solid), colour_of(thin)])
     else:
         points, colours = np.empty((0, tree.n)), "#202020"
     scatter_points(points, colours, names, title, path, labels)

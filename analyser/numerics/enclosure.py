@@ -52,8 +52,9 @@ class IntervalFunction:
 
     def __init__(self, exprs, symbols, mean_value: bool = False, compiled: bool = True, key: str | None = None):
         self.symbols = tuple(symbols)
-        self.exprs = tuple(untangled(e) for e in exprs)   # (an angle wrapped by atan2(sin, cos): algebraic)
-        check_supported(self.exprs)  # on the expressions as written, before cse names their parts
+        written = tuple(sp.sympify(e) for e in exprs)
+        check_supported(written)  # on the expressions as written, before cse names their parts
+        self.exprs = tuple(untangled(e) for e in written)   # (an angle wrapped by atan2(sin, cos): algebraic)
         # the centred form holds for continuous expressions only (atan2 across its cut, a Piecewise
         # at a switch jump): those that may jump keep the natural form alone, the others gain it
         self.centred = centred_form_applies(self.exprs) if mean_value else (False,) * len(self.exprs)

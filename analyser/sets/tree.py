@@ -257,16 +257,19 @@ Classifier = Callable[[np.ndarray, np.ndarray, int, bool], tuple[dict[str, np.nd
 
 def corners(lo: np.ndarray, hi: np.ndarray, periodic, level, coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The lower and upper corners (M, n) of the cells ``coords`` (M, n) at ``level`` (an int, or
-    (M, 1)) of the box [lo, hi]. On a periodic axis the cells at the seam reach one ulp past the
-    box: its bounds in floating point span a little less than the period (2 pi rounds down to
-    2 float(pi), the true pi lies above float(pi)), so that a surface lying on the seam (a 3-RPR
-    with similar base and platform: det A = 0 on the plane phi = pi) fell between the cells on
-    its two sides, each certified of one sign."""
+    (M, 1)) of the box [lo, hi]: lo + c w and lo + (c + 1) w, so that two neighbours' faces are
+    the same float, at any levels (c w + w can round an ulp away from (c + 1) w, and a surface
+    lying in that gap would be in no cell). On a periodic axis the cells at the seam reach one
+    ulp past the box: its bounds span a little less than the period in floating point (the true
+    pi lies above float(pi)), and a surface lying on the seam (a 3-RPR with similar base and
+    platform: det A = 0 on the plane phi = pi) fell between the cells on its two sides, each
+    certified of one sign."""
     width = (hi - lo) / 2.0**level
     c_lo = lo + coords * width
-    c_hi = c_lo + width
+    c_hi = lo + (coords + 1) * width
     for i in np.flatnonzero(periodic):
-        first, last = coords[:, i] == 0, coords[:, i] == (np.ones_like(coords[:, i]) << np.ravel(level)) - 1
+        first = coords[:, i] == 0
+        last = coords[:, i] == (np.ones_like(coords[:, i]) << np.ravel(level)) - 1
         c_lo[first, i] = np.nextafter(np.minimum(c_lo[first, i], lo[i]), -np.inf)
         c_hi[last, i] = np.nextafter(np.maximum(c_hi[last, i], hi[i]), np.inf)
     return c_lo, c_hi
