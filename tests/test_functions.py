@@ -117,7 +117,8 @@ def test_an_angle_wrapped_by_atan2_of_its_sine_and_cosine_is_narrow_across_its_o
     g = sp.atan2(y, x) + sp.acos(x / 9)
     wrapped = 2 + sp.atan2(sp.sin(g - 2), sp.cos(g - 2))
     values = sp.lambdify([x, y], wrapped)(POINTS[:, 0], POINTS[:, 1])
-    rewritten = sp.lambdify([x, y], untangled(wrapped))(POINTS[:, 0], POINTS[:, 1])
+    with np.errstate(invalid="ignore", divide="ignore"):   # (0 / 0 at the origin, left out below)
+        rewritten = sp.lambdify([x, y], untangled(wrapped))(POINTS[:, 0], POINTS[:, 1])
     real = (np.abs(POINTS[:, 0]) <= 9) & (np.hypot(POINTS[:, 0], POINTS[:, 1]) > 0)   # (0/0 at the origin)
     np.testing.assert_allclose(rewritten[real], values[real], rtol=1e-13, atol=1e-13)
     assert untangled(sp.atan2(sp.sin(x), sp.cos(x))) == sp.atan2(sp.sin(x), sp.cos(x))   # nothing to expand
