@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ast
 import io
+import json
 import math
 import os
 import warnings
@@ -14,9 +15,11 @@ from pathlib import Path
 import numpy as np
 
 from ..model.errors import InputError
-from ..model.loader import as_geometry_value, check_geometry_value, geometry_parameters
+from ..model.loader import as_geometry_value, check_geometry_value, geometry_parameters, robot_file
+from ..result import ROBOT_FILE
 
-__all__ = ["geometry", "parameter_value", "finite", "writable_folder", "writable_file", "read_q_file", "assignments"]
+__all__ = ["geometry", "parameter_value", "finite", "writable_folder", "default_folder", "writable_file", "read_q_file",
+           "assignments"]
 
 _WORDS = {"true": True, "false": False, "nan": math.nan, "inf": math.inf, "+inf": math.inf, "-inf": -math.inf}
 
@@ -65,6 +68,22 @@ def writable_folder(path: Path, flag: str) -> Path:
     if not os.access(path, os.W_OK):
         raise InputError(f"{flag} {path}: the folder is not writable")
     return path
+
+
+def default_folder(name_or_path) -> Path:
+    """out/ and the robot's name or file stem; refused (give --out) where that folder holds the
+    analysis of another robot file (its robot.json, or its modes'), as two files named rpr2.py
+    in two folders would share it."""
+    out = Path("out") / Path(name_or_path).stem
+    mine = robot_file(name_or_path)
+    for record in [out / ROBOT_FILE, *sorted(out.glob(f"mode_*/{ROBOT_FILE}"))]:
+        try:
+            theirs = Path(json.loads(record.read_text())["robot_file"])
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+        if theirs != mine:
+            raise InputError(f"{out} holds the analysis of {theirs} ({record.name}): give --out DIR to analyse {mine}")
+    return out
 
 
 def writable_file(path: str | None, flag: str, suffix: str | None = None) -> str | None:

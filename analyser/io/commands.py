@@ -24,7 +24,7 @@ from ..paths import check_solution_indices, check_within_limits, find_path
 from ..result import FORMAT_VERSION, ROBOT_FILE, Analysis
 from ..study import sweep
 from ..study.table import design_row
-from .arguments import assignments, finite, geometry, read_q_file, writable_file, writable_folder
+from .arguments import assignments, default_folder, finite, geometry, read_q_file, writable_file, writable_folder
 from .dkmout import save_npz, write_csv, write_json
 from .export import write_graphs, write_vtu
 from .sections import check_sections
@@ -264,7 +264,7 @@ def cmd_analyse(args) -> int:
     _options(args)   # (a bad preset or depth: said before any mode's heading)
     # out/ROBOT as given: a robot file's stem (a user's copy of rpr2.py that keeps name="rpr2" does
     # not write over out/rpr2), a shipped robot's name; never over another file's analysis
-    out = writable_folder(Path(args.out or _default_folder(args.robot)), "--out")
+    out = writable_folder(Path(args.out or default_folder(args.robot)), "--out")
     if args.no_figures and (args.w_section or args.q_section):
         print("analyser: --w-section and --q-section choose the figures' planes: no effect with --no-figures",
               file=sys.stderr)
@@ -290,22 +290,6 @@ def cmd_analyse(args) -> int:
         print(f"analyser: the analysis reports {problems} problems (see 'consistency' above)", file=sys.stderr)
         return 3
     return 0
-
-
-def _default_folder(name_or_path) -> Path:
-    """out/ and the robot's name or file stem; refused (give --out) where that folder holds the
-    analysis of another robot file (its robot.json, or its modes'), as two files named rpr2.py
-    in two folders would share it."""
-    out = Path("out") / Path(name_or_path).stem
-    mine = robot_file(name_or_path)
-    for record in [out / ROBOT_FILE, *sorted(out.glob(f"mode_*/{ROBOT_FILE}"))]:
-        try:
-            theirs = Path(json.loads(record.read_text())["robot_file"])
-        except (OSError, ValueError, KeyError, TypeError):
-            continue
-        if theirs != mine:
-            raise InputError(f"{out} holds the analysis of {theirs} ({record.name}): give --out DIR to analyse {mine}")
-    return out
 
 
 def _mode(robot, mode: int) -> int:
