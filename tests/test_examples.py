@@ -66,3 +66,5 @@ def test_a_users_copy_analysed_by_the_cli_reloads_without_naming_its_robot(tmp_p
     assert main(["analyse", str(tmp_path / "other" / "my_rpr2.py"), "--preset", "fast", "--no-figures"]) == 2
     assert f"holds the analysis of {mine.resolve()}" in capsys.readouterr().err
     assert main(["analyse", str(mine), "--preset", "fast", "--no-figures"]) == 0   # its own folder: again
+    mine.unlink()   # a record of a file since deleted is stale: the folder is free again
+    assert main(["analyse", str(tmp_path / "other" / "my_rpr2.py"), "--preset", "fast", "--no-figures"]) == 0

@@ -81,7 +81,7 @@ def default_folder(name_or_path) -> Path:
             theirs = Path(json.loads(record.read_text())["robot_file"])
         except (OSError, ValueError, KeyError, TypeError):
             continue
-        if theirs != mine:
+        if theirs != mine and theirs.exists():   # (a record of a file since moved or deleted: stale)
             raise InputError(f"{out} holds the analysis of {theirs} ({record.name}): give --out DIR to analyse {mine}")
     return out
 
