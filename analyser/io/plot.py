@@ -233,7 +233,8 @@ def _pose_and_joint_figures(analysis, folder: Path, w_section=None, q_section=No
     path = folder / "joint_section.png"
     _section_figure(img + 1, extent, ListedColormap(colours), [joint_names[a] for a in axes],
                     f"Q section {text}: number of DKM solutions; black: g(S)" if text else "Q: number of DKM solutions",
-                    path, [(counted(k, "solution"), colours[k + 1]) for k in sorted(set(np.maximum(js.counts, 0).tolist()))])
+                    path, [(counted(k, "solution"), colours[k + 1])
+                           for k in sorted(set(np.maximum(js.counts, 0).tolist()))])
     out.append(path)
     return out
 
@@ -282,8 +283,8 @@ def domain_figures(analysis, folder: Path, w_section=None, q_section=None) -> li
     path = folder / "basic_components.png"
     scatter_points(q[show], np.array([colour_of[int(k)] for k in dom[show]]), joint_names,
                    f"{len(dom_ids)} joint-space domains (coincident basic components)", path,
-                   labels=[(f"D{jd.id}: {counted(jd.solutions, 'solution')}", colour_of[jd.id]) for jd in d.joint_domains
-                           if jd.id in colour_of])
+                   labels=[(f"D{jd.id}: {counted(jd.solutions, 'solution')}", colour_of[jd.id])
+                           for jd in d.joint_domains if jd.id in colour_of])
     out.append(path)
 
     # Figure 13: the regions of the domain with the most solutions

@@ -29,7 +29,8 @@ import numpy as np
 
 from .volumes_c import compress_grid
 
-__all__ = ["Tree", "build_tree", "refine_tree", "corners", "tree_from_grid", "tree_to_grid", "blocks_of_cells", "morton", "unmorton"]
+__all__ = ["Tree", "build_tree", "refine_tree", "corners", "tree_from_grid", "tree_to_grid", "blocks_of_cells", "morton",
+           "unmorton"]
 
 
 @dataclass(frozen=True, eq=False)
